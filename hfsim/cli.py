@@ -1,0 +1,75 @@
+"""The `hfsim` command line: ``hfsim fly | campaign | tornado | analyze | validate | paper``.
+
+Each command lives beside the code it drives and registers itself here through a module-level
+``register(subparsers)`` that adds its parser and sets ``func`` (a callable taking the parsed
+namespace and returning an exit code). A user's mistake (`HfsimError`) is printed on one line
+and exits 2; argparse's own errors are one line and exit 2 too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+from . import __version__
+from .errors import HfsimError
+
+# module that registers each command, in the order `hfsim --help` lists them
+COMMAND_MODULES = (
+    "hfsim.fly_cli",
+    "hfsim.campaign.cli",
+    "hfsim.sensitivity_cli",
+    "hfsim.analysis.cli",
+    "hfsim.paper",
+)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (the command and the message) and exit 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(
+        prog="hfsim",
+        description="Human-factors flight-simulation studies on JSBSim (Yang et al. 2014).",
+    )
+    parser.add_argument("--version", action="version", version=f"hfsim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    for module_name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:  # a command whose module is not built yet
+            if exc.name == module_name:
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    logging.basicConfig(
+        level=logging.INFO if getattr(args, "verbose", False) else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.func(args) or 0)
+    except HfsimError as exc:
+        print(f"hfsim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"hfsim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,240 @@
+"""The six human factors of the pilot model: names, units, distributions and presets.
+
+Canonical names carry their unit. The Table 1 population (the Monte Carlo distributions) and the
+Table 2 baseline with its +-20 % points come from Yang et al. (2014). The paper's Eq 13 prints the
+shifted Rayleigh density without the square in the exponent; the density used here is the
+Rayleigh one, ``(x - x0)/sigma^2 * exp(-(x - x0)^2 / (2 sigma^2))`` for ``x >= x0``, which is
+``scipy.stats.rayleigh(loc=x0, scale=sigma)``.
+
+A distribution is written in TOML as a table with a ``distribution`` key::
+
+    [factors.dwell_time_s]
+    distribution = "shifted_rayleigh"   # or rayleigh, normal, uniform, truncnormal, constant
+    shift = 0.05
+    sigma = 0.2
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from scipy import stats
+
+from .errors import ConfigError, must_be, unknown_name
+
+__all__ = [
+    "Factor",
+    "FACTORS",
+    "FACTOR_NAMES",
+    "DistributionSpec",
+    "parse_distribution",
+    "table1_population",
+    "table2_baseline",
+    "validate_factor_values",
+]
+
+
+@dataclass(frozen=True)
+class Factor:
+    """One human factor of the pilot model."""
+
+    name: str
+    """Canonical name, with its unit."""
+    symbol: str
+    """The paper's symbol."""
+    unit: str
+    label: str
+    """A short human-readable label for axes and tables."""
+    meaning: str
+    nonnegative: bool
+    """True where a negative value has no meaning (times, thresholds)."""
+    table1: Mapping[str, float | str]
+    """The Monte Carlo population of Table 1, as a distribution spec."""
+    baseline: float
+    """Table 2 baseline."""
+    low: float
+    """Table 2 low value (baseline - 20 %)."""
+    high: float
+    """Table 2 high value (baseline + 20 %)."""
+
+    @property
+    def axis_label(self) -> str:
+        return f"{self.label} {self.symbol} [{self.unit}]"
+
+
+FACTORS: dict[str, Factor] = {
+    f.name: f
+    for f in (
+        Factor(
+            "dwell_time_s", "t_d", "s", "dwell time",
+            "Time the pilot's gaze rests on each indicator of the scan before reading it.",
+            True, {"distribution": "shifted_rayleigh", "shift": 0.05, "sigma": 0.2},
+            0.5, 0.4, 0.6,
+        ),
+        Factor(
+            "pitch_observation_error_rad", "e_theta", "rad", "pitch observation error",
+            "Error added to the pitch attitude the pilot reads from the attitude indicator.",
+            False, {"distribution": "normal", "mean": 0.0, "sigma": 0.02},
+            0.020, 0.016, 0.024,
+        ),
+        Factor(
+            "altitude_observation_error_m", "e_h", "m", "altitude observation error",
+            "Error added to the altitude the pilot reads from the altimeter.",
+            False, {"distribution": "normal", "mean": 0.0, "sigma": 2.0},
+            2.0, 1.6, 2.4,
+        ),
+        Factor(
+            "altitude_threshold_m", "PCT_h", "m", "altitude perception threshold",
+            "Perceptive-criticality threshold: the pilot acts only when the perceived altitude "
+            "differs from the expected one by at least this much.",
+            True, {"distribution": "rayleigh", "sigma": 5.0},
+            4.0, 3.2, 4.8,
+        ),
+        Factor(
+            "reaction_time_s", "T_RT", "s", "reaction time",
+            "Time from a decision to act until the pilot's hand starts the elevator command.",
+            True, {"distribution": "shifted_rayleigh", "shift": 0.05, "sigma": 0.1369},
+            0.30, 0.24, 0.36,
+        ),
+        Factor(
+            "elevator_motor_error_deg", "e_de", "deg", "elevator motor error",
+            "Error added to the elevator deflection the pilot commands (Eq 10).",
+            False, {"distribution": "normal", "mean": 0.0, "sigma": 2.0},
+            2.0, 1.6, 2.4,
+        ),
+    )
+}
+
+FACTOR_NAMES: tuple[str, ...] = tuple(FACTORS)
+
+# distribution name -> (required parameters, optional parameters with defaults)
+_DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], dict[str, float]]] = {
+    "shifted_rayleigh": (("sigma",), {"shift": 0.0}),
+    "rayleigh": (("sigma",), {"shift": 0.0}),
+    "normal": (("sigma",), {"mean": 0.0}),
+    "uniform": (("low", "high"), {}),
+    "truncnormal": (("sigma", "low", "high"), {"mean": 0.0}),
+    "constant": (("value",), {}),
+}
+
+
+@dataclass(frozen=True)
+class DistributionSpec:
+    """A validated distribution of one factor. `frozen()` gives the scipy.stats object."""
+
+    kind: str
+    params: tuple[tuple[str, float], ...]
+
+    def get(self, key: str) -> float:
+        return dict(self.params)[key]
+
+    def to_dict(self) -> dict[str, float | str]:
+        return {"distribution": self.kind, **dict(self.params)}
+
+    def frozen(self):
+        """The scipy.stats frozen distribution (None for ``constant``)."""
+        p = dict(self.params)
+        if self.kind in ("shifted_rayleigh", "rayleigh"):
+            return stats.rayleigh(loc=p["shift"], scale=p["sigma"])
+        if self.kind == "normal":
+            return stats.norm(loc=p["mean"], scale=p["sigma"])
+        if self.kind == "uniform":
+            return stats.uniform(loc=p["low"], scale=p["high"] - p["low"])
+        if self.kind == "truncnormal":
+            a = (p["low"] - p["mean"]) / p["sigma"]
+            b = (p["high"] - p["mean"]) / p["sigma"]
+            return stats.truncnorm(a, b, loc=p["mean"], scale=p["sigma"])
+        return None
+
+    def ppf(self, u):
+        """Inverse CDF: maps uniforms in (0, 1) to factor values."""
+        import numpy as np
+
+        u = np.asarray(u, dtype=float)
+        if self.kind == "constant":
+            return np.full_like(u, self.get("value"))
+        return self.frozen().ppf(u)
+
+    def support(self) -> tuple[float, float]:
+        if self.kind == "constant":
+            v = self.get("value")
+            return (v, v)
+        lo, hi = self.frozen().support()
+        return (float(lo), float(hi))
+
+
+def _number(field: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise must_be(field, "a number", value)
+    value = float(value)
+    if not math.isfinite(value):
+        raise must_be(field, "a finite number", value)
+    return value
+
+
+def parse_distribution(field: str, table: Mapping[str, object]) -> DistributionSpec:
+    """Validate one ``[factors.NAME]`` table; `field` names it in errors (``campaign.factors.x``)."""
+    if not isinstance(table, Mapping):
+        raise must_be(field, "a table with a 'distribution' key", table)
+    kind = table.get("distribution")
+    if kind is None:
+        raise must_be(f"{field}.distribution", "one of " + ", ".join(sorted(_DISTRIBUTIONS)), None)
+    if kind not in _DISTRIBUTIONS:
+        raise unknown_name(f"distribution in {field}.distribution", str(kind), _DISTRIBUTIONS)
+    required, optional = _DISTRIBUTIONS[kind]
+    allowed = set(required) | set(optional) | {"distribution"}
+    for key in table:
+        if key not in allowed:
+            raise unknown_name(f"key in {field} ({kind})", key, allowed - {"distribution"})
+    params: dict[str, float] = dict(optional)
+    for key in required:
+        if key not in table:
+            raise must_be(f"{field}.{key}", f"given for a {kind} distribution", None)
+    for key in table:
+        if key != "distribution":
+            params[key] = _number(f"{field}.{key}", table[key])
+    if "sigma" in params and params["sigma"] <= 0:
+        raise must_be(f"{field}.sigma", "> 0", params["sigma"])
+    if kind in ("uniform", "truncnormal") and not params["low"] < params["high"]:
+        raise must_be(f"{field}.high", f"> low ({params['low']})", params["high"])
+    order = [*required, *sorted(optional)]
+    return DistributionSpec(str(kind), tuple((k, params[k]) for k in order))
+
+
+def table1_population() -> dict[str, DistributionSpec]:
+    """The Monte Carlo population of the paper's Table 1, one spec per factor."""
+    return {
+        name: parse_distribution(f"factors.{name}", f.table1) for name, f in FACTORS.items()
+    }
+
+
+def table2_baseline() -> dict[str, float]:
+    """The tornado baseline of the paper's Table 2."""
+    return {name: f.baseline for name, f in FACTORS.items()}
+
+
+def validate_factor_values(values: Mapping[str, object], field: str = "factors") -> dict[str, float]:
+    """Check a complete set of six factor values; return them as floats in canonical order."""
+    for key in values:
+        if key not in FACTORS:
+            raise unknown_name("factor", key, FACTORS)
+    out: dict[str, float] = {}
+    for name, factor in FACTORS.items():
+        if name not in values:
+            raise must_be(f"{field}.{name}", "given", None)
+        v = _number(f"{field}.{name}", values[name])
+        if factor.nonnegative and v < 0:
+            raise must_be(f"{field}.{name}", ">= 0", v)
+        out[name] = v
+    return out
+
+
+def _check_table1() -> None:  # pragma: no cover - import-time sanity of the constants above
+    for name, f in FACTORS.items():
+        if not (f.low < f.baseline < f.high):
+            raise ConfigError(f"factor table broken for {name}")
+
+
+_check_table1()
