@@ -1,0 +1,234 @@
+"""Aircraft definitions and the composition of their JSBSim models.
+
+An aircraft is a TOML file (``aircraft/f16.toml``): which stock JSBSim airframe to use, which of
+hfsim's XML systems to add, the properties to set before the trim, and the map between hfsim's
+SI names and JSBSim's properties. No stock file is copied into the repository: at run time
+:func:`compose` reads the airframe from the installed ``jsbsim`` package, strips its top-level
+``<input>`` and ``<output>`` elements (sockets and data logs), inserts hfsim's ``<system>``
+elements before ``<flight_control>``, and writes the result to a cache folder keyed by the hash
+of everything that went into it, so that a flight never rewrites XML.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import must_be, unknown_name
+from .resources import read_toml, resolve
+
+__all__ = ["Signal", "AircraftSpec", "ComposedModel", "load_aircraft", "compose", "cache_dir"]
+
+log = logging.getLogger(__name__)
+
+_REQUIRED_SIGNALS = (
+    "altitude_m", "climb_rate_mps", "pitch_rad", "roll_rad", "alpha_rad", "airspeed_mps",
+    "elevator_deg", "pilot_elevator_command_deg", "throttle_norm",
+)
+_REQUIRED_COMMANDS = (
+    "pilot_elevator_command_deg", "elevator_motor_error_deg", "neuromuscular_bandwidth_rad_s",
+    "altitude_hold_engaged", "altitude_hold_target_m", "altitude_hold_pitch_trim_deg",
+    "autothrottle_engaged", "autothrottle_speed_target_mps", "autothrottle_throttle_trim_norm",
+    "altitude_hold_elevator_command_deg",
+)
+_ENVELOPE_KEYS = (
+    "alpha_min_deg", "alpha_max_deg", "max_abs_pitch_deg", "max_abs_roll_deg", "min_altitude_m",
+)
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A JSBSim property and the factor that converts between it and hfsim's SI value.
+
+    For a signal (read): ``si = property * scale``. For a command (written):
+    ``property = si * scale``.
+    """
+
+    property: str
+    scale: float = 1.0
+
+
+@dataclass(frozen=True)
+class AircraftSpec:
+    """A validated aircraft definition."""
+
+    name: str
+    description: str
+    jsbsim_model: str
+    systems: tuple[Path, ...]
+    dt_s: float
+    properties: tuple[tuple[str, float], ...]
+    signals: Mapping[str, Signal]
+    commands: Mapping[str, Signal]
+    tunables: Mapping[str, str]
+    envelope: Mapping[str, float]
+    source: Path
+
+
+def _signal_table(table: object, field: str, required: tuple[str, ...]) -> dict[str, Signal]:
+    if not isinstance(table, Mapping):
+        raise must_be(field, "a table of name = { property = ..., scale = ... }", table)
+    out: dict[str, Signal] = {}
+    for name, entry in table.items():
+        if isinstance(entry, str):
+            entry = {"property": entry}
+        if not isinstance(entry, Mapping) or not isinstance(entry.get("property"), str):
+            raise must_be(f"{field}.{name}", "a table with a 'property' string", entry)
+        scale = entry.get("scale", 1.0)
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or scale == 0:
+            raise must_be(f"{field}.{name}.scale", "a non-zero number", scale)
+        out[name] = Signal(entry["property"], float(scale))
+    for name in required:
+        if name not in out:
+            raise must_be(f"{field}.{name}", "given", None)
+    return out
+
+
+def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
+    """Read and validate an aircraft definition, by name (``f16``) or by path."""
+    path = resolve("aircraft", name_or_path)
+    data = read_toml(path, "aircraft")
+    head = data.get("aircraft")
+    if not isinstance(head, Mapping):
+        raise must_be("aircraft", "a table", head)
+    name = head.get("name", path.stem)
+    model = head.get("jsbsim_model")
+    if not isinstance(model, str) or not model:
+        raise must_be("aircraft.jsbsim_model", "the name of a JSBSim aircraft", model)
+    dt_s = head.get("dt_s", 1.0 / 120.0)
+    if isinstance(dt_s, bool) or not isinstance(dt_s, (int, float)) or not 0 < dt_s <= 0.05:
+        raise must_be("aircraft.dt_s", "a number in (0, 0.05]", dt_s)
+    systems_dir = path.parent / "systems"
+    systems = []
+    for sys_name in head.get("systems", []):
+        sys_path = systems_dir / f"{sys_name}.xml"
+        if not sys_path.is_file():
+            known = [p.stem for p in systems_dir.glob("*.xml")]
+            raise unknown_name("system in aircraft.systems", str(sys_name), known)
+        systems.append(sys_path)
+    props = head.get("properties", {})
+    if not isinstance(props, Mapping):
+        raise must_be("aircraft.properties", "a table of property = number", props)
+    for key, value in props.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise must_be(f"aircraft.properties.{key!r}", "a number", value)
+    envelope = data.get("envelope", {})
+    for key in _ENVELOPE_KEYS:
+        value = envelope.get(key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise must_be(f"envelope.{key}", "a number", value)
+    tunables = data.get("tunables", {})
+    if not isinstance(tunables, Mapping) or not all(isinstance(v, str) for v in tunables.values()):
+        raise must_be("tunables", "a table of name = 'jsbsim/property'", tunables)
+    return AircraftSpec(
+        name=str(name),
+        description=str(head.get("description", "")),
+        jsbsim_model=model,
+        systems=tuple(systems),
+        dt_s=float(dt_s),
+        properties=tuple((str(k), float(v)) for k, v in props.items()),
+        signals=_signal_table(data.get("signals"), "signals", _REQUIRED_SIGNALS),
+        commands=_signal_table(data.get("commands"), "commands", _REQUIRED_COMMANDS),
+        tunables=dict(tunables),
+        envelope={k: float(envelope[k]) for k in _ENVELOPE_KEYS},
+        source=path,
+    )
+
+
+@dataclass(frozen=True)
+class ComposedModel:
+    """A JSBSim root folder holding the composed aircraft ``model`` (engine/ links to the stock)."""
+
+    root_dir: Path
+    model: str
+
+
+def cache_dir() -> Path:
+    """Where composed models are kept: ``$HFSIM_CACHE_DIR``, else the user's cache folder."""
+    env = os.environ.get("HFSIM_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "hfsim"
+
+
+def _stock_root() -> Path:
+    import jsbsim  # only this module and hfsim.sim know JSBSim
+
+    return Path(jsbsim.get_default_root_dir())
+
+
+def _composed_xml(stock_xml: Path, systems: tuple[Path, ...]) -> bytes:
+    tree = ET.parse(stock_xml)
+    root = tree.getroot()
+    for child in list(root):
+        if child.tag in ("input", "output"):
+            root.remove(child)
+    children = list(root)
+    at = next((i for i, c in enumerate(children) if c.tag == "flight_control"), len(children))
+    for offset, sys_path in enumerate(systems):
+        element = ET.Element("system", {"file": sys_path.stem})
+        element.tail = "\n "
+        root.insert(at + offset, element)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def compose(spec: AircraftSpec) -> ComposedModel:
+    """Compose (or find in the cache) the JSBSim model of `spec`."""
+    stock = _stock_root()
+    stock_dir = stock / "aircraft" / spec.jsbsim_model
+    stock_xml = stock_dir / f"{spec.jsbsim_model}.xml"
+    if not stock_xml.is_file():
+        known = [p.name for p in (stock / "aircraft").iterdir() if (p / f"{p.name}.xml").is_file()]
+        raise unknown_name("JSBSim aircraft in aircraft.jsbsim_model", spec.jsbsim_model, known)
+    xml = _composed_xml(stock_xml, spec.systems)
+    digest = hashlib.sha256(xml)
+    for sys_path in spec.systems:
+        digest.update(sys_path.name.encode() + b"\0" + sys_path.read_bytes())
+    digest.update(str(stock).encode())
+    model = f"hfsim_{spec.name}"
+    key = f"{model}-{digest.hexdigest()[:16]}"
+    root = cache_dir() / "models" / key
+    if (root / "aircraft" / model / f"{model}.xml").is_file():
+        return ComposedModel(root, model)
+
+    log.info("composing JSBSim model %s in %s", model, root)
+    root.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{key}-", dir=root.parent))
+    try:
+        aircraft_dir = tmp / "aircraft" / model
+        (aircraft_dir / "Systems").mkdir(parents=True)
+        (aircraft_dir / f"{model}.xml").write_bytes(xml)
+        stock_systems = stock_dir / "Systems"
+        if stock_systems.is_dir():
+            for f in stock_systems.iterdir():
+                (aircraft_dir / "Systems" / f.name).symlink_to(f)
+        for sys_path in spec.systems:
+            shutil.copyfile(sys_path, aircraft_dir / "Systems" / sys_path.name)
+        for sub in ("engine", "systems"):
+            (tmp / sub).symlink_to(stock / sub, target_is_directory=True)
+        try:
+            os.rename(tmp, root)
+        except OSError:  # another process composed it first: theirs is identical
+            if not (root / "aircraft" / model / f"{model}.xml").is_file():
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return ComposedModel(root, model)
+
+
+def check_tunables(spec: AircraftSpec, settings: Mapping[str, float], field: str) -> None:
+    """Every key of `settings` must be a tunable of `spec`."""
+    for key, value in settings.items():
+        if key not in spec.tunables:
+            raise unknown_name(f"tunable in {field}", key, spec.tunables)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise must_be(f"{field}.{key}", "a number", value)

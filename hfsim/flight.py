@@ -1,0 +1,243 @@
+"""One flight from A to D: :class:`Flyer` and :func:`fly`.
+
+The flight loop steps JSBSim in runs of plain ``run()`` calls between the moments Python has
+something to do: the hand-over at B, each pilot event (the end of a dwell, the end of a reaction
+time) and each sample of the trajectory (``fpi_sample_rate_hz``). Pilot events keep their exact
+times on the pilot's clock; the aircraft is read at the first JSBSim step at or after them.
+
+A departure (a non-finite state, |pitch| or |roll| past the envelope, alpha out of the
+aerodynamic tables, altitude below the floor, JSBSim stopping) ends the flight with status
+``departed``: it is an outcome, never an exception.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .aircraft import AircraftSpec, load_aircraft
+from .errors import must_be, unknown_name
+from .factors import validate_factor_values
+from .performance import flight_performance_index
+from .pilot import PilotAgent, PilotEvent, PilotSettings
+from .scenario import Scenario, load_scenario
+from .schema import STATUS_DEPARTED, STATUS_OK
+from .sim import Sim, TrimPoint
+from .units import DEG_PER_RAD
+
+__all__ = ["FlightResult", "Flyer", "fly", "TRAJECTORY_SIGNALS"]
+
+TRAJECTORY_SIGNALS = (
+    "altitude_m", "pitch_rad", "elevator_deg", "pilot_elevator_command_deg",
+    "throttle_norm", "airspeed_mps",
+)
+"""Signals sampled into the trajectory, besides time_s and reference_altitude_m."""
+
+
+@dataclass(frozen=True)
+class FlightResult:
+    """The outcome of one flight."""
+
+    status: str
+    """``ok`` or ``departed``."""
+    reason: str | None
+    """Why the flight departed (None when ok)."""
+    fpi_m: float
+    """Flight performance index from B to D (NaN when departed). [m]"""
+    max_abs_altitude_error_m: float
+    """Largest |altitude - reference| from B to the end of the flight. [m]"""
+    flight_time_s: float
+    """Simulated time flown. [s]"""
+    n_readings: int
+    n_actions: int
+    factors: Mapping[str, float]
+    trim: TrimPoint
+    trajectory: Mapping[str, np.ndarray]
+    """time_s, reference_altitude_m and TRAJECTORY_SIGNALS, sampled at fpi_sample_rate_hz."""
+    events: tuple[PilotEvent, ...] = field(repr=False)
+    wall_time_s: float = 0.0
+
+    def trajectory_frame(self):
+        import pandas as pd
+
+        return pd.DataFrame(dict(self.trajectory))
+
+    def events_frame(self):
+        import pandas as pd
+
+        return pd.DataFrame(list(self.events), columns=list(PilotEvent._fields))
+
+
+def _departure(state: Mapping[str, float], envelope: Mapping[str, float]) -> str | None:
+    for name, value in state.items():
+        if not math.isfinite(value):
+            return f"{name} is not finite"
+    pitch_deg = abs(state["pitch_rad"]) * DEG_PER_RAD
+    if pitch_deg > envelope["max_abs_pitch_deg"]:
+        return f"|pitch| {pitch_deg:.1f} deg > {envelope['max_abs_pitch_deg']:g} deg"
+    roll_deg = abs(state["roll_rad"]) * DEG_PER_RAD
+    if roll_deg > envelope["max_abs_roll_deg"]:
+        return f"|roll| {roll_deg:.1f} deg > {envelope['max_abs_roll_deg']:g} deg"
+    alpha_deg = state["alpha_rad"] * DEG_PER_RAD
+    if not envelope["alpha_min_deg"] <= alpha_deg <= envelope["alpha_max_deg"]:
+        return (f"alpha {alpha_deg:.1f} deg outside the tables "
+                f"[{envelope['alpha_min_deg']:g}, {envelope['alpha_max_deg']:g}] deg")
+    if state["altitude_m"] < envelope["min_altitude_m"]:
+        return f"altitude {state['altitude_m']:.0f} m < floor {envelope['min_altitude_m']:g} m"
+    return None
+
+
+class Flyer:
+    """Flies the flights of one scenario, aircraft and pilot model, one after another.
+
+    Build it once per process (it holds the parsed definitions and the composed model; a JSBSim
+    executive is built fresh for each flight, which costs a few milliseconds and makes every
+    flight independent of the ones before it).
+
+    Parameters
+    ----------
+    scenario, aircraft
+        Names of shipped files (``paper``, ``f16``) or paths, or parsed objects.
+    pilot
+        Pilot model settings (gains, law, error mode); default :class:`PilotSettings`.
+    tunables
+        Aircraft model settings to override, by the aircraft's tunable names.
+    verbose
+        Let JSBSim's console messages through.
+    """
+
+    def __init__(
+        self,
+        scenario: str | Path | Scenario = "paper",
+        aircraft: str | Path | AircraftSpec = "f16",
+        pilot: PilotSettings | None = None,
+        tunables: Mapping[str, float] | None = None,
+        *,
+        verbose: bool = False,
+    ):
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.aircraft = aircraft if isinstance(aircraft, AircraftSpec) else load_aircraft(aircraft)
+        self.pilot = pilot or PilotSettings()
+        self.tunables = dict(tunables or {})
+        for key, value in self.tunables.items():
+            if key not in self.aircraft.tunables:
+                raise unknown_name("tunable", key, self.aircraft.tunables)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise must_be(f"tunables.{key}", "a finite number", value)
+        self.verbose = verbose
+
+    def fly(
+        self, factors: Mapping[str, float], seed: int | np.random.SeedSequence | None = None
+    ) -> FlightResult:
+        """Fly A to D with one pilot; `seed` drives the per-reading noise (``error_mode="noise"``)."""
+        wall_start = time.perf_counter()
+        factors = validate_factor_values(factors)
+        sc, ac = self.scenario, self.aircraft
+        sim = Sim(ac, self.tunables, verbose=self.verbose)
+        trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg)
+
+        sim.write("neuromuscular_bandwidth_rad_s", 1.0 / self.pilot.neuromuscular_time_constant_s)
+        sim.write("altitude_hold_target_m", sc.altitude_m)
+        sim.write("altitude_hold_pitch_trim_deg", trim.pitch_rad * DEG_PER_RAD)
+        sim.write("altitude_hold_engaged", 1.0)
+        sim.write("autothrottle_speed_target_mps", sc.airspeed_mps)
+        sim.write("autothrottle_throttle_trim_norm", trim.throttle_norm)
+        sim.write("autothrottle_engaged", 1.0)
+
+        def expectation(t_s: float) -> tuple[float, float]:
+            return sc.reference_altitude_m(t_s), trim.pitch_rad + sc.reference_flight_path_rad(t_s)
+
+        dt = sim.dt_s
+        end_step = round(sc.end_time_s / dt)
+        handover_step = round(sc.handover_time_s / dt)
+        every = max(1, round(1.0 / (sc.fpi_sample_rate_hz * dt)))
+        n_max = end_step // every + 1
+        columns = {name: np.empty(n_max) for name in ("time_s", "reference_altitude_m", *TRAJECTORY_SIGNALS)}
+        readers = {name: sim.reader(name) for name in (*TRAJECTORY_SIGNALS, "roll_rad", "alpha_rad")}
+
+        def ceil_step(t_s: float) -> int:
+            return max(0, math.ceil(t_s / dt - 1e-9))
+
+        pilot: PilotAgent | None = None
+        step, n = 0, 0
+        next_sample, next_pilot = 0, math.inf
+        reason: str | None = None
+        while True:
+            if step == next_sample:
+                state = {name: read() for name, read in readers.items()}
+                t_s = step * dt
+                columns["time_s"][n] = t_s
+                columns["reference_altitude_m"][n] = sc.reference_altitude_m(t_s)
+                for name in TRAJECTORY_SIGNALS:
+                    columns[name][n] = state[name]
+                n += 1
+                next_sample += every
+                reason = _departure(state, ac.envelope)
+                if reason:
+                    break
+            if step == handover_step and pilot is None:
+                take_over_deg = sim.read("pilot_elevator_command_deg")
+                sim.write("pilot_elevator_command_deg", take_over_deg)
+                sim.write("altitude_hold_engaged", 0.0)
+                pilot = PilotAgent(self.pilot, factors, expectation, step * dt, take_over_deg, seed)
+                sim.write("elevator_motor_error_deg", 0.0)  # until the pilot's first action
+                next_pilot = ceil_step(pilot.next_event_time_s)
+            while pilot is not None and step == next_pilot:
+                pilot.handle(pilot.next_event_time_s, sim)
+                next_pilot = ceil_step(pilot.next_event_time_s)
+            if step >= end_step:
+                break
+            target = min(next_sample, next_pilot, end_step)
+            if pilot is None:
+                target = min(target, handover_step)
+            if not sim.run_steps(target - step):
+                step = sim.step_count
+                reason = f"JSBSim stopped at t = {step * dt:.2f} s"
+                break
+            step = target
+
+        trajectory = {name: col[:n].copy() for name, col in columns.items()}
+        after_b = trajectory["time_s"] >= sc.handover_time_s - 1e-9
+        err = trajectory["altitude_m"][after_b] - trajectory["reference_altitude_m"][after_b]
+        max_err = float(np.max(np.abs(err))) if err.size else 0.0
+        if reason is None:
+            status = STATUS_OK
+            fpi = flight_performance_index(
+                trajectory["altitude_m"][after_b], trajectory["reference_altitude_m"][after_b], sc.fpi_formula
+            )
+        else:
+            status, fpi = STATUS_DEPARTED, math.nan
+            if not math.isfinite(max_err):
+                max_err = math.nan
+        return FlightResult(
+            status=status,
+            reason=reason,
+            fpi_m=fpi,
+            max_abs_altitude_error_m=max_err,
+            flight_time_s=trajectory["time_s"][-1] if n else 0.0,
+            n_readings=pilot.n_readings if pilot else 0,
+            n_actions=pilot.n_actions if pilot else 0,
+            factors=factors,
+            trim=trim,
+            trajectory=trajectory,
+            events=tuple(pilot.events) if pilot else (),
+            wall_time_s=time.perf_counter() - wall_start,
+        )
+
+
+def fly(
+    factors: Mapping[str, float],
+    seed: int | np.random.SeedSequence | None = None,
+    *,
+    scenario: str | Path | Scenario = "paper",
+    aircraft: str | Path | AircraftSpec = "f16",
+    pilot: PilotSettings | None = None,
+    tunables: Mapping[str, float] | None = None,
+) -> FlightResult:
+    """Fly one flight (see :class:`Flyer` to fly many with the same set-up)."""
+    return Flyer(scenario, aircraft, pilot, tunables).fly(factors, seed)

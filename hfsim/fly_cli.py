@@ -1,0 +1,126 @@
+"""`hfsim fly`: one flight, its trajectory as Parquet, a plot, and its FPI."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from .errors import must_be
+from .factors import FACTORS, table2_baseline
+
+__all__ = ["register", "write_flight"]
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "fly",
+        help="fly one flight of the scenario and write its trajectory",
+        description="Fly one flight from A to D. Factor values default to the paper's Table 2 "
+        "baseline. Writes trajectory.parquet, events.parquet, flight.png and flight.json.",
+    )
+    for name, factor in FACTORS.items():
+        p.add_argument(_flag(name), type=float, default=None, metavar=factor.unit.upper(),
+                       help=f"{factor.label} {factor.symbol} [{factor.unit}] (default {factor.baseline:g})")
+    p.add_argument("--scenario", default="paper", help="scenario name or TOML path (default paper)")
+    p.add_argument("--aircraft", default="f16", help="aircraft name or TOML path (default f16)")
+    p.add_argument("--error-mode", choices=("bias", "noise"), default=None,
+                   help="errors as a constant bias of the flight (default) or per-reading noise")
+    p.add_argument("--law", choices=("as_printed", "integral"), default=None,
+                   help="pilot control law: Eqs 7-8 as printed (default) or true integrals")
+    p.add_argument("--seed", type=int, default=0, help="seed of the per-reading noise (default 0)")
+    p.add_argument("--from", dest="from_dir", metavar="DIR", default=None,
+                   help="fly again run --run-id of the campaign dataset DIR")
+    p.add_argument("--run-id", type=int, default=None, help="with --from: the run to fly")
+    p.add_argument("--out", default="out/fly", help="output folder (default out/fly)")
+    p.add_argument("--verbose", action="store_true", help="show JSBSim's console messages")
+    p.set_defaults(func=run)
+
+
+def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
+    """Write trajectory.parquet, events.parquet, flight.png and flight.json; return the summary."""
+    from .plots import plot_flight
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result.trajectory_frame().to_parquet(out_dir / "trajectory.parquet", index=False)
+    result.events_frame().to_parquet(out_dir / "events.parquet", index=False)
+    phases = {"B": scenario.handover_time_s,
+              "C": scenario.handover_time_s + scenario.climb_duration_s,
+              "D": scenario.end_time_s}
+    plot_flight(result.trajectory, result.events, out_dir / "flight.png", title=title, phases_s=phases)
+    summary = {
+        "status": result.status,
+        "reason": result.reason,
+        "fpi_m": None if math.isnan(result.fpi_m) else result.fpi_m,
+        "max_abs_altitude_error_m": result.max_abs_altitude_error_m,
+        "flight_time_s": result.flight_time_s,
+        "n_readings": result.n_readings,
+        "n_actions": result.n_actions,
+        "factors": dict(result.factors),
+        "wall_time_s": result.wall_time_s,
+    }
+    (out_dir / "flight.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _factor_values(args) -> dict[str, float]:
+    values = table2_baseline()
+    for name in FACTORS:
+        given = getattr(args, name)
+        if given is None:
+            continue
+        if not math.isfinite(given):
+            raise must_be(_flag(name), "a finite number", given)
+        if FACTORS[name].nonnegative and given < 0:
+            raise must_be(_flag(name), ">= 0", given)
+        values[name] = given
+    if not values["dwell_time_s"] > 0:
+        raise must_be("--dwell-time-s", "> 0", values["dwell_time_s"])
+    return values
+
+
+def run(args) -> int:
+    from .flight import Flyer
+    from .pilot import PilotSettings
+
+    if args.from_dir is not None or args.run_id is not None:
+        return _replay(args)
+    factors = _factor_values(args)
+    overrides = {k: v for k, v in (("error_mode", args.error_mode), ("law", args.law)) if v}
+    flyer = Flyer(args.scenario, args.aircraft, PilotSettings.from_mapping(overrides), verbose=args.verbose)
+    result = flyer.fly(factors, seed=args.seed)
+    out = Path(args.out)
+    title = ", ".join(f"{FACTORS[k].symbol}={v:g}" for k, v in factors.items())
+    summary = write_flight(result, out, flyer.scenario, f"{flyer.scenario.name} / {flyer.aircraft.name}: {title}")
+    _report(summary, out)
+    return 0
+
+
+def _report(summary: dict, out: Path) -> None:
+    fpi = "n/a" if summary["fpi_m"] is None else f"{summary['fpi_m']:.3f} m"
+    line = f"status {summary['status']}; FPI {fpi}; max |altitude error| {summary['max_abs_altitude_error_m']:.2f} m"
+    line += f"; {summary['n_actions']} pilot actions"
+    if summary["reason"]:
+        line += f" ({summary['reason']})"
+    print(line)
+    print(f"wrote {out}/trajectory.parquet, events.parquet, flight.png, flight.json")
+
+
+def _replay(args) -> int:
+    if args.from_dir is None or args.run_id is None:
+        raise must_be("--from and --run-id", "given together", "only one of them")
+    from .campaign.replay import replay_run
+
+    result, row, flyer = replay_run(Path(args.from_dir), args.run_id, verbose=args.verbose)
+    out = Path(args.out)
+    summary = write_flight(result, out, flyer.scenario, f"run {args.run_id} of {args.from_dir}")
+    _report(summary, out)
+    stored = row["fpi_m"]
+    same = (math.isnan(stored) and math.isnan(result.fpi_m)) or stored == result.fpi_m
+    print(f"stored FPI {stored!r}; flown again {result.fpi_m!r}: {'identical' if same else 'DIFFERENT'}")
+    return 0 if same else 1

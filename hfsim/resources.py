@@ -1,0 +1,59 @@
+"""Finding and reading hfsim's TOML files: named ones shipped with the package, or paths.
+
+A name (``paper``, ``f16``) is looked up among the files the package ships (the repository's
+``aircraft/`` and ``data/`` folders, installed as ``hfsim.aircraft_files`` and
+``hfsim.data_files``); anything with a ``.toml`` suffix or a path separator is a path.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from .errors import ConfigError, unknown_name
+
+__all__ = ["resolve", "read_toml", "known_names"]
+
+# kind -> (package, sub-folder)
+_PLACES = {
+    "aircraft": ("hfsim.aircraft_files", ""),
+    "scenario": ("hfsim.data_files", "scenarios"),
+    "campaign": ("hfsim.data_files", "campaigns"),
+}
+
+
+def _folder(kind: str) -> Path:
+    package, sub = _PLACES[kind]
+    root = Path(str(resources.files(package)))
+    return root / sub if sub else root
+
+
+def known_names(kind: str) -> list[str]:
+    """Names of the files of this kind that ship with hfsim."""
+    return sorted(p.stem for p in _folder(kind).glob("*.toml"))
+
+
+def resolve(kind: str, name_or_path: str | Path) -> Path:
+    """The file a name or path stands for; an unknown name gets a did-you-mean error."""
+    text = str(name_or_path)
+    if isinstance(name_or_path, Path) or text.endswith(".toml") or "/" in text or "\\" in text:
+        path = Path(text).expanduser()
+        if not path.is_file():
+            raise ConfigError(f"{kind} file {text!r} does not exist")
+        return path
+    path = _folder(kind) / f"{text}.toml"
+    if not path.is_file():
+        raise unknown_name(kind, text, known_names(kind))
+    return path
+
+
+def read_toml(path: Path, kind: str) -> dict:
+    """Parse a TOML file; a syntax error becomes a one-line ConfigError naming the file."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{kind} file {str(path)!r} is not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise ConfigError(f"{kind} file {str(path)!r} cannot be read: {exc.strerror}") from None

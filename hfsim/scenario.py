@@ -1,0 +1,153 @@
+"""Scenario: the points A-B-C-D of the altitude-tracking task and its reference trajectory.
+
+- **A** (t = 0): trimmed straight and level; altitude hold and autothrottle engaged.
+- **B** (``handover_time_s``): the altitude hold is disengaged and the pilot takes the elevator.
+- **B -> C** (``climb_duration_s``): the reference climbs by ``climb_m``.
+- **C -> D** (``level_duration_s``): the reference is level; the flight ends at D.
+
+The paper does not give the reference's shape. hfsim's default climb is a half-cosine,
+``h_ref = h_A + climb_m (1 - cos(pi tau)) / 2`` with ``tau = (t - t_B) / climb_duration_s``: it
+starts and ends with zero climb rate, so a pilot can follow it without an instant change of
+flight path, and 100 m in 30 s peaks at 5.2 m/s (a 1.1 deg climb at 263 m/s). ``shape = "ramp"``
+gives a constant-rate climb instead. The expected pitch is the trim pitch plus the reference's
+flight-path angle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import must_be, unknown_name
+from .performance import FPI_FORMULAS
+from .resources import read_toml, resolve
+
+__all__ = ["Scenario", "load_scenario", "FPI_FORMULAS"]
+
+_SHAPES = ("cosine", "ramp")
+
+
+def _positive(table: Mapping, key: str, field: str, default=None, allow_zero=False) -> float:
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise must_be(f"{field}.{key}", "a finite number", value)
+    if value < 0 or (value == 0 and not allow_zero):
+        raise must_be(f"{field}.{key}", ">= 0" if allow_zero else "> 0", value)
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. Times from A. [s]"""
+
+    name: str
+    altitude_m: float
+    """Trim altitude at A (mean sea level). [m]"""
+    airspeed_mps: float
+    """Trim and autothrottle true airspeed. [m/s]"""
+    heading_deg: float
+    handover_time_s: float
+    climb_duration_s: float
+    level_duration_s: float
+    climb_m: float
+    """Altitude gained by the reference from B to C (negative: a descent). [m]"""
+    shape: str
+    fpi_sample_rate_hz: float
+    fpi_formula: str
+    description: str = ""
+
+    @property
+    def end_time_s(self) -> float:
+        """Time of D. [s]"""
+        return self.handover_time_s + self.climb_duration_s + self.level_duration_s
+
+    def reference_altitude_m(self, time_s):
+        """The reference altitude (the hold altitude before B). [m]"""
+        t = np.asarray(time_s, dtype=float)
+        tau = np.clip((t - self.handover_time_s) / self.climb_duration_s, 0.0, 1.0)
+        if self.shape == "cosine":
+            frac = 0.5 * (1.0 - np.cos(np.pi * tau))
+        else:
+            frac = tau
+        out = self.altitude_m + self.climb_m * frac
+        return float(out) if out.ndim == 0 else out
+
+    def reference_climb_rate_mps(self, time_s: float) -> float:
+        """Climb rate of the reference. [m/s]"""
+        t = time_s - self.handover_time_s
+        if t <= 0.0 or t >= self.climb_duration_s:
+            return 0.0
+        if self.shape == "cosine":
+            tau = t / self.climb_duration_s
+            return self.climb_m * 0.5 * math.pi * math.sin(math.pi * tau) / self.climb_duration_s
+        return self.climb_m / self.climb_duration_s
+
+    def reference_flight_path_rad(self, time_s: float) -> float:
+        """Flight-path angle of the reference at the scenario's airspeed. [rad]"""
+        ratio = self.reference_climb_rate_mps(time_s) / self.airspeed_mps
+        return math.asin(max(-1.0, min(1.0, ratio)))
+
+    def to_dict(self) -> dict:
+        return {
+            "scenario": {"name": self.name, "description": self.description},
+            "trim": {"altitude_m": self.altitude_m, "airspeed_mps": self.airspeed_mps,
+                     "heading_deg": self.heading_deg},
+            "timeline": {"handover_time_s": self.handover_time_s,
+                         "climb_duration_s": self.climb_duration_s,
+                         "level_duration_s": self.level_duration_s},
+            "reference": {"shape": self.shape, "climb_m": self.climb_m},
+            "performance": {"fpi_sample_rate_hz": self.fpi_sample_rate_hz,
+                            "fpi_formula": self.fpi_formula},
+        }
+
+
+def _table(data: Mapping, key: str) -> Mapping:
+    value = data.get(key, {})
+    if not isinstance(value, Mapping):
+        raise must_be(key, "a table", value)
+    return value
+
+
+def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenario:
+    """Validate a scenario's TOML tables."""
+    head, trim, timeline = _table(data, "scenario"), _table(data, "trim"), _table(data, "timeline")
+    ref, perf = _table(data, "reference"), _table(data, "performance")
+    shape = ref.get("shape", "cosine")
+    if shape not in _SHAPES:
+        raise unknown_name("shape in reference.shape", str(shape), _SHAPES)
+    formula = perf.get("fpi_formula", "rmse")
+    if formula not in FPI_FORMULAS:
+        raise unknown_name("formula in performance.fpi_formula", str(formula), FPI_FORMULAS)
+    climb_m = ref.get("climb_m", 100.0)
+    if isinstance(climb_m, bool) or not isinstance(climb_m, (int, float)) or not math.isfinite(climb_m):
+        raise must_be("reference.climb_m", "a finite number", climb_m)
+    heading = trim.get("heading_deg", 0.0)
+    if isinstance(heading, bool) or not isinstance(heading, (int, float)):
+        raise must_be("trim.heading_deg", "a number", heading)
+    rate = _positive(perf, "fpi_sample_rate_hz", "performance", 10.0)
+    if rate > 120.0:
+        raise must_be("performance.fpi_sample_rate_hz", "<= 120 (JSBSim's step rate)", rate)
+    return Scenario(
+        name=str(head.get("name", default_name)),
+        description=str(head.get("description", "")),
+        altitude_m=_positive(trim, "altitude_m", "trim", 3000.0),
+        airspeed_mps=_positive(trim, "airspeed_mps", "trim", 263.0),
+        heading_deg=float(heading),
+        handover_time_s=_positive(timeline, "handover_time_s", "timeline", 10.0, allow_zero=True),
+        climb_duration_s=_positive(timeline, "climb_duration_s", "timeline", 30.0),
+        level_duration_s=_positive(timeline, "level_duration_s", "timeline", 30.0, allow_zero=True),
+        climb_m=float(climb_m),
+        shape=str(shape),
+        fpi_sample_rate_hz=rate,
+        fpi_formula=str(formula),
+    )
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Read a scenario by name (``paper``) or path."""
+    path = resolve("scenario", name_or_path)
+    return scenario_from_dict(read_toml(path, "scenario"), default_name=path.stem)

@@ -1,0 +1,147 @@
+"""Sim: the JSBSim session of one flight. The only module that imports jsbsim at run time.
+
+It loads the composed model of an :class:`~hfsim.aircraft.AircraftSpec`, trims it, steps it, and
+reads and writes its properties through the aircraft's signal map, so that the rest of hfsim
+speaks SI names (``altitude_m``, ``pitch_rad``) and never a property string.
+
+An ``FGFDMExec`` cannot be pickled: build a Sim inside the process that flies it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+from .aircraft import AircraftSpec, compose
+from .errors import TrimError, unknown_name
+from .units import FT_PER_M
+
+__all__ = ["Sim", "TrimPoint"]
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """The trimmed state at A."""
+
+    altitude_m: float
+    airspeed_mps: float
+    pitch_rad: float
+    alpha_rad: float
+    throttle_norm: float
+    elevator_deg: float
+
+
+def _new_exec(root_dir: str, verbose: bool):
+    # JSBSim prints its banner when the executive is built unless JSBSIM_DEBUG is 0.
+    if not verbose:
+        os.environ["JSBSIM_DEBUG"] = "0"
+    import jsbsim
+
+    fdm = jsbsim.FGFDMExec(root_dir, None)
+    fdm.set_debug_level(1 if verbose else 0)
+    return fdm
+
+
+class Sim:
+    """One JSBSim flight of one aircraft.
+
+    Parameters
+    ----------
+    aircraft
+        The aircraft definition; its model is composed (or found in the cache) here.
+    tunables
+        Model settings to change, by the aircraft's tunable names (e.g. ``sas_alpha_gain_deg_per_deg``).
+    verbose
+        Let JSBSim's console messages through.
+    """
+
+    def __init__(self, aircraft: AircraftSpec, tunables=None, *, verbose: bool = False):
+        self.aircraft = aircraft
+        model = compose(aircraft)
+        self._fdm = fdm = _new_exec(str(model.root_dir), verbose)
+        if not fdm.load_model(model.model):
+            raise TrimError(f"JSBSim could not load the aircraft model {model.model!r}")
+        fdm.set_dt(aircraft.dt_s)
+        self.dt_s = aircraft.dt_s
+        pm = fdm.get_property_manager()
+
+        def node(prop: str):
+            n = pm.get_node(prop, False)
+            if n is None:
+                raise TrimError(f"aircraft {aircraft.name!r}: JSBSim has no property {prop!r}")
+            return n
+
+        self._read = {k: (node(s.property).get_double_value, s.scale) for k, s in aircraft.signals.items()}
+        self._write = {k: (node(s.property).set_double_value, s.scale) for k, s in aircraft.commands.items()}
+        for name, value in (tunables or {}).items():
+            if name not in aircraft.tunables:
+                raise unknown_name("tunable", name, aircraft.tunables)
+            node(aircraft.tunables[name]).set_double_value(float(value))
+        self._run = fdm.run
+        self.step_count = 0
+
+    # --- properties in SI --------------------------------------------------------------------
+    def read(self, name: str) -> float:
+        """The value of a signal, in the unit its name carries."""
+        get, scale = self._read[name]
+        return get() * scale
+
+    def write(self, name: str, value: float) -> None:
+        """Set a command, given in the unit its name carries."""
+        put, scale = self._write[name]
+        put(value * scale)
+
+    def reader(self, name: str):
+        """A zero-argument function that reads one signal (for hot loops)."""
+        get, scale = self._read[name]
+        if scale == 1.0:
+            return get
+        return lambda: get() * scale
+
+    @property
+    def time_s(self) -> float:
+        return self.step_count * self.dt_s
+
+    # --- trim and stepping --------------------------------------------------------------------
+    def trim(self, altitude_m: float, airspeed_mps: float, heading_deg: float = 0.0) -> TrimPoint:
+        """Trim in straight and level flight; raise TrimError if JSBSim cannot."""
+        fdm = self._fdm
+        fdm["ic/h-sl-ft"] = altitude_m * FT_PER_M
+        fdm["ic/vt-fps"] = airspeed_mps * FT_PER_M
+        fdm["ic/gamma-deg"] = 0.0
+        fdm["ic/psi-true-deg"] = heading_deg
+        for prop, value in self.aircraft.properties:
+            fdm[prop] = value
+        if not fdm.run_ic():
+            raise TrimError(f"JSBSim could not initialise {self.aircraft.name!r} at A")
+        for prop, value in self.aircraft.properties:  # run_ic may reset some of them
+            fdm[prop] = value
+        try:
+            fdm.do_trim(1)  # full longitudinal trim; success is raising nothing
+        except Exception as exc:  # jsbsim.TrimFailureError, or a generic RuntimeError
+            raise TrimError(
+                f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, "
+                f"{airspeed_mps:g} m/s: {exc}"
+            ) from None
+        point = TrimPoint(
+            altitude_m=self.read("altitude_m"),
+            airspeed_mps=self.read("airspeed_mps"),
+            pitch_rad=self.read("pitch_rad"),
+            alpha_rad=self.read("alpha_rad"),
+            throttle_norm=self.read("throttle_norm"),
+            elevator_deg=self.read("elevator_deg"),
+        )
+        if not all(math.isfinite(v) for v in vars(point).values()):
+            raise TrimError(f"JSBSim's trim of {self.aircraft.name!r} gave a non-finite state")
+        return point
+
+    def run_steps(self, n: int) -> bool:
+        """Advance `n` JSBSim steps; False if JSBSim stopped (its run() returned False)."""
+        run = self._run
+        for _ in range(n):
+            if not run():
+                self.step_count += 1
+                return False
+        self.step_count += n
+        return True
