@@ -1,0 +1,95 @@
+"""``hfsim campaign run CONFIG --out DIR`` and ``hfsim campaign status DIR``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["register"]
+
+
+def _integer(minimum: int):
+    """An argparse type: an integer >= `minimum`, with the error template's wording."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
+        return value
+
+    return parse
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "campaign",
+        help="run Monte Carlo campaigns into Parquet datasets",
+        description="Run a Monte Carlo campaign into a dataset folder, or report on one.",
+    )
+    sub = parser.add_subparsers(dest="campaign_command", metavar="SUBCOMMAND", parser_class=type(parser))
+    sub.required = True
+
+    run = sub.add_parser(
+        "run",
+        help="fly a campaign (or resume it) into --out DIR",
+        description="Fly a campaign into a dataset folder. Running it again on the same folder "
+        "flies only the runs that are missing.",
+    )
+    run.add_argument("config", metavar="CONFIG", help="campaign TOML file, or a shipped name (paper)")
+    run.add_argument("--out", required=True, metavar="DIR", help="dataset folder")
+    run.add_argument("--runs", type=_integer(1), metavar="N", help="override campaign.runs")
+    run.add_argument("--seed", type=_integer(0), metavar="S", help="override campaign.seed")
+    where = run.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_integer(1), metavar="N", help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDR", help="address of a Dask scheduler, tcp://HOST:PORT")
+    where.add_argument("--dask-local", type=_integer(1), metavar="N", help="start a Dask LocalCluster of N workers")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--verbose", action="store_true", help="log what the campaign does")
+    run.set_defaults(func=_run)
+
+    status = sub.add_parser("status", help="counts by status, progress and throughput of a dataset")
+    status.add_argument("dir", metavar="DIR", help="dataset folder")
+    status.set_defaults(func=_status)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .config import load_campaign
+    from .run import run_campaign
+    from .store import dataset_status
+
+    config = load_campaign(args.config)
+    overrides = {k: v for k, v in (("runs", args.runs), ("seed", args.seed)) if v is not None}
+    if overrides:
+        config = config.replace(**overrides)
+    out = run_campaign(
+        config,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        dask_local=args.dask_local,
+        quiet=args.quiet,
+    )
+    info = dataset_status(out)
+    counts = ", ".join(f"{k} {v}" for k, v in info["counts"].items())
+    print(f"{out}: {info['runs_done']}/{info['runs_total']} runs ({counts})")
+    return 0
+
+
+def _status(args: argparse.Namespace) -> int:
+    from .store import dataset_status
+
+    info = dataset_status(args.dir)
+    counts = "  ".join(f"{k} {v}" for k, v in info["counts"].items())
+    rate = "n/a" if info["runs_per_s"] is None else f"{info['runs_per_s']:.2f} runs/s"
+    state = "complete" if info["complete"] else ("being written" if info["writing"] else "incomplete (resume with the same `hfsim campaign run`)")
+    lines = [
+        f"dataset   {args.dir}  (campaign {info['name']!r}, config {info['config_hash'][:12]})",
+        f"runs      {info['runs_done']}/{info['runs_total']} done: {counts}",
+        f"speed     {rate} over {info['sessions']} session(s), {info['wall_time_s']:.1f} s",
+        f"state     {state}",
+    ]
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0

@@ -1,0 +1,330 @@
+"""The campaign configuration: one TOML file, one frozen dataclass, validated here and only here.
+
+The file (``data/campaigns/paper.toml`` is the paper's)::
+
+    [campaign]
+    name = "paper"
+    scenario = "paper"
+    aircraft = "f16"
+    runs = 500
+    seed = 2014
+    design = "mc"        # mc | lhs | sobol
+
+    [output]
+    trajectories = true
+    trajectory_rate_hz = 2.0
+
+    [factors.dwell_time_s]           # one table per factor; a missing one is Table 1's
+    distribution = "shifted_rayleigh"
+    shift = 0.05
+    sigma = 0.2
+
+    [pilot]                          # optional: pilot settings, passed to the flight
+    ...
+
+Errors name the key with the ``campaign.`` prefix for the whole file, e.g.
+``campaign.factors.dwell_time_s.sigma must be > 0; got -0.2``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..design import DESIGNS
+from ..errors import must_be, unknown_name
+from ..factors import FACTOR_NAMES, DistributionSpec, parse_distribution, table1_population
+from ..resources import known_names, read_toml, resolve
+
+__all__ = [
+    "DESIGNS",
+    "OutputConfig",
+    "CampaignConfig",
+    "load_campaign",
+    "campaign_names",
+    "check_names",
+    "to_toml",
+]
+
+ROOT = "campaign"
+"""Prefix of every field name in errors: the file is the ``campaign``."""
+
+_CAMPAIGN_DEFAULTS = {"scenario": "paper", "aircraft": "f16", "design": "mc"}
+_CAMPAIGN_KEYS = ("name", "scenario", "aircraft", "runs", "seed", "design")
+_SECTIONS = ("campaign", "output", "factors", "pilot")
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """What the dataset holds besides the runs table."""
+
+    trajectories: bool = True
+    """Write ``trajectories/part-*.parquet``."""
+    trajectory_rate_hz: float = 2.0
+    """Sample rate of the stored trajectories (decimated from the scenario's rate). [Hz]"""
+
+    def to_dict(self) -> dict[str, object]:
+        return {"trajectories": self.trajectories, "trajectory_rate_hz": self.trajectory_rate_hz}
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """A validated campaign. Build it with :func:`load_campaign` or :meth:`from_dict`."""
+
+    name: str
+    scenario: str
+    aircraft: str
+    runs: int
+    seed: int
+    design: str
+    factors: dict[str, DistributionSpec]
+    """One distribution per factor, in canonical order (all six are always present)."""
+    output: OutputConfig = field(default_factory=OutputConfig)
+    pilot: dict[str, object] | None = None
+    """The ``[pilot]`` table as written (validated by ``hfsim.pilot.PilotSettings``), or None."""
+
+    # -- construction ---------------------------------------------------------------------
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, object], *, default_name: str | None = None) -> CampaignConfig:
+        """Validate a mapping in the TOML layout (``{"campaign": {...}, "factors": {...}, ...}``)."""
+        if not isinstance(data, Mapping):
+            raise must_be(ROOT, "a table", data)
+        for key in data:
+            if key not in _SECTIONS:
+                raise unknown_name("section in the campaign file", str(key), _SECTIONS)
+        head = _table(f"{ROOT}", data.get("campaign", {}))
+        for key in head:
+            if key not in _CAMPAIGN_KEYS:
+                raise unknown_name(f"key in [{ROOT}]", str(key), _CAMPAIGN_KEYS)
+        head = {**_CAMPAIGN_DEFAULTS, **head}
+        if "name" not in head and default_name is not None:
+            head["name"] = default_name
+        name = _name(f"{ROOT}.name", head.get("name"))
+        scenario = _name(f"{ROOT}.scenario", head["scenario"])
+        aircraft = _name(f"{ROOT}.aircraft", head["aircraft"])
+        runs = _integer(f"{ROOT}.runs", head.get("runs"), minimum=1)
+        seed = _integer(f"{ROOT}.seed", head.get("seed"), minimum=0)
+        design = head["design"]
+        if not isinstance(design, str):
+            raise must_be(f"{ROOT}.design", "one of " + ", ".join(DESIGNS), design)
+        if design not in DESIGNS:
+            raise unknown_name(f"design in {ROOT}.design", design, DESIGNS)
+        return cls(
+            name=name,
+            scenario=scenario,
+            aircraft=aircraft,
+            runs=runs,
+            seed=seed,
+            design=design,
+            factors=_factors(data.get("factors", {})),
+            output=_output(data.get("output", {})),
+            pilot=_pilot(data.get("pilot")),
+        )
+
+    def replace(self, **fields: object) -> CampaignConfig:
+        """A copy with some fields changed, validated like a file (``runs=50, seed=7``).
+
+        ``factors`` may be given partially (``{"dwell_time_s": {"distribution": ...}}`` or
+        specs); the other factors keep their distributions. ``output`` may be a mapping of the
+        ``[output]`` keys to change.
+        """
+        data = self.to_dict()
+        for key, value in fields.items():
+            if key in _CAMPAIGN_KEYS:
+                data["campaign"][key] = value
+            elif key == "factors":
+                if not isinstance(value, Mapping):
+                    raise must_be(f"{ROOT}.factors", "a table of factor tables", value)
+                for fname, spec in value.items():
+                    data["factors"][fname] = spec.to_dict() if isinstance(spec, DistributionSpec) else spec
+            elif key == "output":
+                value = value.to_dict() if isinstance(value, OutputConfig) else value
+                if not isinstance(value, Mapping):
+                    raise must_be(f"{ROOT}.output", "a table", value)
+                data["output"].update(value)
+            elif key == "pilot":
+                if value is None:
+                    data.pop("pilot", None)
+                else:
+                    data["pilot"] = value
+            else:
+                raise unknown_name("campaign field", key, (*_CAMPAIGN_KEYS, "factors", "output", "pilot"))
+        return CampaignConfig.from_dict(data)
+
+    # -- serialisation --------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, object]:
+        """The TOML layout as plain data; ``from_dict(to_dict())`` gives an equal config."""
+        data: dict[str, object] = {
+            "campaign": {
+                "name": self.name,
+                "scenario": self.scenario,
+                "aircraft": self.aircraft,
+                "runs": self.runs,
+                "seed": self.seed,
+                "design": self.design,
+            },
+            "output": self.output.to_dict(),
+            "factors": {name: spec.to_dict() for name, spec in self.factors.items()},
+        }
+        if self.pilot is not None:
+            data["pilot"] = copy.deepcopy(self.pilot)
+        return data
+
+    def to_toml(self) -> str:
+        """The config as TOML text that :func:`load_campaign` reads back to an equal config."""
+        return to_toml(self.to_dict())
+
+    def config_hash(self) -> str:
+        """SHA-256 of the canonical JSON of :meth:`to_dict`: what a dataset is tied to."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+# -- validation helpers -------------------------------------------------------------------------
+
+
+def _table(field_name: str, value: object) -> dict[str, object]:
+    if not isinstance(value, Mapping):
+        raise must_be(field_name, "a table", value)
+    return dict(value)
+
+
+def _name(field_name: str, value: object) -> str:
+    if value is None:
+        raise must_be(field_name, "given", None)
+    if not isinstance(value, str) or not value.strip():
+        raise must_be(field_name, "a non-empty string", value)
+    return value
+
+
+def _integer(field_name: str, value: object, *, minimum: int) -> int:
+    if value is None:
+        raise must_be(field_name, "given", None)
+    if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise must_be(field_name, f"an integer >= {minimum}", value)
+    if value < minimum:
+        raise must_be(field_name, f"an integer >= {minimum}", value)
+    return int(value)
+
+
+def _factors(value: object) -> dict[str, DistributionSpec]:
+    table = _table(f"{ROOT}.factors", value)
+    for key in table:
+        if key not in FACTOR_NAMES:
+            raise unknown_name(f"factor in {ROOT}.factors", str(key), FACTOR_NAMES)
+    specs = table1_population()
+    for name in FACTOR_NAMES:
+        if name in table:
+            specs[name] = parse_distribution(f"{ROOT}.factors.{name}", table[name])
+    return specs
+
+
+def _output(value: object) -> OutputConfig:
+    table = _table(f"{ROOT}.output", value)
+    keys = ("trajectories", "trajectory_rate_hz")
+    for key in table:
+        if key not in keys:
+            raise unknown_name(f"key in [{ROOT}.output]", str(key), keys)
+    defaults = OutputConfig()
+    trajectories = table.get("trajectories", defaults.trajectories)
+    if not isinstance(trajectories, bool):
+        raise must_be(f"{ROOT}.output.trajectories", "true or false", trajectories)
+    rate = table.get("trajectory_rate_hz", defaults.trajectory_rate_hz)
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        raise must_be(f"{ROOT}.output.trajectory_rate_hz", "a number > 0", rate)
+    return OutputConfig(trajectories=trajectories, trajectory_rate_hz=float(rate))
+
+
+def _pilot(value: object) -> dict[str, object] | None:
+    if value is None:
+        return None
+    table = _table(f"{ROOT}.pilot", value)
+    try:
+        from ..pilot import PilotSettings
+    except ModuleNotFoundError as exc:  # the pilot module is not built yet: keep the table
+        if exc.name != "hfsim.pilot":
+            raise
+    else:
+        PilotSettings.from_mapping(table, field=f"{ROOT}.pilot")
+    return copy.deepcopy(table)
+
+
+def check_names(config: CampaignConfig) -> None:
+    """Check that the scenario and aircraft exist (raises UnknownNameError with a suggestion).
+
+    Kept out of :meth:`CampaignConfig.from_dict` so that reading a dataset's config needs
+    neither the scenario files nor JSBSim; :func:`hfsim.campaign.run.run_campaign` calls it
+    before it writes anything.
+    """
+    from ..aircraft import load_aircraft
+    from ..scenario import load_scenario
+
+    load_scenario(config.scenario)
+    load_aircraft(config.aircraft)
+
+
+# -- files ----------------------------------------------------------------------------------------
+
+
+def campaign_names() -> list[str]:
+    """Names of the campaigns shipped in ``data/campaigns``."""
+    return known_names("campaign")
+
+
+def load_campaign(path_or_name: str | Path) -> CampaignConfig:
+    """Read a campaign TOML file, or a shipped campaign by name (``"paper"``)."""
+    path = resolve("campaign", path_or_name)
+    return CampaignConfig.from_dict(read_toml(path, "campaign"), default_name=path.stem)
+
+
+# -- a small TOML writer for the config layout (tables of scalars, arrays and sub-tables) -----------
+
+
+def _toml_value(value: object, key: str) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise must_be(key, "a finite number", value)
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v, key) for v in value) + "]"
+    raise must_be(key, "a string, number, boolean or array", value)
+
+
+def _toml_key(key: str) -> str:
+    bare = key and all(c.isalnum() or c in "_-" for c in key) and key.isascii()
+    return key if bare else json.dumps(key)
+
+
+def to_toml(data: Mapping[str, object], _prefix: str = "") -> str:
+    """Write nested mappings as TOML: scalars first, then one ``[table]`` per sub-mapping."""
+    lines: list[str] = []
+    tables: list[tuple[str, Mapping[str, object]]] = []
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            tables.append((key, value))
+        else:
+            lines.append(f"{_toml_key(key)} = {_toml_value(value, _prefix + key)}")
+    text = "\n".join(lines) + ("\n" if lines else "")
+    for key, value in tables:
+        name = f"{_prefix}{_toml_key(key)}"
+        body = to_toml(value, name + ".")
+        if any(not isinstance(v, Mapping) for v in value.values()) or not value:
+            body = f"[{name}]\n" + body
+        text += ("\n" if text else "") + body
+    return text

@@ -1,0 +1,190 @@
+"""One run of a campaign: the function every executor maps over the design.
+
+:func:`fly_task` takes a :class:`RunTask` (picklable: the run's factor values, its seed and the
+flight's settings) and returns a :class:`RunOutcome` (its row of the runs table and its decimated
+trajectory). It is pure in the sense that matters: the outcome depends on the task only, so the
+same task gives the same row in any process, on any executor, in any order.
+
+The flight itself comes from a *flyer factory*, ``factory(scenario, aircraft, pilot) -> flyer``
+with ``flyer.fly(factors, seed) -> FlightResult``. The default builds ``hfsim.flight.Flyer``. A
+flyer holds a JSBSim instance, which cannot be pickled, so each worker process (and thread)
+builds its own and keeps it for the next runs. Tests pass their own factories (a picklable,
+hashable, module-level callable).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..factors import FACTOR_NAMES
+from ..schema import RUN_COLUMNS, STATUS_FAILED, STATUS_OK, STATUSES, TRAJECTORY_COLUMNS
+
+__all__ = [
+    "FlightSpec",
+    "RunTask",
+    "RunOutcome",
+    "fly_task",
+    "failed_outcome",
+    "jsbsim_flyer",
+    "decimate",
+]
+
+logger = logging.getLogger(__name__)
+
+FlyerFactory = Callable[[str, str, "Mapping[str, object] | None"], object]
+
+
+def jsbsim_flyer(scenario: str, aircraft: str, pilot: Mapping[str, object] | None):
+    """The default flyer factory: ``hfsim.flight.Flyer`` with the campaign's pilot settings."""
+    from ..flight import Flyer
+    from ..pilot import PilotSettings
+
+    settings = None if pilot is None else PilotSettings.from_mapping(pilot, field="campaign.pilot")
+    return Flyer(scenario=scenario, aircraft=aircraft, pilot=settings)
+
+
+@dataclass(frozen=True)
+class FlightSpec:
+    """What every run of a campaign shares: the flight and what to keep of it."""
+
+    scenario: str
+    aircraft: str
+    pilot: dict[str, object] | None = field(default=None, hash=False)
+    trajectories: bool = True
+    trajectory_rate_hz: float = 2.0
+    """Rate of the stored trajectory. [Hz]"""
+    flyer_factory: FlyerFactory | None = None
+    """None means :func:`jsbsim_flyer`."""
+
+    def cache_key(self) -> tuple:
+        pilot = None if self.pilot is None else json.dumps(self.pilot, sort_keys=True, default=str)
+        return (self.flyer_factory or jsbsim_flyer, self.scenario, self.aircraft, pilot)
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run to fly: its index, factor values, seed, and the campaign's flight settings."""
+
+    run_id: int
+    factors: tuple[float, ...]
+    """Factor values in ``FACTOR_NAMES`` order. [see glossary]"""
+    seed_entropy: int
+    """The campaign's master seed (the entropy of the run's SeedSequence)."""
+    spawn_key: tuple[int, ...]
+    spec: FlightSpec
+    attempt: int = 1
+
+    def seed(self) -> np.random.SeedSequence:
+        return np.random.SeedSequence(self.seed_entropy, spawn_key=self.spawn_key)
+
+    def factor_dict(self) -> dict[str, float]:
+        return dict(zip(FACTOR_NAMES, self.factors))
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """A flown run: its row (every ``RUN_COLUMNS`` key) and its decimated trajectory or None."""
+
+    row: dict[str, object]
+    trajectory: dict[str, np.ndarray] | None = None
+
+    @property
+    def run_id(self) -> int:
+        return int(self.row["run_id"])
+
+    @property
+    def status(self) -> str:
+        return str(self.row["status"])
+
+
+def _base_row(task: RunTask) -> dict[str, object]:
+    row: dict[str, object] = dict.fromkeys(RUN_COLUMNS)
+    row["run_id"] = int(task.run_id)
+    row.update(task.factor_dict())
+    row["seed_entropy"] = str(task.seed_entropy)
+    row["seed_spawn_key"] = int(task.spawn_key[-1])
+    row["attempt"] = int(task.attempt)
+    return row
+
+
+def failed_outcome(task: RunTask, message: str, wall_time_s: float | None = None) -> RunOutcome:
+    """The outcome of a run that could not be flown: status ``failed`` with its message."""
+    row = _base_row(task)
+    row.update(status=STATUS_FAILED, error=message, wall_time_s=wall_time_s)
+    return RunOutcome(row)
+
+
+def decimate(trajectory: Mapping[str, np.ndarray], rate_hz: float) -> dict[str, np.ndarray]:
+    """Keep the first sample at or after each multiple of ``1/rate_hz`` (and the last sample).
+
+    A rate at or above the trajectory's own keeps every sample. [Hz]
+    """
+    t = np.asarray(trajectory["time_s"], dtype=float)
+    if t.size == 0:
+        return {k: np.asarray(v) for k, v in trajectory.items()}
+    period = 1.0 / rate_hz
+    grid = t[0] + period * np.arange(math.floor((t[-1] - t[0]) / period + 1e-9) + 1)
+    idx = np.searchsorted(t, grid - 1e-9 * period)
+    idx = np.unique(np.append(idx[idx < t.size], t.size - 1))
+    return {k: np.asarray(v)[idx] for k, v in trajectory.items()}
+
+
+_local = threading.local()
+
+
+def _flyer(spec: FlightSpec):
+    cache = getattr(_local, "flyers", None)
+    if cache is None:
+        cache = _local.flyers = {}
+    key = spec.cache_key()
+    flyer = cache.get(key)
+    if flyer is None:
+        factory = spec.flyer_factory or jsbsim_flyer
+        flyer = cache[key] = factory(spec.scenario, spec.aircraft, spec.pilot)
+    return flyer
+
+
+def _forget_flyer(spec: FlightSpec) -> None:
+    getattr(_local, "flyers", {}).pop(spec.cache_key(), None)
+
+
+def fly_task(task: RunTask) -> RunOutcome:
+    """Fly one run. An exception in the flight is a ``failed`` outcome, never a raise."""
+    start = time.perf_counter()
+    try:
+        flyer = _flyer(task.spec)
+        start = time.perf_counter()
+        result = flyer.fly(task.factor_dict(), task.seed())
+        wall_time_s = time.perf_counter() - start
+        row = _base_row(task)
+        status = str(result.status)
+        if status not in STATUSES or status == STATUS_FAILED:
+            raise ValueError(f"flight returned status {status!r}")
+        row.update(
+            fpi_m=float(result.fpi_m),
+            status=status,
+            error=None if status == STATUS_OK else (result.reason or status),
+            n_actions=int(result.n_actions),
+            n_readings=int(result.n_readings),
+            flight_time_s=float(result.flight_time_s),
+            max_abs_altitude_error_m=float(result.max_abs_altitude_error_m),
+            wall_time_s=wall_time_s,
+        )
+        trajectory = None
+        if task.spec.trajectories:
+            kept = {k: result.trajectory[k] for k in TRAJECTORY_COLUMNS if k != "run_id"}
+            trajectory = decimate(kept, task.spec.trajectory_rate_hz)
+        return RunOutcome(row, trajectory)
+    except Exception as exc:  # a broken flight is data: the campaign goes on
+        logger.debug("run %d failed", task.run_id, exc_info=True)
+        _forget_flyer(task.spec)  # do not reuse a simulation left in an unknown state
+        message = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+        return failed_outcome(task, message, time.perf_counter() - start)

@@ -1,0 +1,151 @@
+"""Real JSBSim flights in real processes: executors agree, kills resume, dead workers are retried.
+
+Slow tests (a campaign of 24 runs takes a few seconds); ``-m 'not slow'`` skips them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pandas as pd
+import pyarrow.dataset as pads
+import pytest
+
+from hfsim.campaign.config import load_campaign
+from hfsim.campaign.run import run_campaign
+from hfsim.campaign.store import read_runs
+from hfsim.campaign.worker import jsbsim_flyer
+
+from .fakes import KillingFactory, RaisingWrapper
+
+pytestmark = [pytest.mark.slow, pytest.mark.jsbsim]
+
+RUNS = 24
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_campaign("paper").replace(name="exec", runs=RUNS, seed=11)
+
+
+@pytest.fixture(scope="module")
+def reference(config, tmp_path_factory):
+    """The campaign flown by one local worker."""
+    return run_campaign(config, tmp_path_factory.mktemp("one") / "d", workers=1, quiet=True)
+
+
+def _runs(folder) -> pd.DataFrame:
+    return read_runs(folder).to_pandas().drop(columns=["wall_time_s"])
+
+
+def _trajectories(folder) -> pd.DataFrame:
+    table = pads.dataset(str(folder / "trajectories"), format="parquet").to_table()
+    return table.to_pandas().sort_values(["run_id", "time_s"], ignore_index=True)
+
+
+def test_reference_is_complete_and_flown(reference):
+    runs = _runs(reference)
+    assert runs.run_id.tolist() == list(range(RUNS))
+    assert set(runs.status) <= {"ok", "departed"}
+    assert runs[runs.status == "ok"].fpi_m.notna().all() and (runs.n_readings > 0).all()
+    traj = _trajectories(reference)
+    assert sorted(traj.run_id.unique()) == list(range(RUNS))
+
+
+def test_two_workers_give_the_same_rows(config, reference, tmp_path):
+    out = run_campaign(config, tmp_path / "d", workers=2, quiet=True)
+    pd.testing.assert_frame_equal(_runs(out), _runs(reference))
+    pd.testing.assert_frame_equal(_trajectories(out), _trajectories(reference))
+
+
+def test_dask_local_cluster_gives_the_same_rows(config, reference, tmp_path):
+    out = run_campaign(config, tmp_path / "d", dask_local=2, quiet=True)
+    pd.testing.assert_frame_equal(_runs(out), _runs(reference))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["sessions"][0]["executor"] == "dask-local"
+
+
+def _start(script: str, tmp_path) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    return subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(script)], cwd=tmp_path, env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+    )
+
+
+def _wait_for_shards(folder, count: int, proc: subprocess.Popen, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while len(list((folder / "runs").glob("part-*.parquet"))) < count:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no shards written"
+        time.sleep(0.05)
+
+
+def test_sigkill_mid_way_resumes_to_exactly_n_unique_runs(config, reference, tmp_path):
+    out = tmp_path / "d"
+    proc = _start(f"""
+        from hfsim.campaign.config import load_campaign
+        from hfsim.campaign.run import run_campaign
+        config = load_campaign("paper").replace(name="exec", runs={RUNS}, seed=11)
+        run_campaign(config, {str(out)!r}, workers=2, quiet=True, shard_runs=3)
+    """, tmp_path)
+    try:
+        _wait_for_shards(out, 2, proc)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the campaign and its workers, at once
+        proc.wait()
+    done = len(read_runs(out))
+    assert 6 <= done < RUNS
+    run_campaign(config, out, workers=2, quiet=True)
+    runs = _runs(out)
+    assert runs.run_id.tolist() == list(range(RUNS))
+    pd.testing.assert_frame_equal(runs, _runs(reference))
+    traj = _trajectories(out)
+    pd.testing.assert_frame_equal(traj, _trajectories(reference))
+
+
+def test_ctrl_c_stops_cleanly_and_resumes(config, reference, tmp_path):
+    out = tmp_path / "d"
+    proc = _start(f"""
+        import sys
+        import hfsim.campaign.run
+        from hfsim.cli import main
+        hfsim.campaign.run.DEFAULT_SHARD_RUNS = 3
+        sys.exit(main(["campaign", "run", "paper", "--runs", "{RUNS}", "--seed", "11",
+                       "--out", {str(out)!r}, "--workers", "2", "--quiet"]))
+    """, tmp_path)
+    _wait_for_shards(out, 1, proc)
+    os.killpg(proc.pid, signal.SIGINT)  # what a terminal does on Ctrl-C
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.decode().strip().splitlines()[-1] == "hfsim campaign: interrupted"
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["sessions"][-1]["ended"] == "interrupted"
+    assert manifest["runs_done"] == len(read_runs(out)) >= 3
+    cfg = config.replace(name="paper")
+    run_campaign(cfg, out, workers=2, quiet=True)  # the lock was released
+    pd.testing.assert_frame_equal(_runs(out), _runs(reference))
+
+
+def test_raising_flights_fail_and_dead_workers_are_retried_once(config, reference, tmp_path):
+    factory = KillingFactory(
+        inner=RaisingWrapper(jsbsim_flyer, raise_on=(1,)),
+        marker_dir=str(tmp_path),
+        kill_once=(2,),
+        kill_always=(5,),
+    )
+    out = run_campaign(config.replace(runs=8), tmp_path / "d", workers=2, quiet=True, flyer_factory=factory)
+    runs = _runs(out).set_index("run_id")
+    expected = _runs(reference).set_index("run_id").loc[:7]
+    assert runs.loc[1, "status"] == "failed" and runs.loc[1, "error"] == "RuntimeError: planted failure in run 1"
+    assert runs.loc[2, "attempt"] == 2 and runs.loc[2, "fpi_m"] == expected.loc[2, "fpi_m"]
+    assert runs.loc[5, "status"] == "failed" and runs.loc[5, "attempt"] == 2
+    assert runs.loc[5, "error"] == "worker process died (exit code -9) on each of 2 attempts"
+    same = [0, 3, 4, 6, 7]
+    pd.testing.assert_frame_equal(runs.loc[same], expected.loc[same], check_dtype=False)
