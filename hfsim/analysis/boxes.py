@@ -1,0 +1,458 @@
+"""The good-region box: by PRIM, and from the k-NN map as the paper does; ``box.json``.
+
+A `Box` restricts some factors to intervals ``low <= x <= high`` (the others are free). Its
+statistics over a labelled dataset follow PRIM's vocabulary (Friedman & Fisher 1999):
+
+* coverage: share of all good runs that fall inside the box,
+* density: share of good runs among the runs inside the box,
+* mass: share of all runs inside the box.
+
+**PRIM** (`prim_box`), written here (no dependency) and tested on planted boxes:
+
+1. *Peeling*: starting from the whole space, remove at each step the `alpha` quantile slab of
+   the runs in the box, on the one side of the one factor that leaves the highest density; stop
+   when the box's mass would fall below `min_mass`. Every box of this peeling trajectory is kept.
+2. *Selection*: the box of the trajectory that maximizes ``coverage * density`` (with a clean
+   rectangular good region that is the rectangle itself), or, with ``threshold``, the largest box
+   whose density reaches the threshold.
+3. *Pasting*: each restricted side is widened by `paste_alpha` of the box's runs at a time while
+   that keeps the density from falling.
+4. *Quasi-p-values*: for each restriction, the one-sided binomial probability of seeing at least
+   the box's good runs among its runs if the good rate were that of the box without this
+   restriction (as in the EMA Workbench). Restrictions with a quasi-p-value above
+   `max_p_value` are released one at a time (the weakest first), since the data do not support
+   them.
+
+**k-NN box** (`knn_box`): the paper reads a box off its k-NN maps, inside the region classed
+good. Here the k-NN classifier of the top factors is evaluated on a grid whose cells hold equal
+shares of the runs along each factor (edges at the marginal quantiles); the box is the block of
+cells that holds the most runs while every cell of it that holds runs is classed good
+(P(good) >= 0.5).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ConfigError, must_be, unknown_name
+from ..factors import FACTOR_NAMES
+from .knn_boundary import KnnResult, _check_factors, stratified_subsample
+from .labels import Labels
+
+__all__ = ["BOX_FORMAT", "Box", "PrimResult", "KnnBoxResult", "prim_box", "knn_box", "read_box", "box_stats"]
+
+log = logging.getLogger(__name__)
+
+BOX_FORMAT = "hfsim-box"
+DEFAULT_PRIM_MAX_RUNS = 200_000
+
+
+@dataclass(frozen=True)
+class Box:
+    """Intervals on some factors; the factors not named are unrestricted."""
+
+    limits: Mapping[str, tuple[float, float]]
+    """factor -> (low, high), in the factor's unit."""
+    method: str = "manual"
+    fpm_m: float | None = None
+    """The FPM of the labels the box was found with. [m]"""
+    restricted: Mapping[str, tuple[bool, bool]] = field(default_factory=dict)
+    """factor -> (low side restricted, high side restricted); an unrestricted side is the sample's extreme."""
+    stats: Mapping[str, float] = field(default_factory=dict)
+    details: Mapping[str, object] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        for name, (low, high) in self.limits.items():
+            if name not in FACTOR_NAMES:
+                raise unknown_name("factor in box", name, FACTOR_NAMES)
+            for side, v in (("low", low), ("high", high)):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(float(v)):
+                    raise must_be(f"box.limits.{name}.{side}", "a number", v)
+            if not float(low) < float(high):
+                raise must_be(f"box.limits.{name}.high", f"> low ({low})", high)
+
+    @property
+    def factors(self) -> tuple[str, ...]:
+        return tuple(self.limits)
+
+    def contains(self, runs: pd.DataFrame) -> np.ndarray:
+        """True for the rows of `runs` inside the box."""
+        inside = np.ones(len(runs), bool)
+        for name, (low, high) in self.limits.items():
+            if name not in runs.columns:
+                raise unknown_name("factor column", name, [c for c in runs.columns if c in FACTOR_NAMES])
+            v = runs[name].to_numpy(float)
+            inside &= (v >= low) & (v <= high)
+        return inside
+
+    def to_dict(self) -> dict:
+        limits = {}
+        for name, (low, high) in self.limits.items():
+            entry = {"low": float(low), "high": float(high)}
+            if name in self.restricted:
+                entry["low_restricted"], entry["high_restricted"] = map(bool, self.restricted[name])
+            limits[name] = entry
+        return {
+            "format": BOX_FORMAT,
+            "method": self.method,
+            "fpm_m": self.fpm_m,
+            "limits": limits,
+            "stats": dict(self.stats),
+            **({"details": dict(self.details)} if self.details else {}),
+        }
+
+    def write(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=2, default=_json_default) + "\n")
+        return path
+
+    @classmethod
+    def from_dict(cls, data: Mapping, where: str = "box") -> "Box":
+        if not isinstance(data, Mapping):
+            raise must_be(where, "a JSON object", type(data).__name__)
+        if data.get("format", BOX_FORMAT) != BOX_FORMAT:
+            raise must_be(f"{where}.format", repr(BOX_FORMAT), data.get("format"))
+        limits_in = data.get("limits")
+        if not isinstance(limits_in, Mapping) or not limits_in:
+            raise must_be(f"{where}.limits", "an object of factor -> {low, high}", limits_in)
+        limits, restricted = {}, {}
+        for name, entry in limits_in.items():
+            if name not in FACTOR_NAMES:
+                raise unknown_name("factor in box", str(name), FACTOR_NAMES)
+            if isinstance(entry, Mapping):
+                low, high = entry.get("low"), entry.get("high")
+                restricted[name] = (bool(entry.get("low_restricted", True)), bool(entry.get("high_restricted", True)))
+            elif isinstance(entry, (list, tuple)) and len(entry) == 2:
+                low, high = entry
+            else:
+                raise must_be(f"{where}.limits.{name}", "{low, high} or [low, high]", entry)
+            limits[name] = (low, high)
+        fpm = data.get("fpm_m")
+        if fpm is not None and (isinstance(fpm, bool) or not isinstance(fpm, (int, float))):
+            raise must_be(f"{where}.fpm_m", "a number or null", fpm)
+        return cls(
+            limits, str(data.get("method", "manual")), fpm, restricted,
+            dict(data.get("stats") or {}), dict(data.get("details") or {}),
+        )
+
+    def to_frame(self) -> pd.DataFrame:
+        rows = [
+            {"factor": n, "low": lo, "high": hi,
+             "low_restricted": self.restricted.get(n, (True, True))[0],
+             "high_restricted": self.restricted.get(n, (True, True))[1]}
+            for n, (lo, hi) in self.limits.items()
+        ]
+        return pd.DataFrame(rows, columns=["factor", "low", "high", "low_restricted", "high_restricted"])
+
+
+def _json_default(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(type(obj).__name__)
+
+
+def read_box(path: str | Path) -> Box:
+    """Read a ``box.json``; a one-line `ConfigError` if it is not one or names an unknown factor."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise must_be("box file", "an existing box.json", str(path)) from None
+    except (OSError, ValueError) as exc:
+        raise must_be(f"box file {str(path)!r}", "readable JSON", type(exc).__name__) from None
+    return Box.from_dict(data, where=path.name)
+
+
+def box_stats(box: Box | Mapping[str, tuple[float, float]], runs: pd.DataFrame, good: np.ndarray) -> dict:
+    """Coverage, density, mass and counts of a box over runs labelled `good`."""
+    limits = box.limits if isinstance(box, Box) else box
+    inside = Box(dict(limits)).contains(runs) if limits else np.ones(len(runs), bool)
+    return _stats(inside, good)
+
+
+def _stats(inside: np.ndarray, good: np.ndarray) -> dict:
+    n_in, n_good_in = int(inside.sum()), int((inside & good).sum())
+    n, n_good = int(good.size), int(good.sum())
+    return {
+        "n_runs": n,
+        "n_inside": n_in,
+        "n_good_inside": n_good_in,
+        "coverage": n_good_in / n_good if n_good else float("nan"),
+        "density": n_good_in / n_in if n_in else float("nan"),
+        "mass": n_in / n if n else float("nan"),
+    }
+
+
+# ------------------------------------------------------------------------------------------ PRIM
+
+
+def _inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    return np.all((x >= lower) & (x <= upper), axis=1)
+
+
+def _peel(x: np.ndarray, y: np.ndarray, alpha: float, min_mass: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The peeling trajectory: a list of (lower, upper) bounds, the whole space first."""
+    n, d = x.shape
+    lower, upper = np.full(d, -np.inf), np.full(d, np.inf)
+    idx = np.arange(n)
+    trajectory = [(lower.copy(), upper.copy())]
+    while True:
+        xi, yi = x[idx], y[idx]
+        best = None  # (density, kept, dim, side, bound)
+        for j in range(d):
+            col = xi[:, j]
+            for side, q in (("low", alpha), ("high", 1.0 - alpha)):
+                bound = float(np.quantile(col, q, method="linear"))
+                keep = col >= bound if side == "low" else col <= bound
+                kept = int(keep.sum())
+                if kept == idx.size or kept < min_mass * n or kept == 0:
+                    continue
+                dens = float(yi[keep].mean())
+                if best is None or (dens, kept) > (best[0], best[1]):
+                    best = (dens, kept, j, side, bound, keep)
+        if best is None:
+            break
+        _, _, j, side, bound, keep = best
+        if side == "low":
+            lower[j] = bound
+        else:
+            upper[j] = bound
+        idx = idx[keep]
+        trajectory.append((lower.copy(), upper.copy()))
+    return trajectory
+
+
+def _paste(x, y, lower, upper, paste_alpha, max_steps=10_000):
+    """Widen restricted sides while the density does not fall (Friedman & Fisher pasting)."""
+    lower, upper = lower.copy(), upper.copy()
+    for _ in range(max_steps):
+        inside = _inside(x, lower, upper)
+        n_in = int(inside.sum())
+        density = y[inside].mean() if n_in else 0.0
+        step = max(1, int(math.ceil(paste_alpha * n_in)))
+        best = None
+        for j in range(x.shape[1]):
+            others = np.all(np.delete((x >= lower) & (x <= upper), j, axis=1), axis=1)
+            for side in ("low", "high"):
+                bound = lower[j] if side == "low" else upper[j]
+                if not np.isfinite(bound):
+                    continue
+                outside = others & ((x[:, j] < bound) if side == "low" else (x[:, j] > bound))
+                cand = x[outside, j]
+                if cand.size == 0:
+                    continue
+                order = np.sort(cand)[::-1] if side == "low" else np.sort(cand)
+                new_bound = order[min(step, order.size) - 1]
+                if order.size <= step:
+                    new_bound = -np.inf if side == "low" else np.inf
+                added = outside & ((x[:, j] >= new_bound) if side == "low" else (x[:, j] <= new_bound))
+                dens = (y[inside].sum() + y[added].sum()) / (n_in + added.sum())
+                if dens >= density and (best is None or dens > best[0]):
+                    best = (dens, j, side, new_bound)
+        if best is None:
+            break
+        _, j, side, new_bound = best
+        if side == "low":
+            lower[j] = new_bound
+        else:
+            upper[j] = new_bound
+    return lower, upper
+
+
+def _quasi_p_values(x, y, lower, upper) -> np.ndarray:
+    """One-sided binomial quasi-p-value of each restricted dimension (NaN where free)."""
+    from scipy.stats import binom
+
+    inside = _inside(x, lower, upper)
+    n_in, k_in = int(inside.sum()), int(y[inside].sum())
+    out = np.full(x.shape[1], np.nan)
+    for j in range(x.shape[1]):
+        if np.isfinite(lower[j]) or np.isfinite(upper[j]):
+            lo, hi = lower.copy(), upper.copy()
+            lo[j], hi[j] = -np.inf, np.inf
+            relaxed = _inside(x, lo, hi)
+            rate = y[relaxed].mean()
+            out[j] = float(binom.sf(k_in - 1, n_in, rate)) if n_in else 1.0
+    return out
+
+
+@dataclass(frozen=True)
+class PrimResult:
+    """PRIM's peeling trajectory and the selected, pasted good-region box."""
+
+    box: Box
+    factors: tuple[str, ...]
+    trajectory: pd.DataFrame = field(repr=False)
+    """One row per peeling step: coverage, density, mass, n_restricted, objective."""
+    selected_step: int
+    restrictions: pd.DataFrame = field(repr=False)
+    """One row per restricted factor: low, high, quasi_p_value."""
+    alpha: float
+    paste_alpha: float
+    min_mass: float
+    n_used: int
+    """Runs PRIM ran on (a stratified subsample above max_runs); box.stats are over all runs."""
+
+    def to_frame(self) -> pd.DataFrame:
+        return self.restrictions.copy()
+
+
+def _trajectory_row(inside, y, n_good, lower, upper):
+    n_in, k_in = int(inside.sum()), int(y[inside].sum())
+    coverage, density, mass = k_in / n_good, k_in / n_in, n_in / y.size
+    restricted = int(np.sum(np.isfinite(lower) | np.isfinite(upper)))
+    return {"coverage": coverage, "density": density, "mass": mass, "n_restricted": restricted,
+            "objective": coverage * density}
+
+
+def prim_box(
+    labels: Labels,
+    *,
+    factors: tuple[str, ...] | list[str] | None = None,
+    alpha: float = 0.05,
+    paste_alpha: float = 0.01,
+    min_mass: float = 0.05,
+    threshold: float | None = None,
+    max_p_value: float = 0.05,
+    max_runs: int = DEFAULT_PRIM_MAX_RUNS,
+    seed: int | np.random.SeedSequence | None = None,
+) -> PrimResult:
+    """PRIM box of the good runs over `factors` (default: all varying factors); see the module doc."""
+    factors = _check_factors(factors or labels.factors, labels.factors)
+    for name, value, lo, hi in (("alpha", alpha, 0, 0.5), ("paste_alpha", paste_alpha, 0, 0.5), ("min_mass", min_mass, 0, 1)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo < value < hi:
+            raise must_be(name, f"a number in ({lo}, {hi})", value)
+    if threshold is not None and not (0 < threshold <= 1):
+        raise must_be("threshold", "a density in (0, 1] or None", threshold)
+    rng = np.random.default_rng(seed)
+    good_all = labels.good
+    idx = stratified_subsample(good_all, max_runs, rng)
+    x, y = labels.values(factors)[idx], good_all[idx]
+    n_good = int(y.sum())
+    trajectory = _peel(x, y, alpha, min_mass)
+    rows = [_trajectory_row(_inside(x, lo, hi), y, n_good, lo, hi) for lo, hi in trajectory]
+    table = pd.DataFrame(rows)
+    table.insert(0, "step", np.arange(len(table)))
+    if threshold is not None and (table["density"] >= threshold).any():
+        step = int(table.index[table["density"] >= threshold][0])
+    else:
+        if threshold is not None:
+            log.warning("no PRIM box reaches density %.3g; taking the best coverage*density", threshold)
+        step = int(table["objective"].idxmax())
+    lower, upper = _paste(x, y, *trajectory[step], paste_alpha)
+    p_values = _quasi_p_values(x, y, lower, upper)
+    while np.nanmax(p_values, initial=-1) > max_p_value:
+        j = int(np.nanargmax(p_values))
+        log.info("PRIM: releasing %s (quasi-p %.3g > %.3g)", factors[j], p_values[j], max_p_value)
+        lower[j], upper[j] = -np.inf, np.inf
+        p_values = _quasi_p_values(x, y, lower, upper)
+    values_all = labels.values(factors)
+    data_min, data_max = values_all.min(axis=0), values_all.max(axis=0)
+    limits, restricted, rest_rows = {}, {}, []
+    for j, name in enumerate(factors):
+        lo_r, hi_r = bool(np.isfinite(lower[j])), bool(np.isfinite(upper[j]))
+        if not (lo_r or hi_r):
+            continue
+        low = float(lower[j]) if lo_r else float(data_min[j])
+        high = float(upper[j]) if hi_r else float(data_max[j])
+        limits[name], restricted[name] = (low, high), (lo_r, hi_r)
+        rest_rows.append({"factor": name, "low": low, "high": high, "low_restricted": lo_r,
+                          "high_restricted": hi_r, "quasi_p_value": float(p_values[j])})
+    restrictions = pd.DataFrame(rest_rows, columns=["factor", "low", "high", "low_restricted", "high_restricted", "quasi_p_value"])
+    if not limits:
+        raise ConfigError("PRIM found no restriction the data support (every quasi-p-value > max_p_value)")
+    stats = box_stats(limits, labels.runs, good_all)
+    details = {
+        "alpha": alpha, "paste_alpha": paste_alpha, "min_mass": min_mass, "threshold": threshold,
+        "max_p_value": max_p_value, "selected_step": step, "n_used": int(len(idx)),
+        "quasi_p_values": {r["factor"]: r["quasi_p_value"] for r in rest_rows},
+    }
+    box = Box(limits, "prim", labels.fpm_m, restricted, stats, details)
+    return PrimResult(box, factors, table, step, restrictions, alpha, paste_alpha, min_mass, int(len(idx)))
+
+
+# ------------------------------------------------------------------------------------ k-NN box
+
+
+@dataclass(frozen=True)
+class KnnBoxResult:
+    """The largest block of k-NN-good grid cells (the paper's box read off the k-NN map)."""
+
+    box: Box
+    knn: KnnResult = field(repr=False)
+    edges: tuple[np.ndarray, ...] = field(repr=False)
+    """Cell edges per factor (marginal quantiles). [factor units]"""
+    probability_good: np.ndarray = field(repr=False)
+    """P(good) at the cell centres, one axis per factor."""
+
+    def to_frame(self) -> pd.DataFrame:
+        return self.box.to_frame()
+
+
+_KNN_BOX_CELLS = {1: 200, 2: 40, 3: 16}
+
+
+def knn_box(labels: Labels, knn: KnnResult, *, cells: int | None = None, level: float = 0.5) -> KnnBoxResult:
+    """Box of the k-NN map: the block of grid cells all with P(good) >= `level` holding most runs."""
+    d = len(knn.factors)
+    if d not in _KNN_BOX_CELLS:
+        raise must_be("knn.factors", "1 to 3 factors for a k-NN box", knn.factors)
+    g = int(cells or _KNN_BOX_CELLS[d])
+    values = labels.values(knn.factors)
+    qs = np.linspace(0.0, 1.0, g + 1)
+    edges = tuple(np.quantile(values[:, j], qs) for j in range(d))
+    centres = [np.quantile(values[:, j], (qs[:-1] + qs[1:]) / 2) for j in range(d)]
+    mesh = np.meshgrid(*centres, indexing="ij")
+    p = knn.probability_good(np.column_stack([m.ravel() for m in mesh])).reshape((g,) * d)
+    counts = np.histogramdd(values, bins=list(edges))[0]
+    bad = ((p < level) & (counts > 0)).astype(np.int64)  # an empty cell does not bar a box
+    bad_sum, run_sum = _prefix(bad), _prefix(counts)
+    pairs = np.array([(a, b) for a in range(g) for b in range(a, g)])
+    n_bad = _block_sums(bad_sum, pairs, d)
+    n_runs = _block_sums(run_sum, pairs, d)
+    feasible = n_bad == 0
+    if not feasible.any():
+        raise must_be("k-NN map", f"a grid cell with P(good) >= {level}", "none")
+    flat = int(np.argmax(np.where(feasible, n_runs, -1)))
+    choice = np.unravel_index(flat, n_bad.shape)
+    limits, restricted = {}, {}
+    for j, name in enumerate(knn.factors):
+        a, b = pairs[choice[j]]
+        lo_r, hi_r = bool(a > 0), bool(b < g - 1)
+        if lo_r or hi_r:
+            limits[name] = (float(edges[j][a]), float(edges[j][b + 1]))
+            restricted[name] = (lo_r, hi_r)
+    if not limits:
+        raise must_be("k-NN map", "a region classed poor somewhere", "every cell good")
+    stats = box_stats(limits, labels.runs, labels.good)
+    details = {"k": knn.k, "cells_per_factor": g, "level": level, "factors": list(knn.factors)}
+    box = Box(limits, "knn", labels.fpm_m, restricted, stats, details)
+    return KnnBoxResult(box, knn, edges, p)
+
+
+def _prefix(a: np.ndarray) -> np.ndarray:
+    s = np.pad(a.astype(float), [(1, 0)] * a.ndim)
+    for ax in range(a.ndim):
+        s = np.cumsum(s, axis=ax)
+    return s
+
+
+def _block_sums(s: np.ndarray, pairs: np.ndarray, d: int) -> np.ndarray:
+    """Sum of cells in every block [a_j, b_j] (one pair index per axis), by inclusion-exclusion."""
+    total = 0.0
+    for corner in itertools.product((0, 1), repeat=d):
+        idx = [pairs[:, 1] + 1 if c else pairs[:, 0] for c in corner]
+        sign = (-1) ** (d - sum(corner))
+        total = total + sign * s[np.ix_(*idx)]
+    return np.rint(total)

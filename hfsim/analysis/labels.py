@@ -1,0 +1,162 @@
+"""Flight performance level (Eq 12): label each run good or poor by the margin FPM.
+
+A run is *good* when its status is ``ok`` and ``0 <= fpi_m <= fpm_m``; *poor* otherwise.
+Departed runs (the flight left its envelope) are poor whatever their FPI; failed runs (an error,
+no flight) are left out and counted. FPM is given in metres (``fpm_m``) or set at a quantile
+(``poor_fraction``: the fraction of non-failed runs that are poor, departed ones included).
+
+The paper gives no FPM. The default here is ``poor_fraction = 0.5`` (FPM at the median FPI):
+balanced classes give the class-conditional densities, k-NN and PRIM the most data on each side.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..errors import must_be
+from ..schema import STATUS_DEPARTED, STATUS_FAILED, STATUS_OK
+from .dataset import Dataset, dataset_error, status_counts
+
+__all__ = ["Labels", "label_runs", "DEFAULT_POOR_FRACTION"]
+
+DEFAULT_POOR_FRACTION = 0.5
+
+
+@dataclass(frozen=True)
+class Labels:
+    """Good/poor labels of a dataset's usable (non-failed) runs."""
+
+    dataset: Dataset = field(repr=False)
+    fpm_m: float
+    """The flight performance margin used. [m]"""
+    poor_fraction: float | None
+    """The requested fraction of poor runs when FPM was set by quantile, else None."""
+    runs: pd.DataFrame = field(repr=False)
+    """The usable runs with a boolean column ``good``."""
+    n_failed: int
+    """Runs left out because they failed."""
+    failed_run_ids: tuple[int, ...] = field(repr=False)
+
+    @property
+    def factors(self) -> tuple[str, ...]:
+        return self.dataset.factors
+
+    @property
+    def good(self) -> np.ndarray:
+        return self.runs["good"].to_numpy(bool)
+
+    @property
+    def n_good(self) -> int:
+        return int(self.good.sum())
+
+    @property
+    def n_poor(self) -> int:
+        return int((~self.good).sum())
+
+    @property
+    def n_departed(self) -> int:
+        return int((self.runs["status"] == STATUS_DEPARTED).sum())
+
+    def values(self, factors=None) -> np.ndarray:
+        """Factor values of the usable runs, one column per factor. [factor units]"""
+        return self.runs[list(factors or self.factors)].to_numpy(float)
+
+    def summary(self) -> dict:
+        return {
+            "fpm_m": self.fpm_m,
+            "poor_fraction_requested": self.poor_fraction,
+            "n_runs": int(len(self.dataset.runs)),
+            "n_used": int(len(self.runs)),
+            "n_good": self.n_good,
+            "n_poor": self.n_poor,
+            "n_departed": self.n_departed,
+            "n_failed": self.n_failed,
+        }
+
+    def to_frame(self) -> pd.DataFrame:
+        cols = ["run_id", *self.factors, "fpi_m", "status", "good"]
+        return self.runs[cols].copy()
+
+
+def _check_fpm(fpm_m: object) -> float:
+    if isinstance(fpm_m, bool) or not isinstance(fpm_m, (int, float, np.floating, np.integer)):
+        raise must_be("fpm_m", "a number >= 0 [m]", fpm_m)
+    value = float(fpm_m)
+    if not math.isfinite(value) or value < 0:
+        raise must_be("fpm_m", "a finite number >= 0 [m]", value)
+    return value
+
+
+def _check_fraction(poor_fraction: object) -> float:
+    if isinstance(poor_fraction, bool) or not isinstance(poor_fraction, (int, float, np.floating)):
+        raise must_be("poor_fraction", "a number in (0, 1)", poor_fraction)
+    value = float(poor_fraction)
+    if not (0.0 < value < 1.0):
+        raise must_be("poor_fraction", "a number in (0, 1)", value)
+    return value
+
+
+def fpm_at_poor_fraction(runs: pd.DataFrame, poor_fraction: float) -> float:
+    """FPM such that `poor_fraction` of the non-failed runs are poor (departed ones count poor). [m]"""
+    usable = runs[runs["status"] != STATUS_FAILED]
+    fpi = usable["fpi_m"].to_numpy(float)
+    ok = (usable["status"] == STATUS_OK).to_numpy() & np.isfinite(fpi)
+    # departed runs (and ok runs without an FPI) are poor: they sort above every finite FPI
+    keyed = np.where(ok, fpi, np.inf)
+    n_good = int(math.floor((1.0 - poor_fraction) * keyed.size + 1e-9))
+    if n_good < 1:
+        raise dataset_error("poor_fraction", f"small enough to leave a good run of {keyed.size}", poor_fraction)
+    fpm = float(np.partition(keyed, n_good - 1)[n_good - 1])
+    if not math.isfinite(fpm):
+        n_bad = int((~ok).sum())
+        raise dataset_error(
+            "poor_fraction", f">= the departed fraction {n_bad / keyed.size:.3g}", poor_fraction
+        )
+    return max(fpm, 0.0)
+
+
+def label_runs(
+    dataset: Dataset,
+    *,
+    fpm_m: float | None = None,
+    poor_fraction: float | None = None,
+    allow_one_class: bool = False,
+) -> Labels:
+    """Label runs good/poor by Eq 12 with margin `fpm_m` [m] or at the quantile `poor_fraction`.
+
+    Give at most one of them; with neither, ``poor_fraction = 0.5``. Raises `DatasetError` when
+    either class is empty (unless `allow_one_class`, as for a validation campaign), `ConfigError`
+    for a negative or NaN FPM.
+    """
+    if fpm_m is not None and poor_fraction is not None:
+        raise must_be("fpm_m and poor_fraction", "not both given", (fpm_m, poor_fraction))
+    runs = dataset.runs
+    counts = status_counts(runs)
+    if fpm_m is not None:
+        fpm = _check_fpm(fpm_m)
+    else:
+        poor_fraction = _check_fraction(DEFAULT_POOR_FRACTION if poor_fraction is None else poor_fraction)
+        if counts[STATUS_OK] + counts[STATUS_DEPARTED] == 0:
+            raise dataset_error(f"dataset {str(dataset.path)!r}", "with runs that did not fail", "all failed")
+        fpm = fpm_at_poor_fraction(runs, poor_fraction)
+    failed = (runs["status"] == STATUS_FAILED).to_numpy()
+    usable = runs.loc[~failed].copy()
+    fpi = usable["fpi_m"].to_numpy(float)
+    finite_factors = np.isfinite(usable[list(dataset.factors)].to_numpy(float)).all(axis=1)
+    usable = usable.loc[finite_factors].copy()
+    fpi = fpi[finite_factors]
+    with np.errstate(invalid="ignore"):
+        good = (usable["status"] == STATUS_OK).to_numpy() & (fpi >= 0) & (fpi <= fpm)
+    usable["good"] = good
+    usable = usable.reset_index(drop=True)
+    where = f"dataset {str(dataset.path)!r} at fpm_m={fpm:g}"
+    if not good.any() and not (allow_one_class and len(usable)):
+        raise dataset_error(f"good runs in {where}", "at least 1 (raise the FPM)", 0)
+    if good.all() and not allow_one_class:
+        raise dataset_error(f"poor runs in {where}", "at least 1 (lower the FPM)", 0)
+    failed_ids = tuple(int(i) for i in runs.loc[failed, "run_id"])
+    return Labels(dataset, fpm, poor_fraction if fpm_m is None else None, usable, len(failed_ids), failed_ids)

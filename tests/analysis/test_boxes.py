@@ -1,0 +1,91 @@
+"""PRIM recovers planted rectangular good regions; box.json round trip and its errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hfsim.analysis.boxes import Box, box_stats, knn_box, prim_box, read_box
+from hfsim.analysis.knn_boundary import fit_knn
+from hfsim.analysis.synthetic import PLANTED_BOX
+from hfsim.errors import ConfigError, UnknownNameError
+from hfsim.factors import FACTORS, table1_population
+
+NAMES = ("pitch_observation_error_rad", "elevator_motor_error_deg", "altitude_observation_error_m", "altitude_threshold_m")
+
+
+def test_prim_recovers_planted_box_in_unit_cube(make_labels):
+    # good iff 0.2 <= x0 <= 0.7 and x1 >= 0.3 (one-sided), 2 % label noise, x2 and x3 inert
+    rng = np.random.default_rng(10)
+    x = rng.random((4000, 4))
+    good = (x[:, 0] >= 0.2) & (x[:, 0] <= 0.7) & (x[:, 1] >= 0.3)
+    good ^= rng.random(4000) < 0.02
+    prim = prim_box(make_labels(x, good, NAMES), seed=0)
+    box = prim.box
+    assert set(box.limits) == {NAMES[0], NAMES[1]}  # inert factors left free
+    assert box.limits[NAMES[0]] == pytest.approx((0.2, 0.7), abs=0.03)
+    assert box.limits[NAMES[1]][0] == pytest.approx(0.3, abs=0.03)
+    assert box.restricted[NAMES[1]] == (True, False)  # the top side is free (the sample's max)
+    assert box.stats["density"] > 0.95 and box.stats["coverage"] > 0.93
+    assert box.stats["mass"] == pytest.approx(0.35, abs=0.03)
+    assert (prim.restrictions["quasi_p_value"] < 1e-10).all()
+    t = prim.trajectory
+    assert t.iloc[0].mass == 1 and t.mass.is_monotonic_decreasing
+    assert t.mass.iloc[-1] >= 0.05 - 1e-9  # min_mass
+
+
+def test_prim_recovers_planted_box_of_synthetic_campaign(planted_labels):
+    box = prim_box(planted_labels, seed=0).box
+    for name in ("pitch_observation_error_rad", "dwell_time_s", "elevator_motor_error_deg"):
+        sd = table1_population()[name].frozen().std()
+        lo, hi = PLANTED_BOX[name]
+        lo_r, hi_r = box.restricted[name]
+        if lo_r:
+            assert box.limits[name][0] == pytest.approx(lo, abs=0.1 * sd)
+        assert hi_r and box.limits[name][1] == pytest.approx(hi, abs=0.1 * sd)
+    assert "altitude_threshold_m" not in box.limits  # the inert factor
+    assert box.stats["density"] > 0.9 and box.stats["coverage"] > 0.9
+
+
+def test_prim_threshold_picks_the_largest_box_that_dense(planted_labels):
+    box = prim_box(planted_labels, threshold=0.6, seed=0).box
+    assert box.stats["density"] >= 0.6
+    assert box.stats["mass"] > prim_box(planted_labels, seed=0).box.stats["mass"]
+
+
+def test_knn_box_lies_in_the_good_region(planted_labels):
+    top = ("pitch_observation_error_rad", "dwell_time_s", "elevator_motor_error_deg")
+    result = knn_box(planted_labels, fit_knn(planted_labels, factors=top, seed=0))
+    box = result.box
+    assert box.method == "knn" and box.stats["density"] > 0.85
+    for name, (lo, hi) in box.limits.items():
+        p_lo, p_hi = PLANTED_BOX[name]
+        slack = 0.1 * table1_population()[name].frozen().std()
+        assert p_lo - slack <= lo < hi <= p_hi + slack
+
+
+def test_box_json_round_trip(tmp_path, planted_labels):
+    box = prim_box(planted_labels, seed=0).box
+    path = box.write(tmp_path / "box.json")
+    again = read_box(path)
+    assert again.limits == pytest.approx(box.limits)
+    assert again.restricted == box.restricted and again.fpm_m == 2.0
+    assert box_stats(again, planted_labels.runs, planted_labels.good) == box.stats
+    data = json.loads(path.read_text())
+    assert data["format"] == "hfsim-box"
+    assert set(data["stats"]) >= {"coverage", "density", "mass"}
+
+
+def test_box_naming_unknown_factor(tmp_path):
+    path = tmp_path / "box.json"
+    path.write_text(json.dumps({"limits": {"dwell_tim": {"low": 0.05, "high": 0.4}}}))
+    with pytest.raises(UnknownNameError, match=r"^unknown factor in box 'dwell_tim'; did you mean 'dwell_time_s'\?$"):
+        read_box(path)
+
+
+def test_box_errors(tmp_path):
+    with pytest.raises(ConfigError, match=r"^box.limits.dwell_time_s.high must be > low \(0.5\); got 0.4$"):
+        Box({"dwell_time_s": (0.5, 0.4)})
+    with pytest.raises(ConfigError, match=r"^box file must be an existing box.json; got '.*missing.json'$"):
+        read_box(tmp_path / "missing.json")
+    assert set(FACTORS) >= set(PLANTED_BOX)
