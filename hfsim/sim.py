@@ -33,12 +33,19 @@ class TrimPoint:
 
 
 def _new_exec(root_dir: str, verbose: bool):
-    # JSBSim prints its banner when the executive is built unless JSBSIM_DEBUG is 0.
-    if not verbose:
-        os.environ["JSBSIM_DEBUG"] = "0"
     import jsbsim
 
-    fdm = jsbsim.FGFDMExec(root_dir, None)
+    # JSBSim prints its banner while the executive is built unless JSBSIM_DEBUG is 0; set it for
+    # that moment only, so that the user's environment (and child processes) stay as they were.
+    old = os.environ.get("JSBSIM_DEBUG")
+    os.environ["JSBSIM_DEBUG"] = "1" if verbose else "0"
+    try:
+        fdm = jsbsim.FGFDMExec(root_dir, None)
+    finally:
+        if old is None:
+            del os.environ["JSBSIM_DEBUG"]
+        else:
+            os.environ["JSBSIM_DEBUG"] = old
     fdm.set_debug_level(1 if verbose else 0)
     return fdm
 

@@ -1,0 +1,75 @@
+"""The six factors, their presets and distribution parsing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from hfsim.errors import ConfigError
+from hfsim.factors import FACTOR_NAMES, FACTORS, parse_distribution, table1_population, table2_baseline, validate_factor_values
+
+
+def test_canonical_names_carry_units():
+    assert FACTOR_NAMES == ("dwell_time_s", "pitch_observation_error_rad", "altitude_observation_error_m",
+                            "altitude_threshold_m", "reaction_time_s", "elevator_motor_error_deg")
+    for name, f in FACTORS.items():
+        assert name.endswith("_" + f.unit)
+        assert f.low == pytest.approx(0.8 * f.baseline) and f.high == pytest.approx(1.2 * f.baseline)
+
+
+def test_shifted_rayleigh_is_the_rayleigh_density_not_eq13_as_printed():
+    spec = table1_population()["dwell_time_s"]
+    x = np.array([0.1, 0.25, 0.6])
+    x0, sigma = 0.05, 0.2
+    density = (x - x0) / sigma**2 * np.exp(-((x - x0) ** 2) / (2 * sigma**2))  # with the square
+    assert spec.frozen().pdf(x) == pytest.approx(density)
+    assert spec.support() == (0.05, math.inf)
+
+
+def test_table1_means():
+    pop = table1_population()
+    # PCT_h: Rayleigh sigma 5, "such that its mean value is about 6 m"
+    assert pop["altitude_threshold_m"].frozen().mean() == pytest.approx(5 * math.sqrt(math.pi / 2))
+    assert pop["reaction_time_s"].frozen().mean() == pytest.approx(0.05 + 0.1369 * math.sqrt(math.pi / 2))
+    assert pop["pitch_observation_error_rad"].frozen().std() == pytest.approx(0.02)
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        ({"distribution": "normal", "sigma": -0.2}, "campaign.factors.x.sigma must be > 0; got -0.2"),
+        ({"distribution": "nromal", "sigma": 1}, "did you mean 'normal'?"),
+        ({"distribution": "uniform", "low": 1.0, "high": 0.5}, "campaign.factors.x.high must be > low (1.0); got 0.5"),
+        ({"distribution": "normal"}, "campaign.factors.x.sigma must be given for a normal distribution"),
+        ({"distribution": "normal", "sigma": 1, "scale": 2}, "unknown key in campaign.factors.x (normal) 'scale'"),
+        ({"distribution": "rayleigh", "sigma": "5"}, "campaign.factors.x.sigma must be a number; got '5'"),
+        ({"sigma": 5}, "campaign.factors.x.distribution must be one of"),
+    ],
+)
+def test_distribution_errors(table, message):
+    with pytest.raises(ConfigError) as info:
+        parse_distribution("campaign.factors.x", table)
+    assert message in str(info.value)
+
+
+def test_truncnormal_and_uniform_ppf_stay_inside():
+    u = np.linspace(0.001, 0.999, 50)
+    tn = parse_distribution("f", {"distribution": "truncnormal", "sigma": 2.0, "low": -0.08, "high": 0.08})
+    assert np.all((tn.ppf(u) >= -0.08) & (tn.ppf(u) <= 0.08))
+    un = parse_distribution("f", {"distribution": "uniform", "low": 0.05, "high": 0.45})
+    assert stats.kstest(un.ppf(u), "uniform", args=(0.05, 0.4)).pvalue > 0.9
+
+
+def test_validate_factor_values():
+    assert validate_factor_values(table2_baseline()) == table2_baseline()
+    with pytest.raises(ConfigError, match="factors.dwell_time_s must be >= 0; got -1.0"):
+        validate_factor_values(dict(table2_baseline(), dwell_time_s=-1.0))
+    with pytest.raises(ConfigError, match="unknown factor 'dwell_time'; did you mean 'dwell_time_s'"):
+        validate_factor_values(dict(table2_baseline(), dwell_time=1.0))
+    with pytest.raises(ConfigError, match="must be a finite number; got nan"):
+        validate_factor_values(dict(table2_baseline(), reaction_time_s=float("nan")))
+    negative_bias = dict(table2_baseline(), elevator_motor_error_deg=-2.0)  # errors may be negative
+    assert validate_factor_values(negative_bias)["elevator_motor_error_deg"] == -2.0

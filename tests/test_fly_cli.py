@@ -1,0 +1,76 @@
+"""`hfsim fly` as a user runs it."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from cli_helpers import assert_one_line_error, run_hfsim
+
+pytestmark = pytest.mark.jsbsim
+
+
+def test_fly_writes_trajectory_plot_and_prints_fpi(tmp_path):
+    proc = run_hfsim("fly", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "status ok; FPI " in proc.stdout
+    assert "JSBSim" not in proc.stdout + proc.stderr  # the banner stays quiet
+    traj = pd.read_parquet(tmp_path / "trajectory.parquet")
+    for column in ("time_s", "altitude_m", "reference_altitude_m", "pitch_rad", "elevator_deg",
+                   "pilot_elevator_command_deg", "throttle_norm", "airspeed_mps"):
+        assert column in traj.columns
+    assert traj["time_s"].iloc[-1] == pytest.approx(70.0)
+    events = pd.read_parquet(tmp_path / "events.parquet")
+    assert set(events["kind"]) == {"reading", "decision", "action"}
+    summary = json.loads((tmp_path / "flight.json").read_text())
+    assert f"FPI {summary['fpi_m']:.3f} m" in proc.stdout
+    assert (tmp_path / "flight.png").stat().st_size > 10_000
+
+
+def test_factor_flags_change_the_flight(tmp_path):
+    a = run_hfsim("fly", "--out", tmp_path / "a")
+    b = run_hfsim("fly", "--out", tmp_path / "b", "--pitch-observation-error-rad", "0.0")
+    assert a.returncode == b.returncode == 0
+    fpi_a = json.loads((tmp_path / "a" / "flight.json").read_text())["fpi_m"]
+    fpi_b = json.loads((tmp_path / "b" / "flight.json").read_text())["fpi_m"]
+    assert fpi_b < fpi_a
+
+
+def test_verbose_lets_jsbsim_speak(tmp_path):
+    proc = run_hfsim("fly", "--out", tmp_path, "--verbose")
+    assert proc.returncode == 0
+    assert "JSBSim Flight Dynamics Model" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    "args, fragments",
+    [
+        (["--aircraft", "f61"], ["unknown aircraft 'f61'; did you mean 'f16'?"]),
+        (["--scenario", "papr"], ["unknown scenario 'papr'; did you mean 'paper'?"]),
+        (["--dwell-time-s", "-0.5"], ["--dwell-time-s must be >= 0; got -0.5"]),
+        (["--reaction-time-s", "nan"], ["--reaction-time-s must be a finite number; got nan"]),
+        (["--dwell-time-s", "0"], ["--dwell-time-s must be > 0; got 0.0"]),
+        (["--scenario", "missing/nowhere.toml"], ["scenario file 'missing/nowhere.toml' does not exist"]),
+        (["--altitude-threshold-m", "abc"], ["argument --altitude-threshold-m: invalid float value: 'abc'"]),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, fragments):
+    assert_one_line_error(run_hfsim("fly", "--out", tmp_path, *args), *fragments)
+
+
+def test_malformed_scenario_toml(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[trim]\naltitude_m = = 3000\n")
+    assert_one_line_error(run_hfsim("fly", "--out", tmp_path, "--scenario", bad),
+                          "is not valid TOML")
+    bad.write_text("[trim]\naltitude_m = -5.0\n")
+    assert_one_line_error(run_hfsim("fly", "--out", tmp_path, "--scenario", bad),
+                          "trim.altitude_m must be > 0; got -5.0")
+
+
+def test_trim_failure_is_one_line(tmp_path):
+    slow = tmp_path / "slow.toml"
+    slow.write_text("[trim]\naltitude_m = 3000.0\nairspeed_mps = 20.0\n")
+    assert_one_line_error(run_hfsim("fly", "--out", tmp_path, "--scenario", slow), "could not trim")
