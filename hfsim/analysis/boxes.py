@@ -21,7 +21,7 @@ statistics over a labelled dataset follow PRIM's vocabulary (Friedman & Fisher 1
    the box's good runs among its runs if the good rate were that of the box without this
    restriction (as in the EMA Workbench). Restrictions with a quasi-p-value above
    `max_p_value` are released one at a time (the weakest first), since the data do not support
-   them.
+   them; the last restriction is always kept (``details.all_significant`` says whether it passed).
 
 **k-NN box** (`knn_box`): the paper reads a box off its k-NN maps, inside the region classed
 good. Here the k-NN classifier of the top factors is evaluated on a grid whose cells hold equal
@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import ConfigError, must_be, unknown_name
+from ..errors import must_be, unknown_name
 from ..factors import FACTOR_NAMES
 from .knn_boundary import KnnResult, _check_factors, stratified_subsample
 from .labels import Labels
@@ -352,11 +352,13 @@ def prim_box(
         step = int(table["objective"].idxmax())
     lower, upper = _paste(x, y, *trajectory[step], paste_alpha)
     p_values = _quasi_p_values(x, y, lower, upper)
-    while np.nanmax(p_values, initial=-1) > max_p_value:
+    while np.nanmax(p_values, initial=-1) > max_p_value and np.count_nonzero(np.isfinite(p_values)) > 1:
         j = int(np.nanargmax(p_values))
         log.info("PRIM: releasing %s (quasi-p %.3g > %.3g)", factors[j], p_values[j], max_p_value)
         lower[j], upper[j] = -np.inf, np.inf
         p_values = _quasi_p_values(x, y, lower, upper)
+    if np.nanmax(p_values, initial=-1) > max_p_value:
+        log.warning("PRIM: the last restriction has quasi-p %.3g > %.3g; too few runs?", np.nanmax(p_values), max_p_value)
     values_all = labels.values(factors)
     data_min, data_max = values_all.min(axis=0), values_all.max(axis=0)
     limits, restricted, rest_rows = {}, {}, []
@@ -371,12 +373,13 @@ def prim_box(
                           "high_restricted": hi_r, "quasi_p_value": float(p_values[j])})
     restrictions = pd.DataFrame(rest_rows, columns=["factor", "low", "high", "low_restricted", "high_restricted", "quasi_p_value"])
     if not limits:
-        raise ConfigError("PRIM found no restriction the data support (every quasi-p-value > max_p_value)")
+        raise must_be("PRIM's peeling", "able to restrict some factor", "no restriction (too few runs?)")
     stats = box_stats(limits, labels.runs, good_all)
     details = {
         "alpha": alpha, "paste_alpha": paste_alpha, "min_mass": min_mass, "threshold": threshold,
         "max_p_value": max_p_value, "selected_step": step, "n_used": int(len(idx)),
         "quasi_p_values": {r["factor"]: r["quasi_p_value"] for r in rest_rows},
+        "all_significant": bool(all(r["quasi_p_value"] <= max_p_value for r in rest_rows)),
     }
     box = Box(limits, "prim", labels.fpm_m, restricted, stats, details)
     return PrimResult(box, factors, table, step, restrictions, alpha, paste_alpha, min_mass, int(len(idx)))

@@ -25,7 +25,6 @@ import numpy as np
 import pandas as pd
 
 from ..errors import must_be, unknown_name
-from ..factors import FACTORS
 from .labels import Labels
 
 __all__ = ["K_CANDIDATES", "KnnResult", "KnnMap", "fit_knn", "knn_map", "stratified_subsample"]
@@ -245,7 +244,3 @@ def knn_map(
     p = knn.probability_good(np.column_stack([gx.ravel(), gy.ravel()])).reshape(gx.shape)
     return KnnMap(knn, axes[0], axes[1], p)
 
-
-def axis_label(name: str) -> str:
-    """Axis label with unit for a factor name."""
-    return FACTORS[name].axis_label if name in FACTORS else name

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import must_be
+from ..errors import HfsimError, must_be
 from .boxes import KnnBoxResult, PrimResult, _json_default, knn_box, prim_box
 from .dataset import Dataset, load_dataset
 from .kde_ranking import METRIC_LABELS, RankingResult, rank_factors
@@ -53,7 +53,8 @@ class AnalysisResult:
     maps: tuple[KnnMap, ...]
     """2-D k-NN maps of the top pairs."""
     prim: PrimResult
-    knn_box: KnnBoxResult
+    knn_box: KnnBoxResult | None
+    """None where the k-NN map holds no block of good cells (tiny datasets)."""
     seconds: dict = field(default_factory=dict)
     """Wall time of each step. [s]"""
 
@@ -96,7 +97,11 @@ def analyze(
     seconds["knn"] = time.perf_counter() - t
     t = time.perf_counter()
     prim = prim_box(labels, threshold=prim_threshold, seed=seeds[3])
-    kbox = knn_box(labels, knn)
+    try:
+        kbox = knn_box(labels, knn)
+    except HfsimError as exc:  # a tiny or degenerate dataset: the k-NN map has no good block
+        log.warning("no k-NN box: %s", exc)
+        kbox = None
     seconds["boxes"] = time.perf_counter() - t
     log.info("analysis of %s done in %.1f s", ds.path, sum(seconds.values()))
     return AnalysisResult(labels, ranking, knn, maps, prim, kbox, seconds)
@@ -150,7 +155,8 @@ def _summary(result: AnalysisResult, figures: list[str]) -> str:
     out += ["", f"## Good-region box by PRIM (box.json; alpha {pr.alpha}, paste {pr.paste_alpha}, PRIM on {pr.n_used} runs)",
             "| factor | low | high | quasi-p |", "| --- | --- | --- | --- |", *_fmt_box(pr.box),
             "", "## Good-region box from the k-NN map (box_knn.json)",
-            "| factor | low | high | |", "| --- | --- | --- | --- |", *_fmt_box(result.knn_box.box),
+            *(["| factor | low | high | |", "| --- | --- | --- | --- |", *_fmt_box(result.knn_box.box)]
+              if result.knn_box is not None else ["No block of the k-NN map is classed good."]),
             "", "## Figures", *[f"- `{f}`" for f in figures],
             "", f"Step times [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result.seconds.items())]
     return "\n".join(out) + "\n"
@@ -168,7 +174,9 @@ def write_report(result: AnalysisResult, out_dir: str | Path, *, figures: bool =
     (out / "knn.json").write_text(json.dumps(knn_info, indent=2, default=_json_default) + "\n")
     files["knn"] = out / "knn.json"
     files["box"] = result.prim.box.write(out / "box.json")
-    files["box_knn"] = result.knn_box.box.write(out / "box_knn.json")
+    kbox = result.knn_box.box if result.knn_box is not None else None
+    if kbox is not None:
+        files["box_knn"] = kbox.write(out / "box_knn.json")
     result.prim.trajectory.to_csv(out / "prim_trajectory.csv", index=False)
     files["prim_trajectory"] = out / "prim_trajectory.csv"
     names = []
@@ -178,7 +186,7 @@ def write_report(result: AnalysisResult, out_dir: str | Path, *, figures: bool =
         figs = {"fig4_kde.png": plots.plot_kde(result.ranking),
                 "fig5_top3.png": plots.plot_top3(result.labels, result.ranking, result.prim.box)}
         for m in result.maps:
-            figs[f"fig6_knn_{m.factors[0]}__{m.factors[1]}.png"] = plots.plot_knn_map(m, result.knn_box.box)
+            figs[f"fig6_knn_{m.factors[0]}__{m.factors[1]}.png"] = plots.plot_knn_map(m, kbox)
         figs["prim_trajectory.png"] = plots.plot_prim_trajectory(result.prim)
         for name, fig in figs.items():
             files[name] = plots.save(fig, out / name)

@@ -7,7 +7,7 @@ Two halves:
   (default, as the paper) draws uniformly in the box; ``mode="truncated"`` keeps a Normal
   factor's shape as a truncated Normal (other shapes fall back to uniform, as hfsim has no
   truncated Rayleigh). The other factors keep their distributions (Table 1 in the paper).
-  `run_validation_campaign` writes it and runs it with :mod:`hfsim.campaign` (imported only then).
+  `run_validation_campaign` runs it with :mod:`hfsim.campaign` (imported only then).
 * `validate_dataset`: labels the original and the validation runs with the same FPM (the box's)
   and compares their good ratios, each with a Wilson score interval
   (``scipy.stats.binomtest(...).proportion_ci(method="wilson")``), plus a one-sided Fisher
@@ -18,12 +18,10 @@ from __future__ import annotations
 
 import logging
 import math
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from ..errors import HfsimError, must_be, unknown_name
@@ -39,7 +37,6 @@ __all__ = [
     "run_validation_campaign",
     "validate_dataset",
     "wilson_interval",
-    "to_toml",
 ]
 
 log = logging.getLogger(__name__)
@@ -115,42 +112,6 @@ def validation_config(
     return out
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        v = float(v)
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise must_be("a TOML value", "a string, number, bool or list", type(v).__name__)
-
-
-def _toml_key(k: str) -> str:
-    return k if k.replace("_", "").replace("-", "").isalnum() else _toml_value(str(k))
-
-
-def to_toml(data: Mapping, _prefix: str = "") -> str:
-    """A small TOML writer for configs: nested tables of scalars and lists (no dependency)."""
-    lines = [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, Mapping) and v is not None]
-    for k, v in data.items():
-        if isinstance(v, Mapping):
-            name = f"{_prefix}{_toml_key(k)}"
-            scalars = any(not isinstance(x, Mapping) for x in v.values())
-            if scalars or not v:
-                lines.append(f"\n[{name}]")
-            lines.append(to_toml(v, name + ".").rstrip("\n"))
-    return "\n".join(x for x in lines if x) + "\n"
-
-
 def run_validation_campaign(
     original: str | Path | Dataset,
     box: Box,
@@ -163,24 +124,23 @@ def run_validation_campaign(
     scheduler: str | None = None,
     quiet: bool = False,
 ) -> Path:
-    """Write the validation config and run it with ``hfsim.campaign``; returns the dataset path.
+    """Build the validation config and run it with ``hfsim.campaign``; returns the dataset path.
 
-    Calls ``hfsim.campaign.config.load_campaign(toml_path)`` and
-    ``hfsim.campaign.run.run_campaign(config, out_dir, workers=, scheduler=, quiet=)``.
+    Calls ``hfsim.campaign.config.CampaignConfig.from_dict(validation_config(...))`` (the TOML
+    layout, as stored in the manifest) and
+    ``hfsim.campaign.run.run_campaign(config, out_dir, workers=, scheduler=, quiet=)``. Running
+    it again on the same `out_dir` resumes the campaign.
     """
     dataset = original if isinstance(original, Dataset) else load_dataset(original)
     if not dataset.config:
         raise must_be(f"manifest of {str(dataset.path)!r}", "carrying the campaign config", "none")
     try:
-        from ..campaign.config import load_campaign
+        from ..campaign.config import CampaignConfig
         from ..campaign.run import run_campaign
     except ImportError as exc:
         raise HfsimError(f"hfsim validate needs the campaign package (hfsim.campaign), which failed to import: {exc}") from None
     config = validation_config(dataset.config, box, mode=mode, runs=runs, seed=seed)
-    with tempfile.TemporaryDirectory(prefix="hfsim-validation-") as tmp:
-        toml_path = Path(tmp) / f"{config['campaign']['name']}.toml"
-        toml_path.write_text(to_toml(config))
-        campaign = load_campaign(toml_path)
+    campaign = CampaignConfig.from_dict(config)
     log.info("validation campaign %s: %s", config["campaign"]["name"], {k: config["factors"][k] for k in box.limits})
     return Path(run_campaign(campaign, Path(out_dir), workers=workers, scheduler=scheduler, quiet=quiet))
 

@@ -1,0 +1,92 @@
+"""The validation config is built purely from the original config; validate_dataset compares
+good ratios with Wilson intervals on any pair of datasets."""
+
+import numpy as np
+import pytest
+
+from hfsim.analysis.boxes import Box
+from hfsim.analysis.synthetic import PLANTED_BOX, synthetic_runs, write_synthetic_dataset
+from hfsim.analysis.validation import validate_dataset, validation_config, wilson_interval
+from hfsim.errors import ConfigError, UnknownNameError
+from hfsim.factors import parse_distribution, table1_population
+
+PAPER = {
+    "campaign": {"name": "paper", "scenario": "paper", "aircraft": "f16", "runs": 500, "seed": 2014, "design": "mc"},
+    "output": {"trajectories": True, "trajectory_rate_hz": 2.0},
+    "factors": {name: spec.to_dict() for name, spec in table1_population().items()},
+}
+# the paper's validation box (section 4.3, with e_theta in [0, 0.02] rad; see NOTES.md)
+PAPER_BOX = Box({
+    "pitch_observation_error_rad": (0.0, 0.02),
+    "dwell_time_s": (0.0, 0.45),
+    "elevator_motor_error_deg": (-0.08, 0.08),
+})
+
+
+def test_box_factors_uniform_inside_box_and_support():
+    cfg = validation_config(PAPER, PAPER_BOX)
+    f = cfg["factors"]
+    assert f["pitch_observation_error_rad"] == {"distribution": "uniform", "low": 0.0, "high": 0.02}
+    # dwell time's support starts at its shift 0.05 s: the box is cut there
+    assert f["dwell_time_s"] == {"distribution": "uniform", "low": 0.05, "high": 0.45}
+    assert f["elevator_motor_error_deg"] == {"distribution": "uniform", "low": -0.08, "high": 0.08}
+    for name in ("altitude_observation_error_m", "altitude_threshold_m", "reaction_time_s"):
+        assert f[name] == PAPER["factors"][name]  # the others as Table 1
+    assert cfg["campaign"]["name"] == "paper-validation"
+    assert cfg["campaign"]["seed"] == 2015 and cfg["campaign"]["runs"] == 500
+    assert cfg["output"] == PAPER["output"]
+    assert PAPER["factors"]["dwell_time_s"]["distribution"] == "shifted_rayleigh"  # input untouched
+
+
+def test_truncated_mode_keeps_normal_shape():
+    f = validation_config(PAPER, PAPER_BOX, mode="truncated", runs=50, seed=7)["factors"]
+    assert f["pitch_observation_error_rad"] == {
+        "distribution": "truncnormal", "mean": 0.0, "sigma": 0.02, "low": 0.0, "high": 0.02}
+    assert f["dwell_time_s"]["distribution"] == "uniform"  # no truncated Rayleigh
+
+
+def test_overrides_and_errors():
+    cfg = validation_config(PAPER, PAPER_BOX, runs=50, seed=7)
+    assert (cfg["campaign"]["runs"], cfg["campaign"]["seed"]) == (50, 7)
+    with pytest.raises(ConfigError, match=r"^runs must be an integer >= 1; got 0$"):
+        validation_config(PAPER, PAPER_BOX, runs=0)
+    with pytest.raises(UnknownNameError, match=r"^unknown validation mode 'uniforn'; did you mean 'uniform'\?$"):
+        validation_config(PAPER, PAPER_BOX, mode="uniforn")
+    with pytest.raises(ConfigError, match=r"^box.limits.dwell_time_s must be overlapping the support"):
+        validation_config(PAPER, Box({"dwell_time_s": (-1.0, 0.0)}))
+
+
+def test_flat_config_layout_is_accepted():
+    flat = {**PAPER["campaign"], "factors": PAPER["factors"]}
+    cfg = validation_config(flat, PAPER_BOX)
+    assert cfg["campaign"]["aircraft"] == "f16" and "factors" not in cfg["campaign"]
+
+
+def test_wilson_interval():
+    lo, hi = wilson_interval(494, 500)
+    assert lo < 494 / 500 < hi and hi < 1
+    assert wilson_interval(0, 10)[0] == 0.0
+
+
+def test_validation_inside_planted_box_is_better(tmp_path, planted_dir):
+    # a "validation campaign" of the synthetic model, drawn as validation_config says
+    box = Box({k: PLANTED_BOX[k] for k in ("pitch_observation_error_rad", "dwell_time_s", "elevator_motor_error_deg")},
+              fpm_m=2.0)
+    cfg = validation_config(PAPER, box, runs=300)
+    specs = {k: parse_distribution(k, v) for k, v in cfg["factors"].items()}
+    val_dir = write_synthetic_dataset(tmp_path / "val", synthetic_runs(300, seed=11, factors=specs))
+    result = validate_dataset(planted_dir, val_dir, box)
+    t = result.to_frame().set_index("sample")
+    assert list(t.index) == ["original", "original inside box", "validation", "validation inside box"]
+    assert t.loc["validation", "n_runs"] == 300 and t.loc["validation inside box", "n_runs"] == 300
+    assert t.loc["original", "good_ratio"] == pytest.approx(0.22, abs=0.03)
+    # inside the box only the weak tails of e_h and T_RT make runs poor: ~ 6 %
+    assert t.loc["validation", "good_ratio"] > 0.85
+    assert t.loc["validation", "ci_low"] > t.loc["original", "ci_high"]
+    assert result.p_value < 1e-10
+    assert np.isclose(t.loc["original inside box", "good_ratio"], t.loc["validation", "good_ratio"], atol=0.06)
+
+
+def test_validate_needs_an_fpm(planted_dir):
+    with pytest.raises(ConfigError, match=r"^fpm_m must be given \(the box carries no FPM\); got None$"):
+        validate_dataset(planted_dir, planted_dir, PAPER_BOX)
