@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .aircraft import AircraftSpec, load_aircraft
+from .aircraft import AircraftSpec, ComposedModel, compose, load_aircraft
 from .errors import must_be, unknown_name
 from .factors import validate_factor_values
 from .performance import flight_performance_index
@@ -130,6 +130,7 @@ class Flyer:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise must_be(f"tunables.{key}", "a finite number", value)
         self.verbose = verbose
+        self._model: ComposedModel | None = None
 
     def fly(
         self, factors: Mapping[str, float], seed: int | np.random.SeedSequence | None = None
@@ -138,7 +139,9 @@ class Flyer:
         wall_start = time.perf_counter()
         factors = validate_factor_values(factors)
         sc, ac = self.scenario, self.aircraft
-        sim = Sim(ac, self.tunables, verbose=self.verbose)
+        if self._model is None:
+            self._model = compose(ac)
+        sim = Sim(ac, self.tunables, model=self._model, verbose=self.verbose)
         trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg)
 
         sim.write("neuromuscular_bandwidth_rad_s", 1.0 / self.pilot.neuromuscular_time_constant_s)
@@ -170,9 +173,7 @@ class Flyer:
         while True:
             if step == next_sample:
                 state = {name: read() for name, read in readers.items()}
-                t_s = step * dt
-                columns["time_s"][n] = t_s
-                columns["reference_altitude_m"][n] = sc.reference_altitude_m(t_s)
+                columns["time_s"][n] = step * dt
                 for name in TRAJECTORY_SIGNALS:
                     columns[name][n] = state[name]
                 n += 1
@@ -202,6 +203,7 @@ class Flyer:
             step = target
 
         trajectory = {name: col[:n].copy() for name, col in columns.items()}
+        trajectory["reference_altitude_m"] = sc.reference_altitude_m(trajectory["time_s"])
         after_b = trajectory["time_s"] >= sc.handover_time_s - 1e-9
         err = trajectory["altitude_m"][after_b] - trajectory["reference_altitude_m"][after_b]
         max_err = float(np.max(np.abs(err))) if err.size else 0.0

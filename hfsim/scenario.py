@@ -66,15 +66,15 @@ class Scenario:
         return self.handover_time_s + self.climb_duration_s + self.level_duration_s
 
     def reference_altitude_m(self, time_s):
-        """The reference altitude (the hold altitude before B). [m]"""
+        """The reference altitude (the hold altitude before B), for a time or an array. [m]"""
+        if isinstance(time_s, (int, float)):
+            tau = min(max((time_s - self.handover_time_s) / self.climb_duration_s, 0.0), 1.0)
+            frac = 0.5 * (1.0 - math.cos(math.pi * tau)) if self.shape == "cosine" else tau
+            return self.altitude_m + self.climb_m * frac
         t = np.asarray(time_s, dtype=float)
         tau = np.clip((t - self.handover_time_s) / self.climb_duration_s, 0.0, 1.0)
-        if self.shape == "cosine":
-            frac = 0.5 * (1.0 - np.cos(np.pi * tau))
-        else:
-            frac = tau
-        out = self.altitude_m + self.climb_m * frac
-        return float(out) if out.ndim == 0 else out
+        frac = 0.5 * (1.0 - np.cos(np.pi * tau)) if self.shape == "cosine" else tau
+        return self.altitude_m + self.climb_m * frac
 
     def reference_climb_rate_mps(self, time_s: float) -> float:
         """Climb rate of the reference. [m/s]"""

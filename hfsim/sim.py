@@ -13,7 +13,7 @@ import math
 import os
 from dataclasses import dataclass
 
-from .aircraft import AircraftSpec, compose
+from .aircraft import AircraftSpec, ComposedModel, compose
 from .errors import TrimError, unknown_name
 from .units import FT_PER_M
 
@@ -59,13 +59,22 @@ class Sim:
         The aircraft definition; its model is composed (or found in the cache) here.
     tunables
         Model settings to change, by the aircraft's tunable names (e.g. ``sas_alpha_gain_deg_per_deg``).
+    model
+        The composed model, where the caller has it already (composing parses the stock XML).
     verbose
         Let JSBSim's console messages through.
     """
 
-    def __init__(self, aircraft: AircraftSpec, tunables=None, *, verbose: bool = False):
+    def __init__(
+        self,
+        aircraft: AircraftSpec,
+        tunables=None,
+        *,
+        model: ComposedModel | None = None,
+        verbose: bool = False,
+    ):
         self.aircraft = aircraft
-        model = compose(aircraft)
+        model = model or compose(aircraft)
         self._fdm = fdm = _new_exec(str(model.root_dir), verbose)
         if not fdm.load_model(model.model):
             raise TrimError(f"JSBSim could not load the aircraft model {model.model!r}")
