@@ -114,13 +114,18 @@ def _report(summary: dict, out: Path) -> None:
 def _replay(args) -> int:
     if args.from_dir is None or args.run_id is None:
         raise must_be("--from and --run-id", "given together", "only one of them")
-    from .campaign.replay import replay_run
+    from .campaign.store import load_run, row_seed
+    from .campaign.worker import jsbsim_flyer
+    from .factors import FACTOR_NAMES
 
-    result, row, flyer = replay_run(Path(args.from_dir), args.run_id, verbose=args.verbose)
+    config, row = load_run(Path(args.from_dir), args.run_id)
+    flyer = jsbsim_flyer(config.scenario, config.aircraft, config.pilot)
+    flyer.verbose = args.verbose
+    result = flyer.fly({name: row[name] for name in FACTOR_NAMES}, row_seed(row))
     out = Path(args.out)
     summary = write_flight(result, out, flyer.scenario, f"run {args.run_id} of {args.from_dir}")
     _report(summary, out)
-    stored = row["fpi_m"]
+    stored = float("nan") if row["fpi_m"] is None else row["fpi_m"]
     same = (math.isnan(stored) and math.isnan(result.fpi_m)) or stored == result.fpi_m
     print(f"stored FPI {stored!r}; flown again {result.fpi_m!r}: {'identical' if same else 'DIFFERENT'}")
     return 0 if same else 1
