@@ -13,6 +13,17 @@ worker function:
   worker died: ``KilledWorker`` or a lost connection) is submitted again once, then ``failed``.
 
 Neither executor changes a row: a run's outcome depends on its task only.
+
+On a SLURM or PBS machine, dask-jobqueue starts the workers as batch jobs and gives the address
+to pass as ``--scheduler`` (or ``scheduler=``); every worker needs hfsim installed::
+
+    from dask_jobqueue import SLURMCluster          # or PBSCluster
+    cluster = SLURMCluster(cores=1, processes=1, memory="2GB", walltime="02:00:00")
+    cluster.scale(jobs=64)
+    run_campaign(load_campaign("paper"), "out/paper", scheduler=cluster.scheduler_address)
+
+Give the workers one thread each (``cores=1, processes=1`` or ``--nthreads 1``): a flight is
+pure Python and C++ holding the GIL, and threads only share one core.
 """
 
 from __future__ import annotations
@@ -27,7 +38,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import replace
 from multiprocessing.connection import wait
 
-from ..errors import ConfigError, must_be
+from ..errors import ConfigError, HfsimError, must_be
 from .worker import RunOutcome, RunTask, failed_outcome, fly_task
 
 __all__ = ["LocalExecutor", "DaskExecutor", "make_executor", "default_workers", "MAX_ATTEMPTS"]
@@ -61,6 +72,26 @@ def _worker_main(conn) -> None:
             conn.send(outcome)
         except (BrokenPipeError, OSError):
             return
+
+
+PRELOAD = ("hfsim.campaign.worker", "hfsim.flight")
+"""Imported once by the fork server, so that each worker starts with them loaded."""
+
+
+def _context(start_method: str | None):
+    """Worker processes come from a fork server where there is one (POSIX), else spawn.
+
+    The fork server is a clean single-threaded process started once per Python process: it
+    imports :data:`PRELOAD` (numpy, scipy, JSBSim, the flight) once, and each worker is a cheap
+    fork of it. Plain ``fork`` of the campaign's own process is avoided because that process may
+    run threads (a progress bar, a Dask client).
+    """
+    if start_method is None:
+        start_method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    context = multiprocessing.get_context(start_method)
+    if start_method == "forkserver":
+        context.set_forkserver_preload(list(PRELOAD))
+    return context
 
 
 class _Slot:
@@ -111,11 +142,11 @@ class LocalExecutor:
 
     name = "local"
 
-    def __init__(self, workers: int | None = None, *, start_method: str = "spawn") -> None:
+    def __init__(self, workers: int | None = None, *, start_method: str | None = None) -> None:
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
             raise must_be("workers", "an integer >= 1", workers)
         self.workers = workers or default_workers()
-        self._context = multiprocessing.get_context(start_method)
+        self._context = _context(start_method)
 
     def describe(self) -> dict[str, object]:
         return {"executor": self.name, "workers": self.workers}
@@ -130,6 +161,7 @@ class LocalExecutor:
         pending: deque[RunTask] = deque(tasks)
         slots: list[_Slot] = []
         clean = False
+        returned = 0  # outcomes that came back from a worker
         try:
             for _ in range(min(self.workers, len(pending))):
                 slots.append(_Slot(self._context))
@@ -144,6 +176,13 @@ class LocalExecutor:
                 for slot in busy:
                     if slot.conn in ready or slot.process.sentinel in ready:
                         outcome, alive = self._collect(slot, pending)
+                        if alive and outcome is not None:
+                            returned += 1
+                        elif not alive and outcome is not None and not returned:
+                            raise HfsimError(
+                                "worker processes die before they return any run "
+                                f"({outcome.row['error']}); nothing was recorded for them"
+                            )
                         if not alive:
                             slots.remove(slot)
                             if pending:  # a fresh process for the runs left

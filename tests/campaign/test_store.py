@@ -15,11 +15,11 @@ from hfsim.campaign.run import campaign_tasks, run_campaign
 from hfsim.campaign.store import DatasetLock, dataset_status, load_run, read_runs, row_seed
 from hfsim.campaign.worker import decimate, fly_task
 from hfsim.cli import main
-from hfsim.errors import ConfigError, DatasetError
+from hfsim.errors import ConfigError, DatasetError, HfsimError
 from hfsim.factors import FACTOR_NAMES
 from hfsim.schema import RUN_COLUMNS, SCHEMA_HASH_KEY, TRAJECTORY_COLUMNS
 
-from .fakes import RaisingFakeFactory, fake_flyer
+from .fakes import KillingFactory, RaisingFakeFactory, fake_flyer
 
 
 @pytest.fixture
@@ -167,3 +167,10 @@ def test_decimate_keeps_one_sample_per_period_and_the_last():
     assert np.allclose(kept["time_s"], np.arange(0.0, 10.01, 0.5))
     assert np.allclose(kept["x"], kept["time_s"] * 2)
     assert len(decimate({"time_s": t}, 100.0)["time_s"]) == len(t)
+
+
+def test_workers_that_die_before_any_run_stop_the_campaign(tmp_path, config):
+    factory = KillingFactory(inner=fake_flyer, marker_dir=str(tmp_path), kill_always=tuple(range(30)))
+    with pytest.raises(HfsimError, match=r"^worker processes die before they return any run \(worker process died"):
+        run_campaign(config, tmp_path / "d", workers=2, quiet=True, flyer_factory=factory)
+    assert len(read_runs(tmp_path / "d")) == 0
