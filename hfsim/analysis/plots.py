@@ -89,7 +89,9 @@ def _scatter_classes(ax, values: np.ndarray, good: np.ndarray, three_d: bool = F
     v, g = values[idx], good[idx]
     args = (lambda m: (v[m, 0], v[m, 1], v[m, 2])) if three_d else (lambda m: (v[m, 0], v[m, 1]))
     ax.scatter(*args(g), s=8 if three_d else 6, **GOOD_STYLE)
-    ax.scatter(*args(~g), s=10 if three_d else 14, linewidths=0.5, alpha=0.45 if three_d else 0.8, **POOR_STYLE)
+    faint = three_d and np.count_nonzero(~g) > 300  # a cloud of circles would hide the good dots
+    ax.scatter(*args(~g), s=10 if faint else 16, linewidths=0.5 if faint else 0.9, alpha=0.45 if faint else 0.9,
+               **POOR_STYLE)
     return len(idx)
 
 
@@ -185,7 +187,8 @@ def plot_prim_trajectory(prim: PrimResult) -> Figure:
 
 def plot_validation(result: ValidationResult) -> Figure:
     """Fig 8: the validation runs with the box, and the good ratios with their intervals."""
-    factors = list(result.box.limits)[:3]
+    p_values = result.box.details.get("quasi_p_values", {})
+    factors = sorted(result.box.limits, key=lambda n: p_values.get(n, 0.0))[:3]  # strongest first
     fig = Figure(figsize=(12, 5.2), layout="constrained")
     lab = result.validation
     if len(factors) == 3:

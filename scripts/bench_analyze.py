@@ -1,0 +1,136 @@
+"""Benchmark: the whole `hfsim analyze` on a synthetic dataset of 1,000,000 runs (target < 60 s).
+
+    python scripts/bench_analyze.py [--runs 1000000] [--workdir DIR]
+
+The dataset is the planted model of hfsim.analysis.synthetic written in the real layout (8
+Parquet shards) to a temporary folder; writing it is not part of the timed command. The timed
+command is the CLI a user runs, in a fresh process (imports and figures included):
+
+    python -m hfsim.cli analyze DIR --out REPORT
+
+What is subsampled at 1,000,000 runs, and the checks printed below that it does not change the
+result:
+
+* KDE ranking, bootstrap and permutations: nothing. Runs are binned once per factor onto a
+  1024-node grid; the KDEs, resamples (multinomial counts) and permutations (multivariate
+  hypergeometric splits) work on the bin counts. Check: binned vs exact KDE distance.
+* k-NN (CV of k and the fit): a stratified subsample of 20,000 runs (max_runs). Check: k and
+  balanced accuracy on other subsamples and on 100,000 runs; and the balanced accuracy of the
+  20,000-run model on all the runs it did not see.
+* PRIM: a stratified subsample of 200,000 runs; the box's coverage/density/mass are then
+  computed over all runs. Check: PRIM on all 1,000,000 runs gives the same box.
+* Scatter figures draw 3,000 random runs (display only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", type=int, default=1_000_000)
+    ap.add_argument("--workdir", type=Path, default=None, help="keep the dataset and report here")
+    ap.add_argument("--target-s", type=float, default=60.0)
+    args = ap.parse_args()
+
+    from hfsim.analysis.synthetic import write_synthetic_dataset
+
+    tmp = tempfile.TemporaryDirectory(prefix="hfsim-bench-") if args.workdir is None else None
+    work = Path(tmp.name) if tmp else args.workdir
+    work.mkdir(parents=True, exist_ok=True)
+    data, report = work / "dataset", work / "report"
+    t = time.perf_counter()
+    write_synthetic_dataset(data, args.runs, seed=7, shards=8, failed_fraction=0.001)
+    print(f"wrote {args.runs:,} synthetic runs in {time.perf_counter() - t:.1f} s (not timed)")
+
+    cmd = [sys.executable, "-m", "hfsim.cli", "analyze", str(data), "--out", str(report)]
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t
+    if proc.returncode != 0:
+        print(proc.stderr)
+        return 1
+    print(proc.stdout.strip())
+    steps = (report / "summary.md").read_text().strip().splitlines()[-1]
+    verdict = "PASS" if wall < args.target_s else "FAIL"
+    print(f"\n`hfsim analyze` on {args.runs:,} runs: {wall:.1f} s wall ({verdict}, target {args.target_s:.0f} s)")
+    print(f"  {steps} (the rest is Python/library imports and the figures)")
+
+    checks(data)
+    if tmp:
+        tmp.cleanup()
+    return 0 if wall < args.target_s else 1
+
+
+def checks(data: Path) -> None:
+    """Show that the subsampling and binning do not change the result."""
+    from scipy.stats import gaussian_kde
+
+    from hfsim.analysis import fit_knn, label_runs, load_dataset, prim_box, rank_factors
+    from hfsim.analysis.kde_ranking import _kde_from_counts
+    from hfsim.analysis.knn_boundary import stratified_subsample
+
+    labels = label_runs(load_dataset(data))
+    good = labels.good
+    print(f"\nChecks on {len(good):,} labelled runs (FPM {labels.fpm_m:.3f} m)")
+
+    # 1. binning: on one 20,000-run sample per class, the binned KDE (as used) against the exact
+    #    reflected Gaussian KDE with the same bandwidths; then the binned score on all runs
+    ranking = rank_factors(labels, n_bootstrap=10, n_permutations=10, seed=0)
+    rng = np.random.default_rng(1)
+    for name in (ranking.ranked_factors[0], "altitude_threshold_m"):
+        d = ranking.densities[name]
+        x = labels.runs[name].to_numpy()
+        dx = d.grid[1] - d.grid[0]
+        exact, binned = [], []
+        for cls, h in ((good, d.bandwidth_good), (~good, d.bandwidth_poor)):
+            sample = rng.choice(x[cls], 20_000, replace=False)
+            pts = np.concatenate([sample, 2 * d.grid[0] - sample]) if d.reflect_low else sample
+            f = gaussian_kde(pts, bw_method=h / pts.std(ddof=1))(d.grid)
+            exact.append(f / (f.sum() * dx))
+            counts = np.bincount(np.rint((sample - d.grid[0]) / dx).astype(int).clip(0, d.grid.size - 1),
+                                 minlength=d.grid.size)
+            binned.append(_kde_from_counts(counts, [h], dx, d.reflect_low, d.reflect_high)[0])
+        tv_exact = 0.5 * np.abs(exact[0] - exact[1]).sum() * dx
+        tv_binned = 0.5 * np.abs(binned[0] - binned[1]).sum() * dx
+        tv_all = float(ranking.to_frame().set_index("factor").loc[name, "score"])
+        print(f"  KDE TV of {name}: 20,000 runs per class exact {tv_exact:.4f} vs binned {tv_binned:.4f}; "
+              f"binned on all runs {tv_all:.4f}")
+
+    # 2. k-NN on subsamples
+    top = ranking.top(3)
+    rows = []
+    for max_runs, seed in ((20_000, 0), (20_000, 1), (20_000, 2), (100_000, 0)):
+        t = time.perf_counter()
+        knn = fit_knn(labels, factors=top, max_runs=max_runs, seed=seed)
+        rows.append((max_runs, seed, knn, time.perf_counter() - t))
+        print(f"  k-NN on {max_runs:>7,} runs (seed {seed}): k = {knn.k:>3}, CV balanced accuracy "
+              f"{knn.cv_balanced_accuracy:.4f} ({rows[-1][3]:.1f} s)")
+    knn20 = rows[0][2]
+    unseen = np.setdiff1d(np.arange(len(good)), stratified_subsample(good, 20_000, np.random.default_rng(np.random.SeedSequence(0).spawn(1)[0])))
+    pick = np.random.default_rng(3).choice(unseen, 200_000, replace=False)
+    pred = knn20.predict_good(labels.values(top)[pick])
+    truth = good[pick]
+    ba = 0.5 * (pred[truth].mean() + (~pred[~truth]).mean())
+    print(f"  the 20,000-run k-NN on 200,000 other runs: balanced accuracy {ba:.4f}")
+
+    # 3. PRIM on 200,000 vs all runs
+    for max_runs in (200_000, len(good)):
+        t = time.perf_counter()
+        box = prim_box(labels, max_runs=max_runs, seed=0).box
+        limits = ", ".join(f"{k} [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in box.limits.items())
+        st = box.stats
+        print(f"  PRIM on {max_runs:>9,} runs ({time.perf_counter() - t:.1f} s): {limits}; "
+              f"coverage {st['coverage']:.4f}, density {st['density']:.4f}, mass {st['mass']:.4f}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
