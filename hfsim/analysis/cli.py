@@ -103,8 +103,8 @@ def cmd_analyze(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from . import plots
     from .boxes import read_box
+    from .report import write_validation_report
     from .validation import run_validation_campaign, validate_dataset
 
     box = read_box(args.box)
@@ -116,18 +116,8 @@ def cmd_validate(args) -> int:
         )
     result = validate_dataset(args.dataset, out, box, fpm_m=args.fpm)
     report = Path(args.report) if args.report else out / "report"
-    report.mkdir(parents=True, exist_ok=True)
+    write_validation_report(result, report, title=args.box)
     table = result.to_frame()
-    table.to_csv(report / "validation.csv", index=False)
-    plots.save(plots.plot_validation(result), report / "fig8_validation.png")
-    lines = [f"# Validation of {args.box} at FPM = {result.fpm_m:.4g} m", "",
-             "| sample | runs | good | good ratio | 95 % Wilson interval |", "| --- | --- | --- | --- | --- |"]
-    for r in table.itertuples():
-        lines.append(f"| {r.sample} | {r.n_runs} | {r.n_good} | {r.good_ratio:.3f} | [{r.ci_low:.3f}, {r.ci_high:.3f}] |")
-    lines += ["", f"One-sided Fisher exact p (validation better than original): {result.p_value:.3g}"]
-    (report / "summary.md").write_text("\n".join(lines) + "\n")
-    (report / "validation.json").write_text(json.dumps(
-        {"fpm_m": result.fpm_m, "p_value": result.p_value, "rows": table.to_dict(orient="records")}, indent=2))
     for r in table.itertuples():
         print(f"{r.sample}: {r.n_good}/{r.n_runs} good = {r.good_ratio:.3f} [{r.ci_low:.3f}, {r.ci_high:.3f}]")
     print(f"wrote {report}", file=sys.stdout)

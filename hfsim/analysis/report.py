@@ -34,7 +34,7 @@ from .kde_ranking import METRIC_LABELS, RankingResult, rank_factors
 from .knn_boundary import KnnMap, KnnResult, fit_knn, knn_map
 from .labels import Labels, label_runs
 
-__all__ = ["AnalysisResult", "analyze", "write_report", "RANKING_COLUMNS"]
+__all__ = ["AnalysisResult", "analyze", "write_report", "write_validation_report", "RANKING_COLUMNS"]
 
 log = logging.getLogger(__name__)
 
@@ -193,4 +193,28 @@ def write_report(result: AnalysisResult, out_dir: str | Path, *, figures: bool =
             names.append(name)
     (out / "summary.md").write_text(_summary(result, names))
     files["summary"] = out / "summary.md"
+    return files
+
+
+def write_validation_report(result, out_dir: str | Path, *, title: str = "the box") -> dict[str, Path]:
+    """Write validation.csv, validation.json, fig8_validation.png and summary.md of a
+    :class:`~hfsim.analysis.validation.ValidationResult` to `out_dir`."""
+    from . import plots
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = result.to_frame()
+    files = {"validation": out / "validation.csv", "json": out / "validation.json",
+             "figure": out / "fig8_validation.png", "summary": out / "summary.md"}
+    table.to_csv(files["validation"], index=False)
+    plots.save(plots.plot_validation(result), files["figure"])
+    lines = [f"# Validation of {title} at FPM = {result.fpm_m:.4g} m", "",
+             "| sample | runs | good | good ratio | 95 % Wilson interval |", "| --- | --- | --- | --- | --- |"]
+    for r in table.itertuples():
+        lines.append(f"| {r.sample} | {r.n_runs} | {r.n_good} | {r.good_ratio:.3f} | [{r.ci_low:.3f}, {r.ci_high:.3f}] |")
+    lines += ["", f"One-sided Fisher exact p (validation better than original): {result.p_value:.3g}"]
+    files["summary"].write_text("\n".join(lines) + "\n")
+    files["json"].write_text(json.dumps(
+        {"fpm_m": result.fpm_m, "p_value": result.p_value, "rows": table.to_dict(orient="records")},
+        indent=2, default=_json_default) + "\n")
     return files
