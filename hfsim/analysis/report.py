@@ -158,7 +158,7 @@ def _summary(result: AnalysisResult, figures: list[str]) -> str:
             *(["| factor | low | high | |", "| --- | --- | --- | --- |", *_fmt_box(result.knn_box.box)]
               if result.knn_box is not None else ["No block of the k-NN map is classed good."]),
             "", "## Figures", *[f"- `{f}`" for f in figures],
-            "", f"Step times [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result.seconds.items())]
+            "", "Step times [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in result.seconds.items())]
     return "\n".join(out) + "\n"
 
 
