@@ -1,0 +1,123 @@
+"""``hfsim tornado [CONFIG] [--out DIR] [--check BASELINE [--update]]``.
+
+* ``--out DIR`` writes ``tornado.csv`` and ``tornado.png``;
+* ``--check BASELINE`` compares the tornado with a stored one: exit 0 when the ranking is the
+  same and every FPI is within the tolerance, exit 1 (and a table of what moved) otherwise;
+* ``--check BASELINE --update`` writes the tornado as the new baseline instead (exit 0).
+
+A user's mistake (a bad config, a missing or malformed baseline) is one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from .campaign.cli import _integer  # the campaign's flags, same wording of errors
+
+__all__ = ["register"]
+
+
+def _tolerance(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a number >= 0; got {text!r}")
+    return value
+
+
+def register(subparsers) -> None:
+    from .sensitivity import ATOL_M, RTOL
+
+    parser = subparsers.add_parser(
+        "tornado",
+        help="one-at-a-time sensitivity (Fig 3) and its regression check",
+        description="Fly the tornado of Table 2: the baseline, then each factor alone at its low "
+        "and high value. Write tornado.csv and tornado.png (--out), and/or check the result "
+        "against a stored baseline (--check), or rewrite that baseline (--check FILE --update).",
+    )
+    parser.add_argument("config", nargs="?", default="tornado", metavar="CONFIG",
+                        help="tornado (or campaign) TOML file, or a shipped name (default: tornado)")
+    parser.add_argument("--out", metavar="DIR", help="folder for tornado.csv and tornado.png")
+    parser.add_argument("--check", metavar="BASELINE", help="baseline JSON to check against "
+                        "(data/baselines/tornado.json); exit 1 when the tornado moved")
+    parser.add_argument("--update", action="store_true", help="with --check: write this tornado "
+                        "as the new baseline instead of checking")
+    parser.add_argument("--rtol", type=_tolerance, default=RTOL, metavar="R",
+                        help=f"relative tolerance of each FPI (default {RTOL:g})")
+    parser.add_argument("--atol-m", type=_tolerance, default=ATOL_M, metavar="M",
+                        help=f"absolute tolerance of each FPI in metres (default {ATOL_M:g})")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_integer(1), metavar="N", help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDR", help="address of a Dask scheduler, tcp://HOST:PORT")
+    where.add_argument("--dask-local", type=_integer(1), metavar="N", help="start a Dask LocalCluster of N workers")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--verbose", action="store_true", help="log what the tornado does")
+    parser.set_defaults(func=_tornado)
+
+
+def _table(result) -> str:
+    frame = result.to_frame()
+    lines = [f"{'rank':>4}  {'factor':<34}{'low':>8}{'high':>8}{'FPI low':>10}{'base':>9}{'high':>9}{'swing':>8}",
+             f"{'':>4}  {'':<34}{'':>8}{'':>8}{'[m]':>10}{'[m]':>9}{'[m]':>9}{'[m]':>8}"]
+    for row in frame.itertuples():
+        label = f"{row.symbol} {row.factor}"
+        lines.append(f"{row.rank:>4}  {label:<34}{row.low_value:>8g}{row.high_value:>8g}"
+                     f"{row.fpi_low_m:>10.3f}{row.fpi_baseline_m:>9.3f}{row.fpi_high_m:>9.3f}{row.swing_m:>8.3f}")
+    mode = (f"{result.flights_per_point} flights per point (noise errors)"
+            if result.flights_per_point > 1 else "one flight per point (bias errors)")
+    lines.append(f"{len(frame) * 2 + 1} points, {mode}, {result.wall_time_s:.1f} s")
+    return "\n".join(lines)
+
+
+def _tornado(args: argparse.Namespace) -> int:
+    from .errors import ConfigError
+    from .sensitivity import (
+        compare_tornado,
+        load_tornado,
+        plot_tornado,
+        read_baseline,
+        run_tornado,
+        write_baseline,
+    )
+
+    if args.update and not args.check:
+        raise ConfigError("--update needs --check BASELINE: the file to rewrite")
+    config = load_tornado(args.config)
+    stored = None
+    if args.check and not args.update:
+        stored = read_baseline(args.check)  # before flying: a bad baseline fails fast
+    elif args.check and Path(args.check).exists():
+        try:
+            stored = read_baseline(args.check)
+        except ConfigError as exc:  # --update replaces it anyway
+            print(f"the old baseline cannot be read and will be replaced: {exc}", file=sys.stderr)
+    result = run_tornado(config, workers=args.workers, scheduler=args.scheduler,
+                         dask_local=args.dask_local, quiet=args.quiet)
+    print(_table(result))
+    if result.departed:
+        print(f"{result.departed} flight(s) departed: their points' FPI is NaN", file=sys.stderr)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        result.to_frame().to_csv(out / "tornado.csv", index=False)
+        plot_tornado(result, out / "tornado.png")
+        print(f"wrote {out / 'tornado.csv'} and {out / 'tornado.png'}")
+    if not args.check:
+        return 0
+    if args.update:
+        if stored is not None:
+            print(f"\nagainst the old baseline {args.check}:")
+            print(compare_tornado(result, stored, rtol=args.rtol, atol_m=args.atol_m).report())
+        command = f"hfsim tornado {shlex.quote(args.config)} --check {shlex.quote(args.check)} --update"
+        path = write_baseline(result, args.check, command=command)
+        print(f"wrote the baseline {path}")
+        return 0
+    comparison = compare_tornado(result, stored, rtol=args.rtol, atol_m=args.atol_m)
+    print(f"\ncheck against {args.check} (made by: {stored.command}):")
+    print(comparison.report())
+    return 0 if comparison.passed else 1
