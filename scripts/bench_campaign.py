@@ -4,6 +4,9 @@
 
 Lines printed, one run side by side:
 
+* ``bare JSBSim, hfsim's F-16, trimmed``: the reference of target 1: the same aircraft a flight
+  flies (the stock airframe composed with hfsim's systems), built, trimmed and stepped as many
+  steps as a flight, with nothing else;
 * ``bare JSBSim``: for each run, a fresh ``FGFDMExec`` loads the stock f16 from the jsbsim
   package, ``run_ic()``, then ``run()`` as many steps as one campaign flight at the same dt;
 * ``bare JSBSim, model reused``: the same steps, but one ``FGFDMExec`` reset with ``run_ic()``;
@@ -29,7 +32,7 @@ from pathlib import Path
 import jsbsim
 import numpy as np
 
-from hfsim.aircraft import load_aircraft
+from hfsim.aircraft import compose, load_aircraft
 from hfsim.campaign.config import load_campaign
 from hfsim.campaign.run import campaign_tasks, run_campaign
 from hfsim.campaign.store import read_runs
@@ -37,17 +40,21 @@ from hfsim.flight import Flyer
 from hfsim.units import FT_PER_M, KT_PER_MPS
 
 
-def bare_loop(runs: int, steps: int, dt_s: float, altitude_m: float, airspeed_mps: float, reuse: bool) -> float:
-    """Seconds to fly `runs` runs of `steps` JSBSim steps on the stock f16."""
-    root = jsbsim.get_default_root_dir()
+def bare_loop(runs: int, steps: int, dt_s: float, altitude_m: float, airspeed_mps: float, reuse: bool,
+              composed: tuple[str, str, tuple] | None = None) -> float:
+    """Seconds to fly `runs` runs of `steps` JSBSim steps: on the stock f16 (run_ic only), or on
+    `composed` = (root dir, model, properties), hfsim's F-16, trimmed as a flight is."""
+    root, model, properties = composed or (jsbsim.get_default_root_dir(), "f16", ())
 
     def build():
         fdm = jsbsim.FGFDMExec(root)
         fdm.set_debug_level(0)
-        fdm.load_model("f16")
+        fdm.load_model(model)
         fdm.set_dt(dt_s)
         fdm["ic/h-sl-ft"] = altitude_m * FT_PER_M
         fdm["ic/vt-kts"] = airspeed_mps * KT_PER_MPS
+        for prop, value in properties:
+            fdm[prop] = value
         return fdm
 
     start = time.perf_counter()
@@ -56,6 +63,8 @@ def bare_loop(runs: int, steps: int, dt_s: float, altitude_m: float, airspeed_mp
         if not reuse:
             fdm = build()
         fdm.run_ic()
+        if composed:
+            fdm.do_trim(1)
         run = fdm.run
         for _ in range(steps):
             run()
@@ -82,7 +91,7 @@ def campaign(config, workers: int, folder: Path) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=100, help="runs per measurement (default 100)")
+    parser.add_argument("--runs", type=int, default=300, help="runs per measurement (default 300)")
     parser.add_argument("--campaign", default="paper", help="campaign name or TOML (default paper)")
     args = parser.parse_args(argv)
 
@@ -96,6 +105,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.runs} runs of {config.name!r}: {steps} steps of {aircraft.dt_s:.6f} s per run "
           f"(mean flight {flight_time_s:.1f} s), {os.cpu_count()} cores, python {sys.version.split()[0]}")
     rows = []
+    model = compose(aircraft)
+    same_s = bare_loop(args.runs, steps, aircraft.dt_s, scenario.altitude_m, scenario.airspeed_mps, reuse=False,
+                       composed=(str(model.root_dir), model.model, aircraft.properties))
+    rows.append(("bare JSBSim, hfsim's F-16, trimmed", same_s, None))
     bare_s = bare_loop(args.runs, steps, aircraft.dt_s, scenario.altitude_m, scenario.airspeed_mps, reuse=False)
     rows.append(("bare JSBSim (new FGFDMExec per run)", bare_s, None))
     reuse_s = bare_loop(args.runs, steps, aircraft.dt_s, scenario.altitude_m, scenario.airspeed_mps, reuse=True)
@@ -111,16 +124,17 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(("campaign, 1 worker", one_s, one_flights_s))
     rows.append(("campaign, 2 workers", two_s, None))
 
-    bare_rate = args.runs / bare_s
-    print(f"{'':38s} {'runs/s':>8s} {'vs bare':>8s}")
+    same_rate, stock_rate = args.runs / same_s, args.runs / bare_s
+    print(f"{'':38s} {'runs/s':>8s} {'vs bare':>8s} {'vs stock':>8s}")
     for label, seconds, _ in rows:
         rate = args.runs / seconds
-        print(f"{label:38s} {rate:8.2f} {rate / bare_rate:8.2f}")
+        print(f"{label:38s} {rate:8.2f} {rate / same_rate:8.2f} {rate / stock_rate:8.2f}")
     one_rate, two_rate = args.runs / one_s, args.runs / two_s
     print(f"campaign, 1 worker, flights alone (sum of wall_time_s): {args.runs / one_flights_s:.2f} runs/s")
-    print(f"target 1: 1 worker / bare = {one_rate / bare_rate:.2f} (>= 0.85)")
+    print(f"target 1: 1 worker / bare loop of the same aircraft = {one_rate / same_rate:.2f} (>= 0.85); "
+          f"against the stock f16 without trim or hfsim's systems: {one_rate / stock_rate:.2f}")
     print(f"target 2: 2 workers / 1 worker = {two_rate / one_rate:.2f} (>= 1.8); "
-          f"this machine's bare JSBSim ceiling: {bare_s / rows[2][1]:.2f}")
+          f"this machine's bare JSBSim ceiling: {bare_s / rows[3][1]:.2f}")
     return 0
 
 

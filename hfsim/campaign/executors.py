@@ -173,6 +173,7 @@ class LocalExecutor:
                 if not busy:
                     break
                 ready = set(wait([s.conn for s in busy] + [s.process.sentinel for s in busy]))
+                outcomes = []
                 for slot in busy:
                     if slot.conn in ready or slot.process.sentinel in ready:
                         outcome, alive = self._collect(slot, pending)
@@ -188,7 +189,13 @@ class LocalExecutor:
                             if pending:  # a fresh process for the runs left
                                 slots.append(_Slot(self._context))
                         if outcome is not None:
-                            yield outcome
+                            outcomes.append(outcome)
+                # hand out the next runs before the caller stores these outcomes, so that no
+                # worker waits while the parent writes Parquet or redraws the progress bar
+                for slot in slots:
+                    if slot.task is None and pending:
+                        slot.give(pending.popleft())
+                yield from outcomes
             clean = True
         finally:
             for slot in slots:
