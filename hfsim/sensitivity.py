@@ -60,6 +60,7 @@ __all__ = [
     "compare_tornado",
     "load_tornado",
     "plot_tornado",
+    "write_tornado",
     "read_baseline",
     "run_tornado",
     "tornado_from_fpis",
@@ -942,3 +943,12 @@ def plot_tornado(result: TornadoResult, path: str | Path | None = None, *, title
         fig.savefig(path, dpi=120, bbox_inches="tight")
         plt.close(fig)
     return fig
+
+
+def write_tornado(result: TornadoResult, out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``tornado.csv`` and ``tornado.png`` into `out_dir`; return their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result.to_frame().to_csv(out / "tornado.csv", index=False)
+    plot_tornado(result, out / "tornado.png")
+    return out / "tornado.csv", out / "tornado.png"

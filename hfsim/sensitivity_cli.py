@@ -15,7 +15,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from .campaign.cli import _integer  # the campaign's flags, same wording of errors
+from .cli_args import add_executor_arguments
 
 __all__ = ["register"]
 
@@ -51,11 +51,7 @@ def register(subparsers) -> None:
                         help=f"relative tolerance of each FPI (default {RTOL:g})")
     parser.add_argument("--atol-m", type=_tolerance, default=ATOL_M, metavar="M",
                         help=f"absolute tolerance of each FPI in metres (default {ATOL_M:g})")
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_integer(1), metavar="N", help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", metavar="ADDR", help="address of a Dask scheduler, tcp://HOST:PORT")
-    where.add_argument("--dask-local", type=_integer(1), metavar="N", help="start a Dask LocalCluster of N workers")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_executor_arguments(parser)
     parser.add_argument("--verbose", action="store_true", help="log what the tornado does")
     parser.set_defaults(func=_tornado)
 
@@ -79,10 +75,10 @@ def _tornado(args: argparse.Namespace) -> int:
     from .sensitivity import (
         compare_tornado,
         load_tornado,
-        plot_tornado,
         read_baseline,
         run_tornado,
         write_baseline,
+        write_tornado,
     )
 
     if args.update and not args.check:
@@ -102,11 +98,8 @@ def _tornado(args: argparse.Namespace) -> int:
     if result.departed:
         print(f"{result.departed} flight(s) departed: their points' FPI is NaN", file=sys.stderr)
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        result.to_frame().to_csv(out / "tornado.csv", index=False)
-        plot_tornado(result, out / "tornado.png")
-        print(f"wrote {out / 'tornado.csv'} and {out / 'tornado.png'}")
+        csv, png = write_tornado(result, args.out)
+        print(f"wrote {csv} and {png}")
     if not args.check:
         return 0
     if args.update:

@@ -5,22 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..cli_args import add_executor_arguments, integer
+
 __all__ = ["register"]
-
-
-def _integer(minimum: int):
-    """An argparse type: an integer >= `minimum`, with the error template's wording."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = None
-        if value is None or value < minimum:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
-        return value
-
-    return parse
 
 
 def register(subparsers) -> None:
@@ -40,13 +27,9 @@ def register(subparsers) -> None:
     )
     run.add_argument("config", metavar="CONFIG", help="campaign TOML file, or a shipped name (paper)")
     run.add_argument("--out", required=True, metavar="DIR", help="dataset folder")
-    run.add_argument("--runs", type=_integer(1), metavar="N", help="override campaign.runs")
-    run.add_argument("--seed", type=_integer(0), metavar="S", help="override campaign.seed")
-    where = run.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_integer(1), metavar="N", help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", metavar="ADDR", help="address of a Dask scheduler, tcp://HOST:PORT")
-    where.add_argument("--dask-local", type=_integer(1), metavar="N", help="start a Dask LocalCluster of N workers")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--runs", type=integer(1), metavar="N", help="override campaign.runs")
+    run.add_argument("--seed", type=integer(0), metavar="S", help="override campaign.seed")
+    add_executor_arguments(run)
     run.add_argument("--verbose", action="store_true", help="log what the campaign does")
     run.set_defaults(func=_run)
 

@@ -1,0 +1,32 @@
+"""Command-line pieces that several commands share: typed arguments with the error template's
+wording, and the flags that choose where runs are flown."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["integer", "add_executor_arguments"]
+
+
+def integer(minimum: int):
+    """An argparse type: an integer >= `minimum` (``must be an integer >= 1; got '0'``)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
+        return value
+
+    return parse
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--workers N | --scheduler ADDR | --dask-local N`` and ``--quiet``."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=integer(1), metavar="N", help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDR", help="address of a Dask scheduler, tcp://HOST:PORT")
+    where.add_argument("--dask-local", type=integer(1), metavar="N", help="start a Dask LocalCluster of N workers")
+    parser.add_argument("--quiet", action="store_true", help="no progress display")
