@@ -226,8 +226,11 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append(_table(paper_comparison(tornado, ranking, validation)))
 
     parts.append("<h2>8. Settings, versions and stage times</h2>")
-    times = pd.DataFrame([{"stage": s, "seconds": float(v.get("seconds", float("nan")))} for s, v in stages.items()])
-    parts.append(_table(times, "{:.1f}"))
+    from .paper import STAGES
+
+    times = pd.DataFrame([{"stage": s, "wall time [s]": f"{stages[s]['seconds']:.1f}" if s in stages
+                           else "(this page, being written)"} for s in STAGES])
+    parts.append(_table(times))
     versions = manifest.get("versions", {})
     parts.append(_table(pd.DataFrame([{"package": html.escape(k), "version": html.escape(str(v))} for k, v in versions.items()])))
     cfg = {"paper settings": settings.__dict__ if hasattr(settings, "__dict__") else str(settings),
