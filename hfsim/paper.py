@@ -18,6 +18,10 @@ does not give its FPM. The FPI of the Table 1 population is unimodal and right-s
 to put a margin in, so hfsim takes the margin that splits the population into equal classes: "good"
 means flying better than the median pilot of the population, and balanced classes give the KDE
 comparison and the k-NN classifier the most power.
+
+The validation box: PRIM's largest box in which at least 90 % of the Monte Carlo runs are good
+(``--box-density``), the counterpart of the paper's "sub-region of the dot region" of its k-NN
+maps (Fig 8). PRIM's default (the best coverage x density) gives a broad box, about 70 % good.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import hashlib
 import json
 import logging
 import math
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -59,6 +64,8 @@ class PaperSettings:
     fpm_m: float | None = None
     """Flight performance margin; None: the median FPI (poor_fraction). [m]"""
     poor_fraction: float = 0.5
+    box_density: float = 0.9
+    """The validation box is PRIM's largest box in which at least this share of runs is good."""
     campaign: str = "paper"
     tornado: str = "tornado"
     n_bootstrap: int = 200
@@ -73,6 +80,8 @@ class PaperSettings:
             raise must_be("--fpm", "a finite number >= 0 [m]", self.fpm_m)
         if not 0 < self.poor_fraction < 1:
             raise must_be("--poor-fraction", "a number in (0, 1)", self.poor_fraction)
+        if not 0 < self.box_density <= 1:
+            raise must_be("--box-density", "a number in (0, 1]", self.box_density)
 
 
 def _key(*parts: object) -> str:
@@ -81,9 +90,15 @@ def _key(*parts: object) -> str:
 
 
 class _Stages:
-    """DIR/stages.json: which stages finished, with the key of their inputs and their time."""
+    """DIR/stages.json: the key of each stage's inputs when it started, and its time once done.
+
+    A stage whose recorded key differs from its inputs' now (or whose folder it has no record of)
+    is stale: its folder is removed and it runs anew. A stage with the same key that never finished (interrupted) runs again in the
+    same folder, where the campaigns resume.
+    """
 
     def __init__(self, out_dir: Path):
+        self.out_dir = out_dir
         self.path = out_dir / "stages.json"
         self.data: dict[str, dict] = {}
         if self.path.is_file():
@@ -94,17 +109,26 @@ class _Stages:
 
     def done(self, stage: str, key: str) -> bool:
         entry = self.data.get(stage)
-        return bool(entry) and entry.get("key") == key
+        return bool(entry) and entry.get("key") == key and "seconds" in entry
 
-    def record(self, stage: str, key: str, seconds: float) -> None:
-        self.data[stage] = {"key": key, "seconds": seconds}
+    def start(self, stage: str, key: str) -> None:
+        entry = self.data.get(stage)
+        folder = self.out_dir / stage
+        # a folder this file knows nothing of, or made from other inputs, is not resumed
+        if folder.exists() and (entry is None or entry.get("key") != key):
+            log.info("stage %s: %s holds results of other inputs; removing it", stage, folder)
+            shutil.rmtree(folder)
+        self.data[stage] = {"key": key}
+        self._write()
+
+    def finish(self, stage: str, seconds: float) -> None:
+        self.data[stage]["seconds"] = seconds
+        self._write()
+
+    def _write(self) -> None:
         tmp = self.path.with_suffix(".tmp")
         tmp.write_text(json.dumps(self.data, indent=2) + "\n")
         tmp.replace(self.path)
-
-    def forget_after(self, stage: str) -> None:
-        for later in STAGES[STAGES.index(stage) + 1:]:
-            self.data.pop(later, None)
 
 
 Announce = Callable[[int, str, str], None]
@@ -141,11 +165,11 @@ def run_paper(
         if stages.done(name, key):
             say(number, name, "reused")
             return
-        stages.forget_after(name)
+        stages.start(name, key)
         say(number, name, "running")
         t0 = time.perf_counter()
         body()
-        stages.record(name, key, time.perf_counter() - t0)
+        stages.finish(name, time.perf_counter() - t0)
 
     config = load_campaign(settings.campaign).replace(runs=settings.runs)
     campaign_dir = out / "campaign"
@@ -158,7 +182,7 @@ def run_paper(
 
     analysis_dir = out / "analysis"
     analysis_key = _key(config.config_hash(), settings.fpm_m, settings.poor_fraction,
-                        settings.n_bootstrap, settings.n_permutations)
+                        settings.box_density, settings.n_bootstrap, settings.n_permutations)
 
     def do_analysis():
         result = analyze(
@@ -167,6 +191,7 @@ def run_paper(
             poor_fraction=None if settings.fpm_m is not None else settings.poor_fraction,
             n_bootstrap=settings.n_bootstrap,
             n_permutations=settings.n_permutations,
+            prim_threshold=settings.box_density,
         )
         write_report(result, analysis_dir)
 
@@ -214,6 +239,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="flight performance margin [m] (default: the median FPI)")
     g.add_argument("--poor-fraction", type=float, default=0.5, metavar="P",
                    help="FPM at this quantile of FPI, counted from the top (default 0.5)")
+    p.add_argument("--box-density", type=float, default=0.9, metavar="D",
+                   help="the validation box: PRIM's largest box with at least this share of good runs (default 0.9)")
     add_executor_arguments(p)
     p.add_argument("--verbose", action="store_true", help="log each step")
     p.set_defaults(func=cmd_paper)
@@ -225,6 +252,7 @@ def cmd_paper(args) -> int:
         validation_runs=args.validation_runs if args.validation_runs is not None else args.runs,
         fpm_m=args.fpm,
         poor_fraction=args.poor_fraction,
+        box_density=args.box_density,
     )
     started = time.perf_counter()
 
