@@ -110,45 +110,75 @@ def _fpi_histogram(runs: pd.DataFrame, fpm_m: float, path: Path) -> None:
     plt.close(fig)
 
 
+_WHY = {
+    "pitch_observation_error_rad": "a constant pitch misreading is held by the pilot's attitude loop as a standing "
+    "pitch offset, which the proportional altitude loop (Eq 8 as printed) can only answer with a standing "
+    "altitude error",
+    "elevator_motor_error_deg": "a misplaced stick is cancelled by a standing pitch error, and so again by a "
+    "standing altitude error",
+    "reaction_time_s": "Eqs 7-8 as printed multiply the 'integral' term by T_RT, so T_RT sets the loop gain "
+    "Kp + Ki T_RT and with it the size of the standing offsets (a longer T_RT flies closer)",
+    "dwell_time_s": "the dwell time only sets how often the pilot looks: it changes the loop's dynamics, not "
+    "the standing offsets, until a long dwell makes the sampled loop oscillate",
+    "altitude_threshold_m": "it acts only through the moment the pilot first notices the error (a discrete "
+    "detection): the standing error exceeds any threshold near its mean",
+    "altitude_observation_error_m": "it shifts the perceived altitude by a few metres at most, small against "
+    "the offsets that e_theta and e_de cause",
+}
+
+
+def _verdict(agree: int, of: int) -> str:
+    if agree == of:
+        return '<span class="agree">yes</span>'
+    return '<span class="differ">partly</span>' if agree else '<span class="differ">no</span>'
+
+
 def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validation: pd.DataFrame | None) -> pd.DataFrame:
-    """The paper's reported findings beside this run's, with the physics behind any difference."""
+    """The paper's reported findings beside this run's, with the model's physics behind each."""
     by_swing = tornado.sort_values("swing_m", key=np.abs, ascending=False)["factor"].tolist()
     ranked = ranking.sort_values("rank")["factor"].tolist()
     alike = ranking.loc[ranking["p_value"] > 0.05, "factor"].tolist()
     rows = []
 
-    def add(finding, paper, ours, agree, why):
-        rows.append({"finding": finding, "paper": paper, "hfsim": ours,
-                     "agrees": '<span class="agree">yes</span>' if agree else '<span class="differ">no</span>',
-                     "why": why})
+    def add(finding: str, paper: list[str], ours: list[str], why: str) -> None:
+        agree = len(set(paper) & set(ours))
+        rows.append({"finding": finding, "paper": ", ".join(_symbol(f) for f in paper),
+                     "hfsim": ", ".join(_symbol(f) for f in ours) or "none",
+                     "agrees": _verdict(agree, max(len(paper), len(ours))), "why": html.escape(why)})
 
-    add("most influential factor (tornado)", "e_theta", _symbol(by_swing[0]), by_swing[0] == "pitch_observation_error_rad",
-        "A constant pitch misreading is held by the pilot's attitude loop as a standing pitch offset, "
-        "which the proportional altitude loop (Eq 8) can only cancel with a standing altitude error.")
-    add("least influential factor (tornado)", "PCT_h", _symbol(by_swing[-1]), by_swing[-1] == "altitude_threshold_m",
-        "PCT_h acts only through when the pilot first notices the error (a discrete detection), since the "
-        "steady error of the baseline exceeds it; the dwell time changes only the loop's dynamics, "
-        "and at the baseline the loop is well damped, so its swing can be the smallest.")
-    add("best discriminator between good and poor (KDE)", "e_theta", _symbol(ranked[0]),
-        ranked[0] == "pitch_observation_error_rad",
-        "The FPI is dominated by the standing offsets that the bias errors cause, e_theta's the largest.")
-    add("factors alike in both classes (KDE)", "T_RT, e_h",
-        ", ".join(_symbol(f) for f in alike) or "none",
-        {"reaction_time_s", "altitude_observation_error_m"} <= set(alike),
-        "A factor whose good and poor densities do not differ beyond the permutation null is 'alike'; "
-        "e_h shifts the altitude by at most a few metres, small against the offsets of e_theta and e_de.")
-    add("top three factors (box, Figs 6-8)", "e_theta, e_de, t_d", ", ".join(_symbol(f) for f in ranked[:3]),
-        set(ranked[:3]) == {"pitch_observation_error_rad", "elevator_motor_error_deg", "dwell_time_s"},
-        "e_theta and e_de set the standing offsets; a long dwell (with a long reaction time) makes the "
-        "sampled pilot loop oscillate, which is what makes a run depart or fly poorly.")
+    def why_of(factors: list[str]) -> str:
+        return "; ".join(f"{_symbol(f)}: {_WHY[f]}" for f in factors if f in _WHY) + "."
+
+    add("most influential factor (tornado)", ["pitch_observation_error_rad"], by_swing[:1], why_of(by_swing[:1]))
+    add("least influential factor (tornado)", ["altitude_threshold_m"], by_swing[-1:],
+        why_of(list(dict.fromkeys([by_swing[-1], "altitude_threshold_m"]))))
+    add("best discriminator between good and poor (KDE)", ["pitch_observation_error_rad"], ranked[:1], why_of(ranked[:1]))
+    paper_alike = ["reaction_time_s", "altitude_observation_error_m"]
+    differ = [f for f in paper_alike if f not in alike]
+    add("factors alike in good and poor runs (KDE; permutation p > 0.05)", paper_alike, alike,
+        why_of(differ + [f for f in alike if f not in paper_alike]) if differ or set(alike) - set(paper_alike)
+        else "as in the paper.")
+    paper_top = ["pitch_observation_error_rad", "elevator_motor_error_deg", "dwell_time_s"]
+    add("top three factors (boundary, Figs 5-8)", paper_top, ranked[:3],
+        why_of([f for f in ranked[:3] if f not in paper_top] + [f for f in paper_top if f not in ranked[:3]])
+        if set(paper_top) != set(ranked[:3]) else "as in the paper.")
     if validation is not None and not validation.empty:
         v = validation.set_index("sample")
-        orig = v.loc["original", "good_ratio"] if "original" in v.index else float("nan")
-        val = v.loc["validation", "good_ratio"] if "validation" in v.index else float("nan")
-        add("validation: good ratio inside the box", "494 of 500 good (98.8 %)",
-            f"{val:.1%} (original campaign {orig:.1%})", bool(val > orig),
-            "Only the top factors are restricted; the others still follow Table 1, so poor runs remain "
-            "where the unrestricted factors combine badly, as the paper notes.")
+        orig, val = v.loc["original", "good_ratio"], v.loc["validation", "good_ratio"]
+        lo, hi = v.loc["validation", "ci_low"], v.loc["validation", "ci_high"]
+        better = val > orig
+        rows.append({
+            "finding": "validation: good ratio of a campaign inside the box",
+            "paper": "494 of 500 (98.8 %)",
+            "hfsim": f"{val:.1%} [{lo:.1%}, {hi:.1%}], against {orig:.1%} for the Table 1 population",
+            "agrees": _verdict(1 if better else 0, 2 if better and hi < 0.988 else 1),
+            "why": html.escape(
+                "Restricting the top factors raises the good ratio, as in the paper. It stays below the paper's "
+                "because the good region here is a diagonal band, not a box: positive e_theta and positive e_de "
+                "both push the nose down while opposite signs cancel, so any box holds poor corners, and drawing "
+                "the box's factors uniformly puts more runs in those corners than the Table 1 population does; "
+                "the factors outside the box still follow Table 1."),
+        })
     return pd.DataFrame(rows)
 
 
@@ -228,8 +258,9 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append("<h2>8. Settings, versions and stage times</h2>")
     from .paper import STAGES
 
-    times = pd.DataFrame([{"stage": s, "wall time [s]": f"{stages[s]['seconds']:.1f}" if s in stages
-                           else "(this page, being written)"} for s in STAGES])
+    times = pd.DataFrame([{"stage": s, "wall time [s]": f"{stages[s]['seconds']:.1f}"
+                           if "seconds" in stages.get(s, {}) else "(this page, being written)"}
+                          for s in STAGES])
     parts.append(_table(times))
     versions = manifest.get("versions", {})
     parts.append(_table(pd.DataFrame([{"package": html.escape(k), "version": html.escape(str(v))} for k, v in versions.items()])))
