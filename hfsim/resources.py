@@ -2,7 +2,9 @@
 
 A name (``paper``, ``f16``) is looked up among the files the package ships (the repository's
 ``aircraft/`` and ``data/`` folders, installed as ``hfsim.aircraft_files`` and
-``hfsim.data_files``); anything with a ``.toml`` suffix or a path separator is a path.
+``hfsim.data_files``); anything with a ``.toml`` suffix or a path separator is a path. Where hfsim
+is imported from a source checkout (``python -m pytest`` in the repository), the folders are read
+where they stand beside ``hfsim/``.
 """
 
 from __future__ import annotations
@@ -13,25 +15,33 @@ from pathlib import Path
 
 from .errors import ConfigError, unknown_name
 
-__all__ = ["resolve", "read_toml", "known_names"]
+__all__ = ["resolve", "read_toml", "known_names", "shipped_folder"]
 
-# kind -> (package, sub-folder)
+# kind -> (installed package, folder of the repository, sub-folder)
 _PLACES = {
-    "aircraft": ("hfsim.aircraft_files", ""),
-    "scenario": ("hfsim.data_files", "scenarios"),
-    "campaign": ("hfsim.data_files", "campaigns"),
+    "aircraft": ("hfsim.aircraft_files", "aircraft", ""),
+    "scenario": ("hfsim.data_files", "data", "scenarios"),
+    "campaign": ("hfsim.data_files", "data", "campaigns"),
+    "baseline": ("hfsim.data_files", "data", "baselines"),
 }
 
 
-def _folder(kind: str) -> Path:
-    package, sub = _PLACES[kind]
-    root = Path(str(resources.files(package)))
+def shipped_folder(kind: str) -> Path:
+    """The folder of the files of this kind that ship with hfsim."""
+    package, repo_folder, sub = _PLACES[kind]
+    try:
+        root = Path(str(resources.files(package)))
+    except ModuleNotFoundError:
+        root = Path(__file__).resolve().parent.parent / repo_folder
+        if not root.is_dir():
+            raise
     return root / sub if sub else root
+
 
 
 def known_names(kind: str) -> list[str]:
     """Names of the files of this kind that ship with hfsim."""
-    return sorted(p.stem for p in _folder(kind).glob("*.toml"))
+    return sorted(p.stem for p in shipped_folder(kind).glob("*.toml"))
 
 
 def resolve(kind: str, name_or_path: str | Path) -> Path:
@@ -42,7 +52,7 @@ def resolve(kind: str, name_or_path: str | Path) -> Path:
         if not path.is_file():
             raise ConfigError(f"{kind} file {text!r} does not exist")
         return path
-    path = _folder(kind) / f"{text}.toml"
+    path = shipped_folder(kind) / f"{text}.toml"
     if not path.is_file():
         raise unknown_name(kind, text, known_names(kind))
     return path

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-from importlib import resources
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -20,6 +19,7 @@ import pytest
 from cli_helpers import assert_one_line_error, run_hfsim
 
 from hfsim.errors import ConfigError
+from hfsim.resources import shipped_folder
 from hfsim.factors import FACTOR_NAMES, FACTORS
 from hfsim.sensitivity import (
     ATOL_M,
@@ -36,7 +36,7 @@ from hfsim.sensitivity import (
     write_baseline,
 )
 
-SHIPPED_BASELINE = Path(str(resources.files("hfsim.data_files"))) / "baselines" / "tornado.json"
+SHIPPED_BASELINE = shipped_folder("baseline") / "tornado.json"
 
 # FPI of the fake = 10 m + sum(COEF[name] * value); dwell time is the planted inert factor
 COEF = {
@@ -311,7 +311,7 @@ def test_shipped_baseline_passes_and_outputs_are_written(tmp_path):
 
 @pytest.mark.jsbsim
 def test_a_changed_neuromuscular_lag_fails_the_check(tmp_path):
-    shipped = (Path(str(resources.files("hfsim.data_files"))) / "campaigns" / "tornado.toml").read_text()
+    shipped = (shipped_folder("campaign") / "tornado.toml").read_text()
     config = tmp_path / "slower-hands.toml"
     config.write_text(shipped.replace('error_mode = "bias"', 'error_mode = "bias"\nneuromuscular_time_constant_s = 0.25'))
     assert load_tornado(config).pilot["neuromuscular_time_constant_s"] == 0.25
