@@ -68,7 +68,7 @@ def test_box_json_round_trip(tmp_path, planted_labels):
     box = prim_box(planted_labels, seed=0).box
     path = box.write(tmp_path / "box.json")
     again = read_box(path)
-    assert again.limits == pytest.approx(box.limits)
+    assert again.limits == box.limits  # JSON keeps a float exactly (repr round-trips)
     assert again.restricted == box.restricted and again.fpm_m == 2.0
     assert box_stats(again, planted_labels.runs, planted_labels.good) == box.stats
     data = json.loads(path.read_text())
