@@ -34,6 +34,7 @@ import math
 import shutil
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -132,7 +133,7 @@ class _Stages:
 
 
 Announce = Callable[[int, str, str], None]
-"""announce(stage number, stage name, what happens: 'running' | 'reused') for the display."""
+"""announce(stage number, stage name, what happens: 'running' | 'reused'), for a log."""
 
 
 def run_paper(
@@ -145,13 +146,18 @@ def run_paper(
     quiet: bool = False,
     announce: Announce | None = None,
 ) -> Path:
-    """Run (or resume) the whole study into `out_dir`; return the report's index.html."""
+    """Run (or resume) the whole study into `out_dir`; return the report's index.html.
+
+    One progress bar counts every flight of the study (campaign, tornado, validation), its
+    description naming the stage; `quiet` hides it.
+    """
     from .analysis import analyze, read_box, run_validation_campaign, validate_dataset, write_report
     from .analysis.report import write_validation_report
     from .campaign.config import load_campaign
     from .campaign.run import run_campaign
+    from .campaign.progress import CampaignProgress
     from .paper_report import write_paper_report
-    from .sensitivity import load_tornado, run_tornado, write_tornado
+    from .sensitivity import load_tornado, run_tornado, tornado_points, write_tornado
 
     settings = settings or PaperSettings()
     out = Path(out_dir)
@@ -160,10 +166,19 @@ def run_paper(
     executor = dict(workers=workers, scheduler=scheduler, dask_local=dask_local)
     say = announce or (lambda i, name, what: None)
 
+    config = load_campaign(settings.campaign).replace(runs=settings.runs)
+    tornado_config = load_tornado(settings.tornado)
+    tornado_flights = len(tornado_points(tornado_config)) * tornado_config.flights_per_point
+    flights = {"campaign": settings.runs, "tornado": tornado_flights, "validation": settings.validation_runs}
+    bar = CampaignProgress("study", sum(flights.values()), 0, Counter(), quiet=quiet)
+    lent = dict(executor, quiet=quiet, progress=bar)
+
     def stage(name: str, key: str, body: Callable[[], object]) -> None:
         number = STAGES.index(name) + 1
+        bar.describe(f"[{number}/{len(STAGES)}] {name}")
         if stages.done(name, key):
             say(number, name, "reused")
+            bar.advance(flights.get(name, 0))
             return
         stages.start(name, key)
         say(number, name, "running")
@@ -171,53 +186,43 @@ def run_paper(
         body()
         stages.finish(name, time.perf_counter() - t0)
 
-    config = load_campaign(settings.campaign).replace(runs=settings.runs)
     campaign_dir = out / "campaign"
-    stage("campaign", _key(config.config_hash()),
-          lambda: run_campaign(config, campaign_dir, **executor, quiet=quiet))
+    with bar:
+        stage("campaign", _key(config.config_hash()), lambda: run_campaign(config, campaign_dir, **lent))
+        stage("tornado", _key(tornado_config.to_dict()),
+              lambda: write_tornado(run_tornado(tornado_config, **lent), out / "tornado"))
 
-    tornado_config = load_tornado(settings.tornado)
-    stage("tornado", _key(tornado_config.to_dict()),
-          lambda: write_tornado(run_tornado(tornado_config, **executor, quiet=quiet), out / "tornado"))
+        analysis_dir = out / "analysis"
+        analysis_key = _key(config.config_hash(), settings.fpm_m, settings.poor_fraction,
+                            settings.box_density, settings.n_bootstrap, settings.n_permutations)
 
-    analysis_dir = out / "analysis"
-    analysis_key = _key(config.config_hash(), settings.fpm_m, settings.poor_fraction,
-                        settings.box_density, settings.n_bootstrap, settings.n_permutations)
+        def do_analysis():
+            result = analyze(
+                campaign_dir,
+                fpm_m=settings.fpm_m,
+                poor_fraction=None if settings.fpm_m is not None else settings.poor_fraction,
+                n_bootstrap=settings.n_bootstrap,
+                n_permutations=settings.n_permutations,
+                prim_threshold=settings.box_density,
+            )
+            write_report(result, analysis_dir)
 
-    def do_analysis():
-        result = analyze(
-            campaign_dir,
-            fpm_m=settings.fpm_m,
-            poor_fraction=None if settings.fpm_m is not None else settings.poor_fraction,
-            n_bootstrap=settings.n_bootstrap,
-            n_permutations=settings.n_permutations,
-            prim_threshold=settings.box_density,
-        )
-        write_report(result, analysis_dir)
+        stage("analysis", analysis_key, do_analysis)
 
-    stage("analysis", analysis_key, do_analysis)
+        validation_dir = out / "validation"
+        box = read_box(analysis_dir / "box.json")
 
-    validation_dir = out / "validation"
-    box = read_box(analysis_dir / "box.json")
+        def do_validation():
+            run_validation_campaign(campaign_dir, box, validation_dir, runs=settings.validation_runs, **lent)
+            write_validation_report(validate_dataset(campaign_dir, validation_dir, box), validation_dir / "report")
 
-    def do_validation():
-        run_validation_campaign(campaign_dir, box, validation_dir, runs=settings.validation_runs,
-                                workers=workers, scheduler=scheduler, quiet=quiet)
-        result = validate_dataset(campaign_dir, validation_dir, box)
-        write_validation_report(result, validation_dir / "report")
+        stage("validation", _key(analysis_key, settings.validation_runs, box.to_dict()), do_validation)
 
-    stage("validation", _key(analysis_key, settings.validation_runs, box.to_dict()), do_validation)
-
-    report_dir = out / "report"
-    index = report_dir / "index.html"
-
-    def do_report():
-        write_paper_report(out, report_dir, settings, stages.data)
-
-    # the report is cheap and shows the stage times: write it every time
-    stages.data.pop("report", None)
-    stage("report", _key(stages.data), do_report)
-    return index
+        report_dir = out / "report"
+        # the report is cheap and shows the stage times: it is written every time
+        stages.data.pop("report", None)
+        stage("report", _key(stages.data), lambda: write_paper_report(out, report_dir, settings, stages.data))
+    return report_dir / "index.html"
 
 
 # --- command line ---------------------------------------------------------------------------
@@ -247,6 +252,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_paper(args) -> int:
+    from tqdm import tqdm
+
     settings = PaperSettings(
         runs=args.runs,
         validation_runs=args.validation_runs if args.validation_runs is not None else args.runs,
@@ -259,7 +266,7 @@ def cmd_paper(args) -> int:
     def announce(number: int, name: str, what: str) -> None:
         if not args.quiet:
             verb = "reusing" if what == "reused" else "running"
-            print(f"[{number}/{len(STAGES)}] {verb} {STAGE_TITLES[name]}", file=sys.stderr, flush=True)
+            tqdm.write(f"[{number}/{len(STAGES)}] {verb} {STAGE_TITLES[name]}", file=sys.stderr)
 
     index = run_paper(args.out, settings, workers=args.workers, scheduler=args.scheduler,
                       dask_local=args.dask_local, quiet=args.quiet, announce=announce)

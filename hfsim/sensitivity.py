@@ -534,16 +534,18 @@ def run_tornado(
     dask_local: int | None = None,
     quiet: bool = True,
     flyer_factory=None,
+    progress=None,
 ) -> TornadoResult:
     """Fly the tornado through a campaign executor and return its result.
 
     Give at most one of `workers` (local processes, default one per core), `scheduler` (a Dask
     scheduler address) and `dask_local` (a Dask LocalCluster of that many workers). `quiet=False`
-    shows a progress bar. `flyer_factory` replaces the JSBSim flight (tests). A flight that
+    shows a progress bar (`progress`: a caller's bar to count the flights on instead).
+    `flyer_factory` replaces the JSBSim flight (tests). A flight that
     fails (an error in the flight, not a departure) raises :class:`HfsimError`.
     """
     from .campaign.executors import make_executor
-    from .campaign.progress import CampaignProgress
+    from .campaign.progress import shown
     from .schema import STATUS_DEPARTED, STATUS_FAILED
 
     if not isinstance(config, TornadoConfig):
@@ -559,11 +561,11 @@ def run_tornado(
     r_count = config.flights_per_point
     fpis = np.full((len(tasks) // r_count, r_count), np.nan)
     start = time.perf_counter()
-    with executor, CampaignProgress(config.name, len(tasks), 0, Counter(), quiet=quiet) as progress:
+    with executor, shown(progress, config.name, len(tasks), 0, Counter(), quiet=quiet) as bar:
         outcomes = executor.map_unordered(tasks)
         try:
             for outcome in outcomes:
-                progress.update(outcome)
+                bar.update(outcome)
                 row = outcome.row
                 if row["status"] == STATUS_FAILED:
                     raise HfsimError(f"tornado flight {outcome.run_id} failed: {row['error']}")

@@ -122,14 +122,16 @@ def run_validation_campaign(
     seed: int | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
+    dask_local: int | None = None,
     quiet: bool = False,
+    progress=None,
 ) -> Path:
     """Build the validation config and run it with ``hfsim.campaign``; returns the dataset path.
 
     Calls ``hfsim.campaign.config.CampaignConfig.from_dict(validation_config(...))`` (the TOML
     layout, as stored in the manifest) and
-    ``hfsim.campaign.run.run_campaign(config, out_dir, workers=, scheduler=, quiet=)``. Running
-    it again on the same `out_dir` resumes the campaign.
+    ``hfsim.campaign.run.run_campaign(config, out_dir, workers=, scheduler=, dask_local=, quiet=,
+    progress=)``. Running it again on the same `out_dir` resumes the campaign.
     """
     dataset = original if isinstance(original, Dataset) else load_dataset(original)
     if not dataset.config:
@@ -142,7 +144,8 @@ def run_validation_campaign(
     config = validation_config(dataset.config, box, mode=mode, runs=runs, seed=seed)
     campaign = CampaignConfig.from_dict(config)
     log.info("validation campaign %s: %s", config["campaign"]["name"], {k: config["factors"][k] for k in box.limits})
-    return Path(run_campaign(campaign, Path(out_dir), workers=workers, scheduler=scheduler, quiet=quiet))
+    return Path(run_campaign(campaign, Path(out_dir), workers=workers, scheduler=scheduler,
+                             dask_local=dask_local, quiet=quiet, progress=progress))
 
 
 def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:

@@ -1,6 +1,8 @@
 """The campaign's progress bar: runs done, runs/s, ETA, departed and failed counts (tqdm).
 
-Only :func:`hfsim.campaign.run.run_campaign` shows it, and ``quiet=True`` (``--quiet``) hides it.
+:func:`hfsim.campaign.run.run_campaign` and :func:`hfsim.sensitivity.run_tornado` show one of their
+own, unless the caller hands them a bar that spans several of them (`hfsim paper` shows one bar
+over all its stages); ``quiet=True`` (``--quiet``) hides it.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from tqdm import tqdm
 from ..schema import STATUS_DEPARTED, STATUS_FAILED
 from .worker import RunOutcome
 
-__all__ = ["CampaignProgress"]
+__all__ = ["CampaignProgress", "shown"]
 
 
 class CampaignProgress:
@@ -36,6 +38,17 @@ class CampaignProgress:
             departed=self._counts[STATUS_DEPARTED], failed=self._counts[STATUS_FAILED], refresh=False
         )
 
+    def advance(self, runs: int, counts: Counter | None = None) -> None:
+        """Count `runs` flown before (a resumed campaign's, a reused stage's)."""
+        if counts:
+            self._counts.update(counts)
+            self._show_counts()
+        self._bar.update(runs)
+
+    def describe(self, text: str) -> None:
+        """Say what is being flown now (the stage of a study)."""
+        self._bar.set_description(text)
+
     def update(self, outcome: RunOutcome) -> None:
         self._counts[outcome.status] += 1
         if outcome.status in (STATUS_DEPARTED, STATUS_FAILED):
@@ -50,3 +63,25 @@ class CampaignProgress:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class _Borrowed:
+    """A caller's bar lent to one campaign: counts what was done before, is not closed after."""
+
+    def __init__(self, progress: CampaignProgress, done: int, counts: Counter) -> None:
+        self.progress = progress
+        progress.advance(done, counts)
+
+    def __enter__(self) -> CampaignProgress:
+        return self.progress
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+
+def shown(progress: CampaignProgress | None, name: str, total: int, done: int, counts: Counter, *, quiet: bool):
+    """The bar a campaign updates, as a context manager: the caller's `progress` where given, else
+    a new one of its own."""
+    if progress is not None:
+        return _Borrowed(progress, done, counts)
+    return CampaignProgress(name, total, done, counts, quiet=quiet)

@@ -12,7 +12,7 @@ from pathlib import Path
 from ..design import factor_matrix
 from .config import CampaignConfig, check_names, load_campaign
 from .executors import make_executor
-from .progress import CampaignProgress
+from .progress import CampaignProgress, shown
 from .store import DatasetWriter
 from .worker import FlightSpec, FlyerFactory, RunTask
 
@@ -55,14 +55,16 @@ def run_campaign(
     quiet: bool = False,
     flyer_factory: FlyerFactory | None = None,
     shard_runs: int | None = None,
+    progress: CampaignProgress | None = None,
 ) -> Path:
     """Fly a campaign into the dataset folder `out_dir` (or resume it there); return the folder.
 
     Give at most one of `workers` (local processes, default one per core), `scheduler` (a Dask
     scheduler address, ``tcp://HOST:PORT``) and `dask_local` (start a Dask LocalCluster of that
     many workers). `flyer_factory` replaces the JSBSim flight (tests); `shard_runs` is the number
-    of runs per Parquet shard (default :data:`DEFAULT_SHARD_RUNS`). Ctrl-C stops cleanly: finished runs are on disk and the next call
-    resumes.
+    of runs per Parquet shard (default :data:`DEFAULT_SHARD_RUNS`); `progress` is a bar of the
+    caller's to count this campaign's runs on (instead of a bar of its own). Ctrl-C stops cleanly:
+    finished runs are on disk and the next call resumes.
     """
     if not isinstance(config, CampaignConfig):
         config = load_campaign(config)
@@ -74,17 +76,19 @@ def run_campaign(
         todo = [i for i in range(config.runs) if i not in store.done_ids]
         if not todo:
             logger.info("%s is complete: %d runs", out_dir, config.runs)
+            if progress is not None:
+                progress.advance(config.runs, store.counts)
             return out_dir
         tasks = campaign_tasks(config, todo, flyer_factory=flyer_factory)
-        with executor, CampaignProgress(
-            config.name, config.runs, len(store.done_ids), store.counts, quiet=quiet
-        ) as progress:
+        with executor, shown(
+            progress, config.name, config.runs, len(store.done_ids), store.counts, quiet=quiet
+        ) as bar:
             store.begin_session(executor.describe())
             outcomes = executor.map_unordered(tasks)
             try:
                 for outcome in outcomes:
                     store.add(outcome)
-                    progress.update(outcome)
+                    bar.update(outcome)
             finally:
                 outcomes.close()
     return out_dir

@@ -7,15 +7,15 @@ import pytest
 
 from hfsim.analysis import analyze, read_box, validate_dataset, write_report
 from hfsim.analysis.validation import run_validation_campaign
+from hfsim.campaign.config import load_campaign
+from hfsim.campaign.run import run_campaign
 
 pytestmark = [pytest.mark.slow, pytest.mark.jsbsim]
 
 
 def test_analyze_and_validate_a_real_campaign(tmp_path):
-    campaign_run = pytest.importorskip("hfsim.campaign.run")
-    campaign_config = pytest.importorskip("hfsim.campaign.config")
-    config = campaign_config.load_campaign("paper").replace(name="analysis-real", runs=24, seed=5)
-    dataset = campaign_run.run_campaign(config, tmp_path / "paper", workers=2, quiet=True)
+    config = load_campaign("paper").replace(name="analysis-real", runs=24, seed=5)
+    dataset = run_campaign(config, tmp_path / "paper", workers=2, quiet=True)
 
     result = analyze(dataset, poor_fraction=0.5, n_bootstrap=20, n_permutations=20)
     labels = result.labels
