@@ -74,3 +74,22 @@ def test_trim_failure_is_one_line(tmp_path):
     slow = tmp_path / "slow.toml"
     slow.write_text("[trim]\naltitude_m = 3000.0\nairspeed_mps = 20.0\n")
     assert_one_line_error(run_hfsim("fly", "--out", tmp_path, "--scenario", slow), "could not trim")
+
+
+@pytest.mark.slow
+def test_fly_from_a_campaign_reproduces_its_run(tmp_path):
+    from hfsim.campaign.config import load_campaign
+    from hfsim.campaign.run import run_campaign
+
+    config = load_campaign("paper").replace(name="replay", runs=6, seed=11)
+    dataset = run_campaign(config, tmp_path / "c", workers=1, quiet=True)
+    proc = run_hfsim("fly", "--from", dataset, "--run-id", 4, "--out", tmp_path / "again")
+    assert proc.returncode == 0, proc.stderr
+    assert "identical" in proc.stdout
+    assert (tmp_path / "again" / "trajectory.parquet").is_file()
+    assert_one_line_error(run_hfsim("fly", "--from", dataset, "--run-id", 9, "--out", tmp_path / "x"),
+                          "run_id must be in 0 .. 5; got 9")
+    assert_one_line_error(run_hfsim("fly", "--from", tmp_path / "nothing", "--run-id", 0, "--out", tmp_path / "x"),
+                          "nothing")
+    assert_one_line_error(run_hfsim("fly", "--run-id", 0, "--out", tmp_path / "x"),
+                          "--from and --run-id must be given together")
