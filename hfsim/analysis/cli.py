@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from ..cli_args import add_executor_arguments, integer
 from ..errors import must_be
 
 __all__ = ["register", "cmd_analyze", "cmd_validate"]
@@ -70,12 +71,10 @@ def register(subparsers) -> None:
     v.add_argument("--fpm", type=_fpm, metavar="M", help="FPM [m] (default: the box's)")
     v.add_argument("--mode", choices=("uniform", "truncated"), default="uniform",
                    help="box factors uniform in the box (default) or truncated Normal")
-    v.add_argument("--runs", type=int, help="runs of the validation campaign (default: the original's)")
-    v.add_argument("--seed", type=int, help="seed (default: the original's + 1)")
-    v.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
-    v.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address")
+    v.add_argument("--runs", type=integer(1), metavar="N", help="runs of the validation campaign (default: the original's)")
+    v.add_argument("--seed", type=integer(0), metavar="S", help="seed (default: the original's + 1)")
     v.add_argument("--report", metavar="DIR3", help="where to write the comparison (default DIR2/report)")
-    v.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_executor_arguments(v)
     v.add_argument("--verbose", action="store_true", help="log each step")
     v.set_defaults(func=cmd_validate)
 
@@ -111,7 +110,7 @@ def cmd_validate(args) -> int:
     if not args.analyze_only:
         out = run_validation_campaign(
             args.dataset, box, out, mode=args.mode, runs=args.runs, seed=args.seed,
-            workers=args.workers, scheduler=args.scheduler, quiet=args.quiet,
+            workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local, quiet=args.quiet,
         )
     result = validate_dataset(args.dataset, out, box, fpm_m=args.fpm)
     report = Path(args.report) if args.report else out / "report"
