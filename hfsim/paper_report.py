@@ -264,8 +264,14 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append(_table(times))
     versions = manifest.get("versions", {})
     parts.append(_table(pd.DataFrame([{"package": html.escape(k), "version": html.escape(str(v))} for k, v in versions.items()])))
-    cfg = {"paper settings": settings.__dict__ if hasattr(settings, "__dict__") else str(settings),
-           "campaign": manifest.get("config")}
+    from .pilot import PilotSettings
+    from .scenario import load_scenario
+
+    campaign_cfg = manifest.get("config", {})
+    cfg = {"paper settings": settings.__dict__,
+           "pilot model (effective)": PilotSettings.from_mapping(campaign_cfg.get("pilot")).to_dict(),
+           "scenario": load_scenario(campaign_cfg.get("campaign", {}).get("scenario", "paper")).to_dict(),
+           "campaign": campaign_cfg}
     parts.append(f"<pre>{html.escape(json.dumps(cfg, indent=2, default=str))}</pre>")
 
     page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
