@@ -71,8 +71,9 @@ _ERROR_MODES = ("bias", "noise")
 class PilotSettings:
     """Settings of the pilot model that are not human factors.
 
-    The default gains let an ideal pilot (no errors, short dwell and reaction, small threshold)
-    track the paper scenario's climb within about a metre; see ``tests/test_flight.py``.
+    The default gains let an ideal pilot (no errors, 0.1 s dwell and reaction, 0.5 m threshold)
+    track the paper scenario's climb with an FPI of 1.9 m (peak error 4 m at C), and make a slow
+    pilot's sampled loop oscillate; see ``tests/test_flight.py`` and the README.
     """
 
     scan_sequence: tuple[str, ...] = PAPER_SCAN_SEQUENCE
