@@ -350,12 +350,28 @@ def prim_box(
         if threshold is not None:
             log.warning("no PRIM box reaches density %.3g; taking the best coverage*density", threshold)
         step = int(table["objective"].idxmax())
-    lower, upper = _paste(x, y, *trajectory[step], paste_alpha)
+    def meets_threshold(lo: np.ndarray, hi: np.ndarray) -> bool:
+        """With a density target, the box must keep it (pasting and releasing may not undo it)."""
+        if threshold is None:
+            return True
+        inside = _inside(x, lo, hi)
+        return bool(inside.any()) and float(y[inside].mean()) >= threshold
+
+    peeled_lower, peeled_upper = trajectory[step]
+    lower, upper = _paste(x, y, peeled_lower, peeled_upper, paste_alpha)
+    if not meets_threshold(lower, upper):
+        lower, upper = peeled_lower.copy(), peeled_upper.copy()
     p_values = _quasi_p_values(x, y, lower, upper)
     while np.nanmax(p_values, initial=-1) > max_p_value and np.count_nonzero(np.isfinite(p_values)) > 1:
         j = int(np.nanargmax(p_values))
+        trial_lower, trial_upper = lower.copy(), upper.copy()
+        trial_lower[j], trial_upper[j] = -np.inf, np.inf
+        if not meets_threshold(trial_lower, trial_upper):
+            log.info("PRIM: keeping %s (quasi-p %.3g): without it the box falls below density %.3g",
+                     factors[j], p_values[j], threshold)
+            break
         log.info("PRIM: releasing %s (quasi-p %.3g > %.3g)", factors[j], p_values[j], max_p_value)
-        lower[j], upper[j] = -np.inf, np.inf
+        lower, upper = trial_lower, trial_upper
         p_values = _quasi_p_values(x, y, lower, upper)
     if np.nanmax(p_values, initial=-1) > max_p_value:
         log.warning("PRIM: the last restriction has quasi-p %.3g > %.3g; too few runs?", np.nanmax(p_values), max_p_value)

@@ -7,7 +7,9 @@ import pytest
 
 from hfsim.analysis.boxes import Box, box_stats, knn_box, prim_box, read_box
 from hfsim.analysis.knn_boundary import fit_knn
-from hfsim.analysis.synthetic import PLANTED_BOX
+from hfsim.analysis.dataset import load_dataset
+from hfsim.analysis.labels import label_runs
+from hfsim.analysis.synthetic import PLANTED_BOX, write_synthetic_dataset
 from hfsim.errors import ConfigError, UnknownNameError
 from hfsim.factors import FACTORS, table1_population
 
@@ -89,3 +91,22 @@ def test_box_errors(tmp_path):
     with pytest.raises(ConfigError, match=r"^box file must be an existing box.json; got '.*missing.json'$"):
         read_box(tmp_path / "missing.json")
     assert set(FACTORS) >= set(PLANTED_BOX)
+
+
+def _diagonal_band_fpi_m(runs, rng):
+    """Good where e_theta and e_de cancel (as in the real campaign), T_RT a weak third factor."""
+    a = runs["pitch_observation_error_rad"].to_numpy() / 0.02
+    b = runs["elevator_motor_error_deg"].to_numpy() / 2.0
+    r = (runs["reaction_time_s"].to_numpy() - 0.22) / 0.09
+    return 10 * np.abs(a + b) + 1.5 * r + rng.normal(0, 2.0, len(runs))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_density_target_survives_pasting_and_releasing(tmp_path, seed):
+    # a box cannot fit a diagonal band: releasing a weak restriction used to take the box from
+    # the 0.9 asked for down to about 0.8
+    path = write_synthetic_dataset(tmp_path / "band", 500, seed=seed, fpi=_diagonal_band_fpi_m, departed_above_m=None)
+    labels = label_runs(load_dataset(path), poor_fraction=0.5)
+    result = prim_box(labels, threshold=0.9, seed=0)
+    assert result.trajectory["density"].max() >= 0.9
+    assert result.box.stats["density"] >= 0.9
