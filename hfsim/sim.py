@@ -96,6 +96,21 @@ class Sim:
             node(aircraft.tunables[name]).set_double_value(float(value))
         self._run = fdm.run
         self.step_count = 0
+        self._initial_commands = {name: self.read_command(name) for name in self._write}
+
+    def reset(self) -> None:
+        """Back to before the trim, for the next flight: JSBSim's initial conditions, and every
+        command at the value its system file declares. A reset executive flies bit for bit as a
+        new one (tested), without loading the model again."""
+        self._fdm.reset_to_initial_conditions(0)
+        for name, value in self._initial_commands.items():
+            put, _ = self._write[name]
+            put(value)
+        self.step_count = 0
+
+    def read_command(self, name: str) -> float:
+        """The current value of a command's property, in JSBSim's unit (for :meth:`reset`)."""
+        return self._fdm[self.aircraft.commands[name].property]
 
     # --- properties in SI --------------------------------------------------------------------
     def read(self, name: str) -> float:

@@ -128,3 +128,32 @@ def test_the_composed_model_strips_outputs_and_adds_hfsim_systems():
     for sys_path in spec.systems:
         assert f'<system file="{sys_path.stem}"' in xml
     assert 'name="f16_datalog.csv"' not in xml
+
+
+DEPARTING = dict(dwell_time_s=0.474, pitch_observation_error_rad=0.0288, altitude_observation_error_m=-3.0416,
+                 altitude_threshold_m=2.5137, reaction_time_s=0.4465, elevator_motor_error_deg=3.5263)
+"""A run of the paper campaign that departs (alpha below the tables, 46.5 s after A)."""
+
+
+def test_a_reused_executive_flies_bit_for_bit_as_a_new_one():
+    other = dict(table2_baseline(), dwell_time_s=0.31, elevator_motor_error_deg=-1.0)
+    sequence = [table2_baseline(), other, DEPARTING, IDEAL, table2_baseline(), other]
+    reused = Flyer()
+    flown = [reused.fly(f, seed=3) for f in sequence]
+    assert flown[2].status == "departed"
+    for factors, result in zip(sequence, flown):
+        fresh = Flyer().fly(factors, seed=3)  # a new Flyer builds a new executive
+        assert result.status == fresh.status
+        for name, column in fresh.trajectory.items():
+            assert np.array_equal(column, result.trajectory[name]), name
+        assert result.events == fresh.events
+
+
+def test_the_executive_is_kept_between_flights_and_dropped_after_a_departure():
+    flyer = Flyer()
+    flyer.fly(table2_baseline())
+    kept = flyer._sim
+    flyer.fly(table2_baseline())
+    assert flyer._sim is kept
+    flyer.fly(DEPARTING)
+    assert flyer._sim is None
