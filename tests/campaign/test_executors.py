@@ -71,6 +71,22 @@ def test_dask_local_cluster_gives_the_same_rows(config, reference, tmp_path):
     assert manifest["sessions"][0]["executor"] == "dask-local"
 
 
+def test_an_existing_dask_cluster_gives_the_same_rows(config, reference, tmp_path):
+    """`hfsim campaign run CONFIG --scheduler tcp://...`, to a cluster someone else started."""
+    from dask.distributed import LocalCluster
+    from cli_helpers import run_hfsim
+
+    toml = tmp_path / "exec.toml"
+    toml.write_text(config.to_toml())
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        proc = run_hfsim("campaign", "run", toml, "--out", tmp_path / "d", "--scheduler",
+                         cluster.scheduler_address, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    pd.testing.assert_frame_equal(_runs(tmp_path / "d"), _runs(reference))
+    manifest = json.loads((tmp_path / "d" / "manifest.json").read_text())
+    assert manifest["sessions"][0]["executor"] == "dask"
+
+
 def _start(script: str, tmp_path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     return subprocess.Popen(
