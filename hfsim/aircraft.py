@@ -223,12 +223,3 @@ def compose(spec: AircraftSpec) -> ComposedModel:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return ComposedModel(root, model)
-
-
-def check_tunables(spec: AircraftSpec, settings: Mapping[str, float], field: str) -> None:
-    """Every key of `settings` must be a tunable of `spec`."""
-    for key, value in settings.items():
-        if key not in spec.tunables:
-            raise unknown_name(f"tunable in {field}", key, spec.tunables)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise must_be(f"{field}.{key}", "a number", value)
