@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..design import DESIGNS
-from ..errors import must_be, unknown_name
+from ..errors import ConfigError, must_be, unknown_name
 from ..factors import FACTOR_NAMES, DistributionSpec, parse_distribution, table1_population
 from ..resources import known_names, read_toml, resolve
 
@@ -95,6 +95,8 @@ class CampaignConfig:
         """Validate a mapping in the TOML layout (``{"campaign": {...}, "factors": {...}, ...}``)."""
         if not isinstance(data, Mapping):
             raise must_be(ROOT, "a table", data)
+        if "tornado" in data and "campaign" not in data:
+            raise ConfigError("this is a tornado file, not a campaign: run it with `hfsim tornado FILE`")
         for key in data:
             if key not in _SECTIONS:
                 raise unknown_name("section in the campaign file", str(key), _SECTIONS)

@@ -119,3 +119,8 @@ def test_cli_overrides_are_validated(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["campaign", "run", "paper", "--out", str(tmp_path), "--runs", "0"])
     assert "--runs: must be an integer >= 1; got '0'" in capsys.readouterr().err
+
+
+def test_a_tornado_file_given_as_a_campaign_says_so():
+    with pytest.raises(ConfigError, match=r"this is a tornado file, not a campaign: run it with `hfsim tornado FILE`"):
+        load_campaign("tornado")
