@@ -246,8 +246,11 @@ class DaskExecutor:
         from distributed import Client, LocalCluster
 
         if self.local_workers is not None:
-            # one try per task inside Dask; this executor's own retry makes it two
-            with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+            # One try per task inside Dask (this executor's own retry makes it two), and one run
+            # per worker at a time: with the default saturation a 1-thread worker also holds the
+            # next run, which a worker that dies would take down with it.
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                                  "distributed.scheduler.worker-saturation": 1.0}):
                 self._cluster = LocalCluster(
                     n_workers=self.local_workers,
                     threads_per_worker=1,

@@ -165,3 +165,15 @@ def test_raising_flights_fail_and_dead_workers_are_retried_once(config, referenc
     assert runs.loc[5, "error"] == "worker process died (exit code -9) on each of 2 attempts"
     same = [0, 3, 4, 6, 7]
     pd.testing.assert_frame_equal(runs.loc[same], expected.loc[same], check_dtype=False)
+
+
+def test_a_dask_worker_that_dies_is_retried_once_then_failed(config, reference, tmp_path):
+    factory = KillingFactory(inner=jsbsim_flyer, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
+    out = run_campaign(config.replace(runs=8), tmp_path / "d", dask_local=2, quiet=True, flyer_factory=factory)
+    runs = _runs(out).set_index("run_id")
+    expected = _runs(reference).set_index("run_id").loc[:7]
+    assert runs.index.tolist() == list(range(8))
+    assert runs.loc[2, "attempt"] == 2 and runs.loc[2, "fpi_m"] == expected.loc[2, "fpi_m"]
+    assert runs.loc[5, "status"] == "failed" and runs.loc[5, "attempt"] == 2
+    same = [0, 1, 3, 4, 6, 7]
+    pd.testing.assert_frame_equal(runs.loc[same], expected.loc[same], check_dtype=False)
