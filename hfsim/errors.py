@@ -12,7 +12,7 @@ Messages follow one template, built by :func:`must_be`::
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 __all__ = [
     "HfsimError",
@@ -22,6 +22,9 @@ __all__ = [
     "DatasetError",
     "must_be",
     "unknown_name",
+    "check_table",
+    "check_name",
+    "check_integer",
 ]
 
 
@@ -62,3 +65,32 @@ def unknown_name(kind: str, name: str, known: Iterable[str]) -> UnknownNameError
     else:
         hint = "known: " + (", ".join(repr(k) for k in known) if known else "none")
     return UnknownNameError(f"unknown {kind} {name!r}; {hint}")
+
+
+# --- the checks of one configuration value that several readers share -------------------------
+
+def check_table(field: str, value: object) -> dict:
+    """A TOML table (a mapping), as a dict."""
+    if not isinstance(value, Mapping):
+        raise must_be(field, "a table", value)
+    return dict(value)
+
+
+def check_name(field: str, value: object) -> str:
+    """A non-empty string (a name or a path)."""
+    if value is None:
+        raise must_be(field, "given", None)
+    if not isinstance(value, str) or not value.strip():
+        raise must_be(field, "a non-empty string", value)
+    return value
+
+
+def check_integer(field: str, value: object, *, minimum: int) -> int:
+    """An integer >= `minimum` (a float with an integer value is taken)."""
+    if value is None:
+        raise must_be(field, "given", None)
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise must_be(field, f"an integer >= {minimum}", value)
+    return int(value)

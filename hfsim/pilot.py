@@ -35,6 +35,7 @@ deviation of independent per-reading (per-action) Gaussian noise drawn from the 
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
@@ -42,7 +43,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from .errors import must_be, unknown_name
+from .errors import check_table, must_be, unknown_name
 from .units import DEG_PER_RAD, RAD_PER_DEG
 
 __all__ = [
@@ -143,6 +144,15 @@ class PilotSettings:
             if field != "pilot":
                 msg = msg.replace("pilot.", f"{field}.")
             raise type(exc)(msg) from None
+
+    @classmethod
+    def checked_table(cls, table: object, field: str = "pilot") -> dict[str, object] | None:
+        """A config file's ``[pilot]`` table, validated, as a copy to keep (None stays None)."""
+        if table is None:
+            return None
+        table = check_table(field, table)
+        cls.from_mapping(table, field=field)
+        return copy.deepcopy(table)
 
     def to_dict(self) -> dict[str, object]:
         d = asdict(self)

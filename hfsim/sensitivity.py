@@ -43,8 +43,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError, HfsimError, must_be, unknown_name
+from .errors import ConfigError, HfsimError, check_integer, check_name, must_be, unknown_name
 from .factors import FACTOR_NAMES, FACTORS, table2_baseline, validate_factor_values
+from .pilot import PilotSettings
 from .resources import read_toml, resolve
 
 __all__ = [
@@ -138,14 +139,14 @@ class TornadoConfig:
         if "name" not in head:
             head["name"] = default_name or ROOT
         return cls(
-            name=_string(f"{ROOT}.name", head["name"]),
-            scenario=_string(f"{ROOT}.scenario", head["scenario"]),
-            aircraft=_string(f"{ROOT}.aircraft", head["aircraft"]),
+            name=check_name(f"{ROOT}.name", head["name"]),
+            scenario=check_name(f"{ROOT}.scenario", head["scenario"]),
+            aircraft=check_name(f"{ROOT}.aircraft", head["aircraft"]),
             baseline=_baseline(data.get("baseline", {})),
             fraction=_fraction(head["fraction"]),
-            replicates=_integer(f"{ROOT}.replicates", head["replicates"], minimum=1),
-            seed=_integer(f"{ROOT}.seed", head["seed"], minimum=0),
-            pilot=_pilot(data.get("pilot")),
+            replicates=check_integer(f"{ROOT}.replicates", head["replicates"], minimum=1),
+            seed=check_integer(f"{ROOT}.seed", head["seed"], minimum=0),
+            pilot=PilotSettings.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
         )
 
     @classmethod
@@ -214,20 +215,6 @@ class TornadoConfig:
         return TornadoConfig.from_dict(data)
 
 
-def _string(name: str, value: object) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise must_be(name, "a non-empty string", value)
-    return value
-
-
-def _integer(name: str, value: object, *, minimum: int) -> int:
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise must_be(name, f"an integer >= {minimum}", value)
-    return int(value)
-
-
 def _fraction(value: object) -> float:
     name = f"{ROOT}.fraction"
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -248,17 +235,6 @@ def _baseline(value: object) -> dict[str, float]:
     if not values["dwell_time_s"] > 0:
         raise must_be(f"{name}.dwell_time_s", "> 0", values["dwell_time_s"])
     return values
-
-
-def _pilot(value: object) -> dict[str, object] | None:
-    if value is None:
-        return None
-    if not isinstance(value, Mapping):
-        raise must_be(f"{ROOT}.pilot", "a table", value)
-    from .pilot import PilotSettings
-
-    PilotSettings.from_mapping(value, field=f"{ROOT}.pilot")
-    return dict(value)
 
 
 def load_tornado(path_or_name: str | Path = "tornado") -> TornadoConfig:

@@ -37,8 +37,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..design import DESIGNS
-from ..errors import ConfigError, must_be, unknown_name
+from ..errors import ConfigError, check_integer, check_name, check_table, must_be, unknown_name
 from ..factors import FACTOR_NAMES, DistributionSpec, parse_distribution, table1_population
+from ..pilot import PilotSettings
 from ..resources import known_names, read_toml, resolve
 
 __all__ = [
@@ -100,18 +101,18 @@ class CampaignConfig:
         for key in data:
             if key not in _SECTIONS:
                 raise unknown_name("section in the campaign file", str(key), _SECTIONS)
-        head = _table(f"{ROOT}", data.get("campaign", {}))
+        head = check_table(f"{ROOT}", data.get("campaign", {}))
         for key in head:
             if key not in _CAMPAIGN_KEYS:
                 raise unknown_name(f"key in [{ROOT}]", str(key), _CAMPAIGN_KEYS)
         head = {**_CAMPAIGN_DEFAULTS, **head}
         if "name" not in head and default_name is not None:
             head["name"] = default_name
-        name = _name(f"{ROOT}.name", head.get("name"))
-        scenario = _name(f"{ROOT}.scenario", head["scenario"])
-        aircraft = _name(f"{ROOT}.aircraft", head["aircraft"])
-        runs = _integer(f"{ROOT}.runs", head.get("runs"), minimum=1)
-        seed = _integer(f"{ROOT}.seed", head.get("seed"), minimum=0)
+        name = check_name(f"{ROOT}.name", head.get("name"))
+        scenario = check_name(f"{ROOT}.scenario", head["scenario"])
+        aircraft = check_name(f"{ROOT}.aircraft", head["aircraft"])
+        runs = check_integer(f"{ROOT}.runs", head.get("runs"), minimum=1)
+        seed = check_integer(f"{ROOT}.seed", head.get("seed"), minimum=0)
         design = head["design"]
         if not isinstance(design, str):
             raise must_be(f"{ROOT}.design", "one of " + ", ".join(DESIGNS), design)
@@ -126,7 +127,7 @@ class CampaignConfig:
             design=design,
             factors=_factors(data.get("factors", {})),
             output=_output(data.get("output", {})),
-            pilot=_pilot(data.get("pilot")),
+            pilot=PilotSettings.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
         )
 
     def replace(self, **fields: object) -> CampaignConfig:
@@ -192,35 +193,8 @@ class CampaignConfig:
 # -- validation helpers -------------------------------------------------------------------------
 
 
-def _table(field_name: str, value: object) -> dict[str, object]:
-    if not isinstance(value, Mapping):
-        raise must_be(field_name, "a table", value)
-    return dict(value)
-
-
-def _name(field_name: str, value: object) -> str:
-    if value is None:
-        raise must_be(field_name, "given", None)
-    if not isinstance(value, str) or not value.strip():
-        raise must_be(field_name, "a non-empty string", value)
-    return value
-
-
-def _integer(field_name: str, value: object, *, minimum: int) -> int:
-    if value is None:
-        raise must_be(field_name, "given", None)
-    if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            raise must_be(field_name, f"an integer >= {minimum}", value)
-    if value < minimum:
-        raise must_be(field_name, f"an integer >= {minimum}", value)
-    return int(value)
-
-
 def _factors(value: object) -> dict[str, DistributionSpec]:
-    table = _table(f"{ROOT}.factors", value)
+    table = check_table(f"{ROOT}.factors", value)
     for key in table:
         if key not in FACTOR_NAMES:
             raise unknown_name(f"factor in {ROOT}.factors", str(key), FACTOR_NAMES)
@@ -232,7 +206,7 @@ def _factors(value: object) -> dict[str, DistributionSpec]:
 
 
 def _output(value: object) -> OutputConfig:
-    table = _table(f"{ROOT}.output", value)
+    table = check_table(f"{ROOT}.output", value)
     keys = ("trajectories", "trajectory_rate_hz")
     for key in table:
         if key not in keys:
@@ -245,20 +219,6 @@ def _output(value: object) -> OutputConfig:
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
         raise must_be(f"{ROOT}.output.trajectory_rate_hz", "a number > 0", rate)
     return OutputConfig(trajectories=trajectories, trajectory_rate_hz=float(rate))
-
-
-def _pilot(value: object) -> dict[str, object] | None:
-    if value is None:
-        return None
-    table = _table(f"{ROOT}.pilot", value)
-    try:
-        from ..pilot import PilotSettings
-    except ModuleNotFoundError as exc:  # the pilot module is not built yet: keep the table
-        if exc.name != "hfsim.pilot":
-            raise
-    else:
-        PilotSettings.from_mapping(table, field=f"{ROOT}.pilot")
-    return copy.deepcopy(table)
 
 
 def check_names(config: CampaignConfig) -> None:
