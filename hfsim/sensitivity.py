@@ -38,7 +38,6 @@ import time
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -563,15 +562,9 @@ BASELINE_FORMAT_VERSION = 1
 
 
 def _versions() -> dict[str, str]:
-    from . import __version__
+    from . import package_versions
 
-    out = {"hfsim": __version__}
-    for dist in ("jsbsim", "numpy"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:  # pragma: no cover
-            out[dist] = "not installed"
-    return out
+    return package_versions("jsbsim", "numpy")
 
 
 def write_baseline(result: TornadoResult, path: str | Path, *, command: str) -> Path:

@@ -23,12 +23,10 @@ import fcntl
 import json
 import logging
 import os
-import platform
 import socket
 import time
 import uuid
 from collections import Counter
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +34,7 @@ import pyarrow as pa
 import pyarrow.dataset as pads
 import pyarrow.parquet as pq
 
-from .. import __version__
+from .. import package_versions
 from ..errors import ConfigError, DatasetError
 from ..schema import (
     MANIFEST_FORMAT,
@@ -102,13 +100,7 @@ def _write_json_atomic(data: dict, path: Path) -> None:
 
 
 def _versions() -> dict[str, str]:
-    out = {"hfsim": __version__, "python": platform.python_version()}
-    for dist in ("jsbsim", "numpy", "scipy", "pyarrow"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[dist] = "not installed"
-    return out
+    return package_versions("jsbsim", "numpy", "scipy", "pyarrow", python=True)
 
 
 def _flatten(data: object, prefix: str = "campaign") -> dict[str, object]:
