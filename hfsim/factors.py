@@ -17,7 +17,7 @@ A distribution is written in TOML as a table with a ``distribution`` key::
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from scipy import stats
@@ -58,6 +58,8 @@ class Factor:
     """Table 2 low value (baseline - 20 %)."""
     high: float
     """Table 2 high value (baseline + 20 %)."""
+    positive: bool = False
+    """True where zero is not allowed either (a zero dwell would read the instruments forever)."""
 
     @property
     def axis_label(self) -> str:
@@ -71,7 +73,7 @@ FACTORS: dict[str, Factor] = {
             "dwell_time_s", "t_d", "s", "dwell time",
             "Time the pilot's gaze rests on each indicator of the scan before reading it.",
             True, {"distribution": "shifted_rayleigh", "shift": 0.05, "sigma": 0.2},
-            0.5, 0.4, 0.6,
+            0.5, 0.4, 0.6, positive=True,
         ),
         Factor(
             "pitch_observation_error_rad", "e_theta", "rad", "pitch observation error",
@@ -215,18 +217,29 @@ def table2_baseline() -> dict[str, float]:
     return {name: f.baseline for name, f in FACTORS.items()}
 
 
-def validate_factor_values(values: Mapping[str, object], field: str = "factors") -> dict[str, float]:
-    """Check a complete set of six factor values; return them as floats in canonical order."""
+def validate_factor_values(
+    values: Mapping[str, object],
+    field: str = "factors",
+    *,
+    name_of: Callable[[str], str] | None = None,
+) -> dict[str, float]:
+    """Check a complete set of six factor values; return them as floats in canonical order.
+
+    Errors name a factor ``<field>.<name>``, or ``name_of(name)`` where given (a CLI flag).
+    """
     for key in values:
         if key not in FACTORS:
             raise unknown_name("factor", key, FACTORS)
     out: dict[str, float] = {}
     for name, factor in FACTORS.items():
+        where = name_of(name) if name_of else f"{field}.{name}"
         if name not in values:
-            raise must_be(f"{field}.{name}", "given", None)
-        v = _number(f"{field}.{name}", values[name])
+            raise must_be(where, "given", None)
+        v = _number(where, values[name])
         if factor.nonnegative and v < 0:
-            raise must_be(f"{field}.{name}", ">= 0", v)
+            raise must_be(where, ">= 0", v)
+        if factor.positive and v == 0:
+            raise must_be(where, "> 0", v)
         out[name] = v
     return out
 

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from .errors import must_be
-from .factors import FACTORS, table2_baseline
+from .factors import FACTORS, table2_baseline, validate_factor_values
 
 __all__ = ["register", "write_flight"]
 
@@ -69,19 +69,8 @@ def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
 
 
 def _factor_values(args) -> dict[str, float]:
-    values = table2_baseline()
-    for name in FACTORS:
-        given = getattr(args, name)
-        if given is None:
-            continue
-        if not math.isfinite(given):
-            raise must_be(_flag(name), "a finite number", given)
-        if FACTORS[name].nonnegative and given < 0:
-            raise must_be(_flag(name), ">= 0", given)
-        values[name] = given
-    if not values["dwell_time_s"] > 0:
-        raise must_be("--dwell-time-s", "> 0", values["dwell_time_s"])
-    return values
+    given = {name: getattr(args, name) for name in FACTORS if getattr(args, name) is not None}
+    return validate_factor_values({**table2_baseline(), **given}, name_of=_flag)
 
 
 def run(args) -> int:

@@ -230,10 +230,7 @@ def _baseline(value: object) -> dict[str, float]:
     for key in value:
         if key not in FACTORS:
             raise unknown_name(f"factor in {name}", str(key), FACTORS)
-    values = validate_factor_values({**table2_baseline(), **value}, field=name)
-    if not values["dwell_time_s"] > 0:
-        raise must_be(f"{name}.dwell_time_s", "> 0", values["dwell_time_s"])
-    return values
+    return validate_factor_values({**table2_baseline(), **value}, field=name)
 
 
 def load_tornado(path_or_name: str | Path = "tornado") -> TornadoConfig:
