@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["integer", "add_executor_arguments"]
+__all__ = ["integer", "number", "add_executor_arguments"]
 
 
 def integer(minimum: int):
@@ -18,6 +18,21 @@ def integer(minimum: int):
             value = None
         if value is None or value < minimum:
             raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}; got {text!r}")
+        return value
+
+    return parse
+
+
+def number(requirement: str, ok):
+    """An argparse type: a float for which ``ok(value)`` holds (``must be <requirement>; got 'x'``)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if value is None or not ok(value):
+            raise argparse.ArgumentTypeError(f"must be {requirement}; got {text!r}")
         return value
 
     return parse

@@ -11,23 +11,17 @@ A user's mistake (a bad config, a missing or malformed baseline) is one line and
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import sys
 from pathlib import Path
 
-from .cli_args import add_executor_arguments
+from .cli_args import add_executor_arguments, number
 
 __all__ = ["register"]
 
 
-def _tolerance(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = None
-    if value is None or not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a number >= 0; got {text!r}")
-    return value
+_tolerance = number("a number >= 0", lambda v: 0 <= v < math.inf)
 
 
 def register(subparsers) -> None:

@@ -2,34 +2,18 @@
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
 
-from ..cli_args import add_executor_arguments, integer
+from ..cli_args import add_executor_arguments, integer, number
 from ..errors import must_be
 
 __all__ = ["register", "cmd_analyze", "cmd_validate"]
 
 
-def _number(requirement: str, ok):
-    """An argparse type: a float for which ``ok(value)`` holds, else a one-line error."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            value = None
-        if value is None or not ok(value):
-            raise argparse.ArgumentTypeError(f"must be {requirement}; got {text!r}")
-        return value
-
-    return parse
-
-
-_fpm = _number("a finite number >= 0 [m]", lambda v: math.isfinite(v) and v >= 0)
-_fraction = _number("a number in (0, 1)", lambda v: 0 < v < 1)
+_fpm = number("a finite number >= 0 [m]", lambda v: math.isfinite(v) and v >= 0)
+_fraction = number("a number in (0, 1)", lambda v: 0 < v < 1)
 
 
 def register(subparsers) -> None:
