@@ -163,7 +163,6 @@ def run_paper(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stages = _Stages(out)
-    executor = dict(workers=workers, scheduler=scheduler, dask_local=dask_local)
     say = announce or (lambda i, name, what: None)
 
     config = load_campaign(settings.campaign).replace(runs=settings.runs)
@@ -171,7 +170,8 @@ def run_paper(
     tornado_flights = len(tornado_points(tornado_config)) * tornado_config.flights_per_point
     flights = {"campaign": settings.runs, "tornado": tornado_flights, "validation": settings.validation_runs}
     bar = CampaignProgress("study", sum(flights.values()), 0, Counter(), quiet=quiet)
-    lent = dict(executor, quiet=quiet, progress=bar)
+    # where the flights run, and the bar they count on, for every stage that flies
+    lent = dict(workers=workers, scheduler=scheduler, dask_local=dask_local, quiet=quiet, progress=bar)
 
     def stage(name: str, key: str, body: Callable[[], object]) -> None:
         number = STAGES.index(name) + 1
