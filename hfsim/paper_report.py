@@ -59,18 +59,11 @@ def _figure(report_dir: Path, source: Path, caption: str) -> str:
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
-def _read_runs(dataset: Path) -> pd.DataFrame:
-    import pyarrow.dataset as pads
-
-    return pads.dataset(str(dataset / "runs"), format="parquet").to_table().to_pandas()
-
-
-def _trajectory_figure(campaign_dir: Path, runs: pd.DataFrame, fpm_m: float, path: Path) -> None:
+def _trajectory_figure(campaign_dir: Path, runs: pd.DataFrame, fpm_m: float, scenario, path: Path) -> None:
     """Fig 2 analogue: ten flights spread over the FPI distribution, against the reference."""
     import pyarrow.dataset as pads
 
     from .plots import plot_trajectories
-    from .scenario import load_scenario
 
     ok = runs[runs["status"] == "ok"].sort_values("fpi_m")
     if ok.empty:
@@ -84,17 +77,16 @@ def _trajectory_figure(campaign_dir: Path, runs: pd.DataFrame, fpm_m: float, pat
         tr = table[table["run_id"] == run_id].sort_values("time_s")
         trajectories.append({c: tr[c].to_numpy() for c in tr.columns})
         labels.append(f"run {run_id}: FPI {fpi:.1f} m ({'good' if fpi <= fpm_m else 'poor'})")
-    manifest = json.loads((campaign_dir / "manifest.json").read_text())
-    sc = load_scenario(manifest["config"].get("scenario", "paper"))
+    sc = scenario
     phases = {"B": sc.handover_time_s, "C": sc.handover_time_s + sc.climb_duration_s, "D": sc.end_time_s}
     plot_trajectories(trajectories, labels, path, phases_s=phases,
                       title="Sample of Monte Carlo flights, from the best to the worst FPI (Fig 2)")
 
 
 def _fpi_histogram(runs: pd.DataFrame, fpm_m: float, path: Path) -> None:
-    from .plots import _pyplot
+    from .plots import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     fpi = runs.loc[runs["status"] == "ok", "fpi_m"].to_numpy()
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.hist(fpi, bins=40, color="C0", alpha=0.8)
@@ -187,8 +179,13 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     report_dir.mkdir(parents=True, exist_ok=True)
     campaign_dir, analysis_dir = out_dir / "campaign", out_dir / "analysis"
     tornado_dir, validation_dir = out_dir / "tornado", out_dir / "validation"
-    manifest = json.loads((campaign_dir / "manifest.json").read_text())
-    runs = _read_runs(campaign_dir)
+    from .campaign.store import read_manifest, read_runs
+    from .scenario import load_scenario
+
+    manifest = read_manifest(campaign_dir)
+    campaign_cfg = manifest.get("config", {})
+    scenario = load_scenario(campaign_cfg.get("campaign", {}).get("scenario", "paper"))
+    runs = read_runs(campaign_dir).to_pandas()
     box = json.loads((analysis_dir / "box.json").read_text())
     knn = json.loads((analysis_dir / "knn.json").read_text())
     ranking = pd.read_csv(analysis_dir / "ranking.csv")
@@ -197,7 +194,7 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     validation = pd.read_csv(validation_csv) if validation_csv.is_file() else None
     fpm_m = float(box.get("fpm_m"))
 
-    _trajectory_figure(campaign_dir, runs, fpm_m, report_dir / "fig2_trajectories.png")
+    _trajectory_figure(campaign_dir, runs, fpm_m, scenario, report_dir / "fig2_trajectories.png")
     _fpi_histogram(runs, fpm_m, report_dir / "fpi_histogram.png")
 
     counts = runs["status"].value_counts().to_dict()
@@ -265,12 +262,10 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     versions = manifest.get("versions", {})
     parts.append(_table(pd.DataFrame([{"package": html.escape(k), "version": html.escape(str(v))} for k, v in versions.items()])))
     from .pilot import PilotSettings
-    from .scenario import load_scenario
 
-    campaign_cfg = manifest.get("config", {})
     cfg = {"paper settings": settings.__dict__,
            "pilot model (effective)": PilotSettings.from_mapping(campaign_cfg.get("pilot")).to_dict(),
-           "scenario": load_scenario(campaign_cfg.get("campaign", {}).get("scenario", "paper")).to_dict(),
+           "scenario": scenario.to_dict(),
            "campaign": campaign_cfg}
     parts.append(f"<pre>{html.escape(json.dumps(cfg, indent=2, default=str))}</pre>")
 

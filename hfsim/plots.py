@@ -7,10 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_flight", "plot_trajectories"]
+__all__ = ["plot_flight", "plot_trajectories", "pyplot"]
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no screen needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -37,7 +38,7 @@ def plot_flight(
     """Altitude against the reference, the altitude error, and the elevator with the pilot's
     actions. `trajectory` has time_s, altitude_m, reference_altitude_m, elevator_deg and
     pilot_elevator_command_deg; `events` are (time_s, kind, indicator, value) tuples."""
-    plt = _pyplot()
+    plt = pyplot()
     t = np.asarray(trajectory["time_s"])
     h = np.asarray(trajectory["altitude_m"])
     ref = np.asarray(trajectory["reference_altitude_m"])
@@ -83,7 +84,7 @@ def plot_trajectories(
     phases_s: Mapping[str, float] | None = None,
 ):
     """Several flights' altitude against the common reference (the paper's Fig 2)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for i, (tr, label) in enumerate(zip(trajectories, labels)):
         ax.plot(tr["time_s"], tr["altitude_m"], lw=1.0, color=f"C{i % 10}", label=label)
