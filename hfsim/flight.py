@@ -177,7 +177,7 @@ class Flyer:
         handover_step = round(sc.handover_time_s / dt)
         every = max(1, round(1.0 / (sc.fpi_sample_rate_hz * dt)))
         n_max = end_step // every + 1
-        columns = {name: np.empty(n_max) for name in ("time_s", "reference_altitude_m", *TRAJECTORY_SIGNALS)}
+        columns = {name: np.empty(n_max) for name in ("time_s", *TRAJECTORY_SIGNALS)}
         readers = {name: sim.reader(name) for name in (*TRAJECTORY_SIGNALS, "roll_rad", "alpha_rad")}
 
         def ceil_step(t_s: float) -> int:
@@ -219,8 +219,9 @@ class Flyer:
                 break
             step = target
 
-        trajectory = {name: col[:n].copy() for name, col in columns.items()}
-        trajectory["reference_altitude_m"] = sc.reference_altitude_m(trajectory["time_s"])
+        time_s = columns["time_s"][:n].copy()
+        trajectory = {"time_s": time_s, "reference_altitude_m": sc.reference_altitude_m(time_s)}
+        trajectory.update({name: columns[name][:n].copy() for name in TRAJECTORY_SIGNALS})
         after_b = trajectory["time_s"] >= sc.handover_time_s - 1e-9
         err = trajectory["altitude_m"][after_b] - trajectory["reference_altitude_m"][after_b]
         max_err = float(np.max(np.abs(err))) if err.size else 0.0
@@ -239,7 +240,7 @@ class Flyer:
             reason=reason,
             fpi_m=fpi,
             max_abs_altitude_error_m=max_err,
-            flight_time_s=trajectory["time_s"][-1] if n else 0.0,
+            flight_time_s=float(trajectory["time_s"][-1]) if n else 0.0,
             n_readings=pilot.n_readings if pilot else 0,
             n_actions=pilot.n_actions if pilot else 0,
             factors=factors,
