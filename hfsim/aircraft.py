@@ -21,7 +21,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import check_number, must_be, unknown_name
+from .errors import check_file_name, check_number, must_be, unknown_name
 from .resources import read_toml, resolve
 
 __all__ = ["Signal", "AircraftSpec", "ComposedModel", "load_aircraft", "compose", "cache_dir", "input_files"]
@@ -111,14 +111,18 @@ def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
     for key in head:
         if key not in _AIRCRAFT_KEYS:
             raise unknown_name("key in [aircraft]", str(key), _AIRCRAFT_KEYS)
-    name = head.get("name", path.stem)
+    name = check_file_name("aircraft.name", head.get("name", path.stem))  # it names a cache folder
     model = head.get("jsbsim_model")
     if not isinstance(model, str) or not model:
         raise must_be("aircraft.jsbsim_model", "the name of a JSBSim aircraft", model)
+    check_file_name("aircraft.jsbsim_model", model)  # a folder of JSBSim's aircraft/
     dt_s = check_number("aircraft.dt_s", head.get("dt_s", 1.0 / 120.0), low=0, low_open=True, high=0.05, unit="s")
     systems_dir = path.parent / "systems"
     systems = []
+    if not isinstance(head.get("systems", []), list):
+        raise must_be("aircraft.systems", "a list of system names", head.get("systems"))
     for sys_name in head.get("systems", []):
+        check_file_name("aircraft.systems", sys_name)
         sys_path = systems_dir / f"{sys_name}.xml"
         if not sys_path.is_file():
             known = [p.stem for p in systems_dir.glob("*.xml")]

@@ -43,7 +43,25 @@ class OneLineParser(argparse.ArgumentParser):
         namespace, extras = super().parse_known_args(args, namespace)
         if not hasattr(namespace, "verb") or len(self.prog) > len(namespace.verb):
             namespace.verb = self.prog
+            if not self._subparsers:  # the verb's own parser: record the flags written
+                namespace.given = self._flags_given(sys.argv[1:] if args is None else args)
         return namespace, extras
+
+    def _flags_given(self, args) -> dict[str, str]:
+        """{dest: flag} of the optional arguments written in `args`, found by parsing them again
+        with every default suppressed (so that a flag written at its default value counts)."""
+        saved = [(action, action.default) for action in self._actions]
+        defaults, self._defaults = self._defaults, {}
+        try:
+            for action in self._actions:
+                action.default = argparse.SUPPRESS
+            written, _ = argparse.ArgumentParser.parse_known_args(self, list(args), argparse.Namespace())
+        finally:
+            for action, default in saved:
+                action.default = default
+            self._defaults = defaults
+        flags = {a.dest: max(a.option_strings, key=len) for a in self._actions if a.option_strings}
+        return {dest: flags[dest] for dest in vars(written) if dest in flags}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,6 +82,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def clear_progress_bars() -> None:
+    """Clear every progress bar still drawn (tqdm's, where one was imported), so that what is
+    printed next starts on a line of its own."""
+    tqdm_module = sys.modules.get("tqdm")
+    if tqdm_module is None:
+        return
+    for bar in list(getattr(tqdm_module.tqdm, "_instances", ())):
+        bar.leave = False  # closing clears its line instead of leaving it
+        bar.close()
+
+
+def print_error(verb: str, exc: BaseException) -> None:
+    """The one line of a user's mistake: any bar cleared first, the message on one line."""
+    clear_progress_bars()
+    text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())  # never over lines
+    print(f"{verb}: error: {text}", file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -77,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except HfsimError as exc:
-        print(f"{args.verb}: error: {exc}", file=sys.stderr)
+        print_error(args.verb, exc)
         return 2
     except KeyboardInterrupt:
         print(f"{args.verb}: interrupted", file=sys.stderr)

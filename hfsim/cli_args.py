@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import dataclass
 
-__all__ = ["MAX_SEED", "fpm", "integer", "number", "real", "seed_type", "output_folder", "add_executor_arguments",
+__all__ = ["MAX_SEED", "SIZE_LIMITS", "SizeLimit", "fpm", "integer", "number", "real", "seed_type", "size",
+           "output_folder", "output_file", "refuse_inside", "refuse_unused", "given", "add_executor_arguments",
            "executor_from_args"]
 
 
@@ -24,6 +26,55 @@ def integer(minimum: int, maximum: int | None = None):
             raise argparse.ArgumentTypeError(f"must be an integer {bound}; got {text!r}")
         return value
 
+    parse.minimum, parse.maximum = minimum, maximum
+    return parse
+
+
+# --- the upper bound of every size flag, in one table ------------------------------------------
+
+@dataclass(frozen=True)
+class SizeLimit:
+    """The fixed upper bound of one kind of size flag, and what it stands for (memory, flights)."""
+
+    maximum: int
+    means: str
+    """What the bound stands for, for the docs (docs/guide/flags.md is generated from it)."""
+
+
+SIZE_LIMITS: dict[str, SizeLimit] = {
+    "runs": SizeLimit(10_000_000, "flights of one campaign (campaign.runs' own bound): its design is "
+                      "0.5 GB (6 factors of 8 bytes a run) and its runs table about 3 GB in memory"),
+    "study-runs": SizeLimit(1_000_000, "flights of each campaign of a study (paper, robustness, validate): "
+                            "about 0.3 GB of runs rows per campaign"),
+    "budget": SizeLimit(10_000, "flights of a boundary study: its Gaussian process holds a budget x budget "
+                        "kernel matrix, 0.8 GB at the bound"),
+    "batch": SizeLimit(10_000, "flights of one round of an adaptive study (boundary, ak-subset)"),
+    "candidates": SizeLimit(1_000_000, "points of a surrogate's candidate pool: 48 MB of factor values, "
+                            "each predicted against every training flight"),
+    "sobol-n": SizeLimit(2**19, "Saltelli base sample: 8 N flights (4.2e6), or 14 N (7.3e6) with "
+                         "--second-order, within a campaign's 1e7"),
+    "trajectories": SizeLimit(1_000_000, "Morris trajectories: 7 R flights (7e6), within a campaign's 1e7"),
+    "levels": SizeLimit(20, "Morris grid levels (the design's own bound)"),
+    "per-level": SizeLimit(1_000_000, "samples of one subset-simulation level: flights (subset) or "
+                           "surrogate samples (ak-subset), 48 MB of factor values a level"),
+    "max-flights": SizeLimit(10_000_000, "flights of a reliability study, within a campaign's 1e7"),
+    "bootstrap": SizeLimit(100_000, "bootstrap resamples of the ranking: each a pass over the runs"),
+    "permutations": SizeLimit(1_000_000, "permutations of the ranking's test: each a pass over the runs"),
+    "feature-repeats": SizeLimit(1000, "extra-trees fits of the feature scores"),
+    "box-index": SizeLimit(100_000, "a step of PRIM's peeling trajectory (far more than it has)"),
+    "workers": SizeLimit(4096, "worker processes or Dask workers (the executors' MAX_WORKERS)"),
+}
+"""Every size flag's upper bound: checked when the flag is parsed, before anything is allocated,
+in one line naming the flag and the bound. The docs' flag tables are generated from this table
+(``python scripts/flags_doc.py``) and a test holds every verb's size flags to it."""
+
+
+def size(name: str, minimum: int = 1):
+    """The argparse type of a size flag: an integer >= `minimum` and <= the bound of `name` in
+    `SIZE_LIMITS` (``argument --runs: must be an integer >= 1 and <= 10000000; got 'x'``)."""
+    parse = integer(minimum, SIZE_LIMITS[name].maximum)
+    parse.size_limit = name
+    parse.__name__ = name
     return parse
 
 
@@ -82,9 +133,9 @@ def output_folder(flag: str = "--out"):
 def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     """``--workers N | --scheduler ADDR | --dask-local N`` and ``--quiet``."""
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=integer(1), metavar="N", help="local worker processes (default: one per core)")
+    where.add_argument("--workers", type=size("workers"), metavar="N", help="local worker processes (default: one per core)")
     where.add_argument("--scheduler", metavar="ADDR", help="address of a Dask scheduler, tcp://HOST:PORT")
-    where.add_argument("--dask-local", type=integer(1), metavar="N", help="start a Dask LocalCluster of N workers")
+    where.add_argument("--dask-local", type=size("workers"), metavar="N", help="start a Dask LocalCluster of N workers")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
 
 
@@ -93,3 +144,56 @@ def executor_from_args(args: argparse.Namespace):
     from .campaign.executors import make_executor
 
     return make_executor(workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local)
+
+
+# --- flags that do nothing in the mode given -----------------------------------------------------
+
+def given(args: argparse.Namespace, dest: str) -> bool:
+    """Whether the flag of `dest` was written on the command line (not left at its default).
+    ``hfsim.cli.OneLineParser`` records the flags written in ``args.given``."""
+    return dest in getattr(args, "given", {})
+
+
+def refuse_unused(args: argparse.Namespace, dest: str, why: str) -> None:
+    """Refuse a flag written in a mode where it does nothing, in one line:
+    ``--max-flights does nothing without --target-cov (...); drop it``."""
+    if given(args, dest):
+        from .errors import ConfigError
+
+        flag = args.given[dest]
+        raise ConfigError(f"{flag} does nothing {why}; drop it")
+
+
+def output_file(flag: str, path) -> None:
+    """Check, before any work, that hfsim can write the file `path` (replace it atomically: its
+    folder, or the first folder that exists above it, is writable; it is not a folder)."""
+    from pathlib import Path
+
+    from .errors import ConfigError, check_output_folder
+
+    path = Path(path).expanduser()
+    if path.is_dir():
+        raise ConfigError(f"{flag} must be a file, not a folder; got {str(path)!r}")
+    try:
+        check_output_folder(flag, path.parent if str(path.parent) else ".")
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(text.replace("must be a folder hfsim can write", "must be a file in a folder hfsim can "
+                                       "write", 1).replace(f"; got {str(path.parent)!r}", f"; got {str(path)!r}")) from None
+
+
+def refuse_inside(flag: str, out, dataset) -> None:
+    """Refuse an output folder that is the dataset folder `dataset` or inside it (a report
+    written into a dataset it reads): one line naming `flag`. A folder that is no dataset is left
+    to the dataset reader's own error."""
+    from pathlib import Path
+
+    from .errors import ConfigError
+    from .schema import MANIFEST_NAME
+
+    if not (Path(dataset).expanduser() / MANIFEST_NAME).is_file():
+        return
+    out_path, data_path = Path(out).expanduser().resolve(), Path(dataset).expanduser().resolve()
+    if out_path == data_path or data_path in out_path.parents:
+        raise ConfigError(f"{flag} must be a folder outside the dataset {str(dataset)!r}, which is read, "
+                          f"never written; got {str(out)!r}")

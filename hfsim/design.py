@@ -128,6 +128,8 @@ def read_design_file(path, *, field: str = "design_file") -> np.ndarray:
         raise ConfigError(f"{field} {str(path)!r} does not exist")
     suffix = path.suffix.lower()
     try:
+        if suffix in (".parquet", ".csv"):
+            _check_column_names(f"{field} {path.name!r}", _column_names(path, suffix))
         if suffix == ".parquet":
             import pyarrow.parquet as pq
 
@@ -155,18 +157,46 @@ def read_design_file(path, *, field: str = "design_file") -> np.ndarray:
     if len(frame) == 0:
         raise ConfigError(f"{where} must have at least one row; got none")
     out = np.empty((len(frame), len(FACTOR_NAMES)))
+    import pandas as pd
+
     for j, name in enumerate(FACTOR_NAMES):
-        try:
-            column = frame[name].to_numpy(dtype=float)
-        except (TypeError, ValueError):
-            bad = next(i for i, v in enumerate(frame[name]) if not _is_number(v))
-            raise must_be(f"{where}, row {bad}, column {name}", "a number", frame[name].iloc[bad]) from None
+        if pd.api.types.is_bool_dtype(frame[name]):  # True would fly as 1.0
+            raise must_be(f"{where}, column {name}", "numbers, not booleans",
+                          frame[name].iloc[0].item())
+        if not pd.api.types.is_numeric_dtype(frame[name]):
+            bad = next((i for i, v in enumerate(frame[name]) if not _is_number(v)), None)
+            if bad is not None:
+                raise must_be(f"{where}, row {bad}, column {name}", "a number", frame[name].iloc[bad])
+            raise must_be(f"{where}, column {name}", "a numeric column, not text",
+                          str(frame[name].dtype))
+        column = frame[name].to_numpy(dtype=float)
         for i in np.flatnonzero(~np.isfinite(column))[:1]:
             raise must_be(f"{where}, row {int(i)}, column {name}", "a finite number", float(column[int(i)]))
         for i, value in enumerate(column.tolist()):  # cheap: the checks are comparisons
             check_factor_value(FACTORS[name], value, f"{where}, row {i}, column {name}")
         out[:, j] = column
     return out
+
+
+def _check_column_names(where: str, columns: list[str]) -> None:
+    twice = sorted({c for c in columns if columns.count(c) > 1})
+    if twice:
+        from .errors import ConfigError
+
+        raise ConfigError(f"{where} must name each column once; got the column {twice[0]!r} "
+                          f"{columns.count(twice[0])} times")
+
+
+def _column_names(path, suffix: str) -> list[str]:
+    """The file's own column names, duplicates kept (pandas renames a CSV's second 'x' 'x.1')."""
+    if suffix == ".csv":
+        import csv
+
+        with open(path, newline="", encoding="utf-8", errors="replace") as fh:
+            return [name.strip() for name in next(csv.reader(fh), [])]
+    import pyarrow.parquet as pq
+
+    return [str(name) for name in pq.read_schema(path).names]
 
 
 def _is_number(value) -> bool:

@@ -358,13 +358,28 @@ def parse_distribution(field: str, table: Mapping[str, object], factor: Factor |
     order = [*required, *sorted(optional)]
     bounds = _truncation(f"{field}.truncate", table.get("truncate", False), factor, kind)
     spec = DistributionSpec(str(kind), tuple((k, params[k]) for k in order), bounds)
-    if bounds is not None:
+    if spec._bounds is not None:  # `truncate`, or a truncnormal's own [low, high]: one mass rule
         f_lo, f_hi, sf_lo, sf_hi = spec._mass()
         if not max(f_hi - f_lo, sf_lo - sf_hi) > 1e-300:
-            raise must_be(f"{field}.truncate", f"bounds that hold some of the {kind} distribution's mass", list(bounds))
+            where = f"{field}.truncate" if bounds is not None else f"{field}.low and .high"
+            raise must_be(where, f"bounds that hold some of the {kind} distribution's mass "
+                          f"(mean {params.get('mean', 0.0):g}, sigma {params.get('sigma', 0.0):g})",
+                          list(spec._bounds))
+    else:
+        _check_finite_values(field, spec)
     if factor is not None:
         _check_population(field, spec, factor)
     return spec
+
+
+def _check_finite_values(field: str, spec: DistributionSpec) -> None:
+    """Refuse parameters whose distribution overflows (a uniform 1e308 wide, a sigma of 1e308):
+    its central 1 - 2e-9 of mass must be finite numbers, whatever the factor."""
+    if spec.kind == "constant":
+        return
+    q_lo, q_hi = _extreme_quantiles(spec)
+    if not (math.isfinite(q_lo) and math.isfinite(q_hi)):
+        raise must_be(field, f"a {spec.kind} distribution of finite values", spec.to_dict())
 
 
 def _truncation(field: str, value: object, factor: Factor | None, kind: str) -> tuple[float, float] | None:

@@ -13,13 +13,13 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from .errors import DatasetError
+from .errors import ConfigError, DatasetError
 
 __all__ = [
     "BOX_JSON", "BOX_KNN_JSON", "FEATURE_SCORES_CSV", "REGION_PAPER_JSON", "REGIONS_CSV", "INDEX_HTML", "KNN_JSON", "PRIM_RESAMPLE_CSV",
     "PRIM_TRAJECTORY_CSV", "RANKING_CSV", "REGION_OBLIQUE_JSON", "STAGES_JSON", "SUMMARY_JSON",
     "SUMMARY_MD", "TORNADO_CSV", "TORNADO_PNG", "VALIDATIONS_CSV", "INDICES_CSV", "FINDINGS_CSV",
-    "MODEL_JSON", "INDICES_JSON", "INDICES_PNG", "PRIM_TRAJECTORY_PNG", "json_safe", "write_failed", "write_json_atomic", "write_text_atomic",
+    "MODEL_JSON", "INDICES_JSON", "INDICES_PNG", "PRIM_TRAJECTORY_PNG", "json_safe", "read_json", "read_toml", "write_failed", "write_json_atomic", "write_text_atomic",
 ]
 
 # hfsim analyze
@@ -101,3 +101,45 @@ def json_safe(value: object) -> object:
 def write_json_atomic(data: object, path: str | Path) -> Path:
     """Write `data` as indented JSON to `path`, atomically."""
     return write_text_atomic(json.dumps(data, indent=2) + "\n", path)
+
+
+# --- reading a user's JSON or TOML file: every failure of the parser is one line ---------------
+
+def _read_text(path: Path, where: str, fmt: str) -> str:
+    try:
+        return path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{where} does not exist") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{where} is not UTF-8 text (byte {exc.start}); {fmt} files must be UTF-8") from None
+    except OSError as exc:
+        raise ConfigError(f"{where} cannot be read: {exc.strerror or type(exc).__name__}") from None
+
+
+def read_json(path: str | Path, what: str) -> object:
+    """Parse a JSON file a user gives (a region, a baseline); a missing file, bytes that are not
+    UTF-8, a syntax error or a nesting too deep for the parser (``"[" * 100000``) is one
+    ConfigError naming `what` and the file."""
+    where = f"{what} {str(path)!r}"
+    text = _read_text(Path(path), where, "JSON")
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise ConfigError(f"{where} is not JSON hfsim reads: it is nested too deep") from None
+    except ValueError as exc:
+        raise ConfigError(f"{where} is not valid JSON: {str(exc).splitlines()[0]}") from None
+
+
+def read_toml(path: str | Path, kind: str) -> dict:
+    """Parse a TOML file; a syntax error, bytes that are not UTF-8, a nesting too deep for the
+    parser (20 000 ``[``) or an unreadable file is one ConfigError naming the `kind` and file."""
+    import tomllib
+
+    where = f"{kind} file {str(path)!r}"
+    text = _read_text(Path(path), where, "TOML")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{where} is not valid TOML: {str(exc).splitlines()[0]}") from None
+    except RecursionError:
+        raise ConfigError(f"{where} is not TOML hfsim reads: it is nested too deep") from None

@@ -9,11 +9,11 @@ where they stand beside ``hfsim/``.
 
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 
 from .errors import ConfigError, unknown_name
+from .files import read_toml  # noqa: F401 - the one TOML reader, re-exported for the loaders
 
 __all__ = ["resolve", "read_toml", "known_names", "shipped_folder"]
 
@@ -60,17 +60,3 @@ def resolve(kind: str, name_or_path: str | Path, *, noun: str | None = None) -> 
     if not path.is_file():
         raise unknown_name(noun or kind, text, known_names(kind))
     return path
-
-
-def read_toml(path: Path, kind: str) -> dict:
-    """Parse a TOML file; a syntax error becomes a one-line ConfigError naming the file."""
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{kind} file {str(path)!r} is not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{kind} file {str(path)!r} is not UTF-8 text (byte {exc.start}); "
-                          "TOML files must be UTF-8") from None
-    except OSError as exc:
-        raise ConfigError(f"{kind} file {str(path)!r} cannot be read: {exc.strerror}") from None

@@ -53,7 +53,7 @@ def test_paper_runs_every_stage_and_reuses_them(tmp_path):
         (["--runs", "5"], "argument --runs: must be an integer >= 20 and <= 1000000; got '5'"),
         (["--fpm", "-1"], "argument --fpm: must be a finite number > 0 [m]; got '-1'"),
         (["--poor-fraction", "1.5"], "argument --poor-fraction: must be a number in (0, 1); got '1.5'"),
-        (["--workers", "0"], "argument --workers: must be an integer >= 1; got '0'"),
+        (["--workers", "0"], "argument --workers: must be an integer >= 1 and <= 4096; got '0'"),
     ],
 )
 def test_bad_input(tmp_path, args, fragment):

@@ -60,8 +60,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import check_integer, check_seed, check_number, must_be, unknown_name
+from ..errors import ConfigError, check_integer, check_seed, check_number, must_be, unknown_name
 from ..factors import FACTOR_NAMES
+from ..files import read_json
 
 if TYPE_CHECKING:  # pandas and the k-NN module are imported on use: `hfsim validate --help` reads Box
     import pandas as pd
@@ -201,12 +202,11 @@ def _json_default(obj):
 def read_box(path: str | Path) -> Box:
     """Read a ``box.json``; a one-line `ConfigError` if it is not one or names an unknown factor."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise must_be("box file", "an existing box.json", str(path)) from None
-    except (OSError, ValueError) as exc:
-        raise must_be(f"box file {str(path)!r}", "readable JSON", type(exc).__name__) from None
+    if not path.exists():
+        raise must_be("box file", "an existing box.json", str(path))
+    data = read_json(path, "box file")
+    if isinstance(data, Mapping) and "format" not in data:
+        raise ConfigError(f"box file {path.name!r} must have \"format\": \"{BOX_FORMAT}\"; got no format key")
     return Box.from_dict(data, where=path.name)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..cli_args import integer, number, output_folder, seed_type
+from ..cli_args import number, output_folder, refuse_inside, seed_type, size
 from ..errors import must_be
 
 __all__ = ["register", "cmd_analyze"]
@@ -34,16 +34,16 @@ def register(subparsers) -> None:
     g.add_argument("--poor-fraction", type=_fraction, metavar="P",
                    help="set FPM so that this fraction of runs is poor (default 0.5)")
     p.add_argument("--metric", choices=METRIC_CHOICES, default="tv", help="distance between the KDEs (default tv)")
-    p.add_argument("--bootstrap", type=integer(10, 100_000), default=None, metavar="N",
+    p.add_argument("--bootstrap", type=size("bootstrap", 10), default=None, metavar="N",
                    help="bootstrap resamples of the ranking (default 1000, at most 100000)")
-    p.add_argument("--permutations", type=integer(10, 1_000_000), default=None, metavar="N",
+    p.add_argument("--permutations", type=size("permutations", 10), default=None, metavar="N",
                    help="permutations of the ranking's test (default 2000, at most 1000000)")
-    p.add_argument("--feature-repeats", type=integer(0, 1000), default=10, metavar="N",
+    p.add_argument("--feature-repeats", type=size("feature-repeats", 0), default=10, metavar="N",
                    help="extra-trees fits of the feature scores (default 10; 0 skips them)")
     p.add_argument("--box-density", type=_density, default=None, metavar="D",
                    help="PRIM's density floor: the box of best coverage*density among those with density >= D "
                    f"(default {BOX_DENSITY:g}: the one default box of analyze, prim_box and paper; 0: no floor)")
-    p.add_argument("--box-index", type=integer(1), metavar="I",
+    p.add_argument("--box-index", type=size("box-index"), metavar="I",
                    help="write the box at step I of PRIM's peeling trajectory (prim_trajectory.csv) instead")
     p.add_argument("--seed", type=seed_type(), default=0, metavar="S", help="seed of the resampling (default 0)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -55,6 +55,7 @@ def register(subparsers) -> None:
 def cmd_analyze(args) -> int:
     from .report import analyze, write_report
 
+    refuse_inside("--out", args.out, args.dataset)
     if args.feature_repeats == 1:
         raise must_be("--feature-repeats", "0 or an integer >= 2", 1)
     result = analyze(

@@ -57,7 +57,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import check_integer, check_number, must_be, unknown_name
+from ..errors import ConfigError, check_integer, check_number, must_be, unknown_name
+from ..files import read_json
 from ..factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution, table1_population
 from .boxes import BOX_FORMAT, Box, _json_default, subset_labels
 from .intervals import wilson_interval
@@ -491,14 +492,12 @@ def as_region(obj: Region | Box, *, name: str | None = None, held_out: Mapping |
 def read_region(path: str | Path) -> Region:
     """Read a region file (``"hfsim-region"``) or a ``box.json`` (``"hfsim-box"``); one-line errors."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise must_be("region file", "an existing region or box JSON file", str(path)) from None
-    except (OSError, ValueError) as exc:
-        raise must_be(f"region file {str(path)!r}", "readable JSON", type(exc).__name__) from None
-    if isinstance(data, Mapping) and "format" not in data and "limits" in data:  # an old hand-written box
-        data = {**data, "format": BOX_FORMAT}
+    if not path.exists():
+        raise must_be("region file", "an existing region or box JSON file", str(path))
+    data = read_json(path, "region file")
+    if isinstance(data, Mapping) and "format" not in data:
+        raise ConfigError(f"region file {path.name!r} must have \"format\": \"{REGION_FORMAT}\" or "
+                          f"\"{BOX_FORMAT}\" (a hand-written box: \"{BOX_FORMAT}\"); got no format key")
     return Region.from_dict(data, where=path.name)
 
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections import Counter
 
-from ..cli_args import add_executor_arguments, executor_from_args, integer, output_folder, seed_type
+from ..cli_args import add_executor_arguments, executor_from_args, output_folder, seed_type, size
 
 __all__ = ["register"]
 
@@ -28,7 +28,7 @@ def register(subparsers) -> None:
     )
     run.add_argument("config", metavar="CONFIG", help="campaign TOML file, or a shipped name (paper)")
     run.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="dataset folder")
-    run.add_argument("--runs", type=integer(1), metavar="N", help="override campaign.runs")
+    run.add_argument("--runs", type=size("runs"), metavar="N", help="override campaign.runs")
     run.add_argument("--seed", type=seed_type(), metavar="S", help="override campaign.seed")
     add_executor_arguments(run)
     run.add_argument("--verbose", action="store_true", help="log what the campaign does")

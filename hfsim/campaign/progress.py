@@ -4,11 +4,17 @@ A study makes one bar over all the runs it flies (``hfsim paper`` one over all i
 hands it to :func:`hfsim.campaign.fly_tasks`, which counts the runs found on disk and each run
 flown. ``quiet=True`` (``--quiet``) hides it. While a bar is open, log records (warnings) are
 written above it instead of through it.
+
+The bar is drawn only where stderr is a terminal (tqdm's ``disable=None``). Anywhere else (``2>
+log``, a batch scheduler's log file) nothing is redrawn and no carriage return is written: the
+bar's stage ends with one line, ``paper: 40 runs (ok 38, departed 2, failed 0) in 12.3 s``.
 """
 
 from __future__ import annotations
 
 import contextlib
+import sys
+import time
 from collections import Counter
 
 from ..schema import STATUS_DEPARTED, STATUS_FAILED
@@ -25,8 +31,15 @@ class CampaignProgress:
 
         self._counts: Counter[str] = Counter()
         self._quiet = quiet
-        self._bar = tqdm(total=total, desc=name, unit="run", disable=quiet, dynamic_ncols=True, smoothing=0.05)
+        self._name = name
+        self._started = time.perf_counter()
+        # disable=None: drawn only on a terminal; a log gets the one line of close()
+        self._bar = tqdm(total=total, desc=name, unit="run", disable=True if quiet else None, dynamic_ncols=True,
+                         smoothing=0.05)
+        self._log_line = not quiet and self._bar.disable
         self._redirect = contextlib.ExitStack()
+        self._closed = False
+        self._done = 0  # a disabled tqdm counts nothing
         self._show_counts()
 
     def _show_counts(self) -> None:
@@ -39,6 +52,7 @@ class CampaignProgress:
         if counts:
             self._counts.update(counts)
             self._show_counts()
+        self._done += runs
         self._bar.update(runs)
 
     def describe(self, text: str) -> None:
@@ -53,6 +67,7 @@ class CampaignProgress:
         self._counts[outcome.status] += 1
         if outcome.status in (STATUS_DEPARTED, STATUS_FAILED):
             self._show_counts()
+        self._done += 1
         self._bar.update(1)
 
     def write(self, text: str) -> None:
@@ -61,16 +76,25 @@ class CampaignProgress:
 
         tqdm.write(text)
 
-    def close(self) -> None:
+    def close(self, *, summary: bool = True) -> None:
+        """Close the bar; where it is not drawn (not a terminal), write its one line (`summary`)."""
+        if self._closed:
+            return
+        self._closed = True
         self._redirect.close()
         self._bar.close()
+        if self._log_line and summary:
+            counts = ", ".join(f"{k} {v}" for k, v in sorted(self._counts.items())) or "none flown"
+            total = "" if self._bar.total is None else f"/{self._bar.total}"
+            print(f"{self._name}: {self._done}{total} runs ({counts}) in {time.perf_counter() - self._started:.1f} s",
+                  file=sys.stderr, flush=True)
 
     def __enter__(self) -> CampaignProgress:
-        if not self._quiet:
+        if not self._bar.disable:
             from tqdm.contrib.logging import logging_redirect_tqdm
 
             self._redirect.enter_context(logging_redirect_tqdm())
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(summary=exc_type is None)  # after an error, the error is the one line

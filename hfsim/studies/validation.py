@@ -135,7 +135,7 @@ def run_region_validation(original, region, out_dir: str | Path, executor=None, 
 
 
 def register(subparsers) -> None:
-    from ..cli_args import add_executor_arguments, fpm, integer, output_folder, seed_type
+    from ..cli_args import add_executor_arguments, fpm, output_folder, seed_type, size
 
     v = subparsers.add_parser(
         "validate",
@@ -155,7 +155,7 @@ def register(subparsers) -> None:
     v.add_argument("--fpm", type=fpm, metavar="M", help="FPM [m] (default: the region's)")
     v.add_argument("--mode", choices=SAMPLING_MODES, default="population",
                    help="population: the population restricted to the region (default); uniform: uniform over it")
-    v.add_argument("--runs", type=integer(1, 1_000_000), default=300, metavar="N", help="runs of the validation campaign (default 300)")
+    v.add_argument("--runs", type=size("study-runs"), default=300, metavar="N", help="runs of the validation campaign (default 300)")
     v.add_argument("--seed", type=seed_type(), metavar="S", help="seed (default: the original campaign's + 1)")
     v.add_argument("--report", metavar="DIR", type=output_folder("--report"),
                    help="where to write validations.csv and the figure (default: DIR/report of --out)")
@@ -166,8 +166,11 @@ def register(subparsers) -> None:
 
 def cmd_validate(args) -> int:
     from ..analysis import read_region, validate_region, write_region_validations
-    from ..cli_args import executor_from_args
+    from ..cli_args import executor_from_args, refuse_unused
 
+    if args.analyze_only:
+        for dest in ("runs", "seed", "mode", "workers", "scheduler", "dask_local"):
+            refuse_unused(args, dest, "with --analyze-only (it flies nothing)")
     region = read_region(args.region)
     if region.fpm_m is None and args.fpm is None:
         raise ConfigError(f"--fpm must be given: region file {args.region!r} carries no FPM")

@@ -141,7 +141,7 @@ def test_box_json_round_trip(tmp_path, planted_labels):
 
 def test_box_naming_unknown_factor(tmp_path):
     path = tmp_path / "box.json"
-    path.write_text(json.dumps({"limits": {"dwell_tim": {"low": 0.05, "high": 0.4}}}))
+    path.write_text(json.dumps({"format": "hfsim-box", "limits": {"dwell_tim": {"low": 0.05, "high": 0.4}}}))
     with pytest.raises(UnknownNameError, match=r"^unknown factor in box 'dwell_tim'; did you mean 'dwell_time_s'\?$"):
         read_box(path)
 

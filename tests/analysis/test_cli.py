@@ -101,7 +101,7 @@ def test_box_index_and_quiet(small_dir, tmp_path, capsys):
     _one_line_error(capsys, ["analyze", str(small_dir), "--out", str(tmp_path), "--fpm", "2", "--box-index",
                              "999", "--no-figures", *FAST], "box index must be an integer >= 1 and <= ")
     _one_line_error(capsys, ["analyze", str(small_dir), "--out", str(tmp_path), "--box-index", "0"],
-                    "argument --box-index: must be an integer >= 1; got '0'")
+                    "argument --box-index: must be an integer >= 1 and <= 100000; got '0'")
     _one_line_error(capsys, ["analyze", str(small_dir), "--out", str(tmp_path), "--box-density", "1.5"],
                     "argument --box-density: must be a density in [0, 1]; got '1.5'")
 

@@ -118,7 +118,7 @@ def test_cli_rejects_two_executors(tmp_path, capsys):
 def test_cli_overrides_are_validated(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["campaign", "run", "paper", "--out", str(tmp_path), "--runs", "0"])
-    assert "--runs: must be an integer >= 1; got '0'" in capsys.readouterr().err
+    assert "--runs: must be an integer >= 1 and <= 10000000; got '0'" in capsys.readouterr().err
 
 
 def test_a_tornado_file_given_as_a_campaign_says_so():

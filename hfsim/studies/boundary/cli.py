@@ -21,8 +21,9 @@ from ...cli_args import (
     add_executor_arguments,
     executor_from_args,
     fpm,
-    integer,
     output_folder,
+    seed_type,
+    size,
 )
 
 __all__ = ["register", "summary_lines"]
@@ -77,20 +78,20 @@ def register(subparsers) -> None:
                      "(default: paper, the Table 1 population)")
     run.add_argument("--fpm", required=True, type=fpm, metavar="M",
                      help="flight performance margin in metres: a flight is good when ok and FPI <= M")
-    run.add_argument("--budget", required=True, type=integer(1), metavar="N",
+    run.add_argument("--budget", required=True, type=size("budget"), metavar="N",
                      help="most flights, the initial design included (>= the initial design: 18 for Table 1)")
     run.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
                      help="dataset folder of the study's flights, with the results in DIR/boundary/")
-    run.add_argument("--batch", type=integer(1), default=_DEFAULT_BATCH, metavar="B",
+    run.add_argument("--batch", type=size("batch"), default=_DEFAULT_BATCH, metavar="B",
                      help=f"flights per round after the initial design (default {_DEFAULT_BATCH}; a multiple of "
                      "the workers keeps them busy)")
-    run.add_argument("--seed", type=integer(0), default=None, metavar="S",
+    run.add_argument("--seed", type=seed_type(), default=None, metavar="S",
                      help="seed of the study and of every run (default: the campaign's)")
     run.add_argument("--learning", default=_DEFAULT_LEARNING, metavar="F",
                      help=f"learning function: {' or '.join(_LEARNING)} (default {_DEFAULT_LEARNING})")
-    run.add_argument("--initial", type=integer(2), default=None, metavar="N",
+    run.add_argument("--initial", type=size("budget", 2), default=None, metavar="N",
                      help="flights of the initial Latin hypercube (default 3 per random factor, at least 10)")
-    run.add_argument("--candidates", type=integer(100), default=_DEFAULT_CANDIDATES, metavar="N",
+    run.add_argument("--candidates", type=size("candidates", 100), default=_DEFAULT_CANDIDATES, metavar="N",
                      help=f"size of the candidate pool of the population (default {_DEFAULT_CANDIDATES})")
     run.add_argument("--reference", metavar="DIR", default=None,
                      help="a Monte Carlo campaign dataset of the same population: its k-NN map beside the "

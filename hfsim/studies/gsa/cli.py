@@ -17,7 +17,15 @@ from __future__ import annotations
 
 import argparse
 
-from ...cli_args import add_executor_arguments, executor_from_args, integer, output_folder, seed_type
+from ...cli_args import (
+    SIZE_LIMITS,
+    add_executor_arguments,
+    executor_from_args,
+    output_folder,
+    refuse_inside,
+    seed_type,
+    size,
+)
 
 __all__ = ["register"]
 
@@ -33,9 +41,11 @@ of the RMSE; under a second per 500 runs). The designs keep ``cap``: Morris's ef
 metres."""
 
 
-def _checked(check, flag: str):
-    """An argparse type that calls a library check (imported on use) and words its error as
-    argparse does (``argument --n: must be a power of two ...; got 100``)."""
+def _checked(check, flag: str, limit: str, minimum: int):
+    """An argparse type that checks the size bound `limit` (cli_args.SIZE_LIMITS), then calls a
+    library check (imported on use), and words its error as argparse does (``argument --n: must
+    be a power of two ...; got 100``)."""
+    bounded = size(limit, minimum)
 
     def parse(text: str):
         from ...errors import ConfigError
@@ -44,6 +54,8 @@ def _checked(check, flag: str):
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"must be an integer; got {text!r}") from None
+        if value > SIZE_LIMITS[limit].maximum:
+            bounded(text)  # the bound's own message
         try:
             return check(value)
         except ConfigError as exc:
@@ -52,6 +64,7 @@ def _checked(check, flag: str):
             raise argparse.ArgumentTypeError(f"must be {head[1]}" if len(head) == 2 else message) from None
 
     parse.__name__ = flag.lstrip("-")  # argparse names the type in "invalid <name> value"
+    parse.minimum, parse.maximum, parse.size_limit = bounded.minimum, bounded.maximum, limit
     return parse
 
 
@@ -106,7 +119,7 @@ def register(subparsers) -> None:
     sobol.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
                        help="campaign TOML file or a shipped name: its population, scenario, aircraft "
                        "and pilot (default: paper)")
-    sobol.add_argument("--n", required=True, type=_checked(_sobol_n, "--n"), metavar="N",
+    sobol.add_argument("--n", required=True, type=_checked(_sobol_n, "--n", "sobol-n", _SOBOL_MIN_N), metavar="N",
                        help=f"base sample: a power of two >= {_SOBOL_MIN_N} (1024 or more for intervals "
                        "near 10 %% of the indices)")
     sobol.add_argument("--second-order", action="store_true",
@@ -126,9 +139,9 @@ def register(subparsers) -> None:
     )
     morris.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
                         help="campaign TOML file or a shipped name (default: paper)")
-    morris.add_argument("--trajectories", required=True, type=_checked(_trajectories, "--trajectories"),
+    morris.add_argument("--trajectories", required=True, type=_checked(_trajectories, "--trajectories", "trajectories", _MORRIS_MIN_TRAJECTORIES),
                         metavar="R", help=f"number of trajectories, >= {_MORRIS_MIN_TRAJECTORIES} (10 to 50 are usual)")
-    morris.add_argument("--levels", type=integer(2), default=4, metavar="P",
+    morris.add_argument("--levels", type=size("levels", 2), default=4, metavar="P",
                         help="probability levels of the grid, even (default 4: probabilities 0.125, "
                         "0.375, 0.625, 0.875)")
     morris.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
@@ -236,6 +249,7 @@ def _from_data(args: argparse.Namespace) -> int:
     from .indices import FROM_DATA_METHODS
     from .study import indices_from_data, write_gsa
 
+    refuse_inside("--out", args.out, args.dataset)
     if args.method in ("sobol", "morris"):
         raise ConfigError(f"--method {args.method} is not a given-data method: fly its design with "
                           f"`hfsim gsa {args.method} CONFIG --out DIR`; from-data takes one of "

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from ...cli_args import add_executor_arguments, executor_from_args, fpm, integer, number, output_folder
+from ...cli_args import add_executor_arguments, executor_from_args, fpm, number, output_folder, size
 
 __all__ = ["register"]
 
@@ -21,8 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="out/paper", metavar="DIR", type=output_folder("--out"),
                    help="output folder (default out/paper)")
-    p.add_argument("--runs", type=integer(20, 1_000_000), default=500, metavar="N", help="Monte Carlo runs (default 500)")
-    p.add_argument("--validation-runs", type=integer(20, 1_000_000), default=300, metavar="N",
+    p.add_argument("--runs", type=size("study-runs", 20), default=500, metavar="N", help="Monte Carlo runs (default 500)")
+    p.add_argument("--validation-runs", type=size("study-runs", 20), default=300, metavar="N",
                    help="runs of each region's validation campaign (default 300; three regions)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--fpm", type=fpm,

@@ -17,9 +17,11 @@ from ...cli_args import (
     add_executor_arguments,
     executor_from_args,
     fpm,
-    integer,
     number,
     output_folder,
+    refuse_unused,
+    seed_type,
+    size,
 )
 
 __all__ = ["register"]
@@ -78,18 +80,18 @@ def register(subparsers) -> None:
                      "(default: one run). ak-subset: the total CoV aimed at: flying stops when the "
                      "surrogate's misclassified probability is at most T/2 of the estimate, the rest is "
                      f"the sampling CoV of --per-level surrogate samples (default {_DEFAULT_AK_TARGET:g})")
-    run.add_argument("--per-level", type=integer(10), default=None, metavar="N",
+    run.add_argument("--per-level", type=size("per-level", 10), default=None, metavar="N",
                      help="samples per level, >= 10 with p0 N whole: flights for subset (default "
                      f"{_DEFAULT_PER_LEVEL['subset']}), surrogate samples for ak-subset (default "
                      f"{_DEFAULT_PER_LEVEL['ak-subset']})")
     run.add_argument("--p0", type=_p0, default=_DEFAULT_P0, metavar="P",
                      help=f"conditional probability of each intermediate level, in (0, 0.5] (default {_DEFAULT_P0:g})")
-    run.add_argument("--max-flights", type=integer(1), default=None, metavar="N",
+    run.add_argument("--max-flights", type=size("max-flights"), default=None, metavar="N",
                      help=f"flight budget (default {_DEFAULT_MAX_FLIGHTS['subset']} for subset with --target-cov, "
                      f"{_DEFAULT_MAX_FLIGHTS['ak-subset']} for ak-subset)")
-    run.add_argument("--batch", type=integer(1), default=None, metavar="N",
+    run.add_argument("--batch", type=size("batch"), default=None, metavar="N",
                      help=f"ak-subset: flights per round, at least the number of workers (default {_DEFAULT_AK_BATCH})")
-    run.add_argument("--seed", type=integer(0), default=None, metavar="S",
+    run.add_argument("--seed", type=seed_type(), default=None, metavar="S",
                      help="seed of the estimator and of every run (default: the campaign's seed)")
     add_executor_arguments(run)
     run.add_argument("--verbose", action="store_true", help="log what the study does, level by level")
@@ -136,6 +138,12 @@ def _run(args: argparse.Namespace) -> int:
     from ...errors import ConfigError
     from .study import reliability_study
 
+    if args.method == "subset":
+        refuse_unused(args, "batch", "with --method subset (its flights fly level by level; --batch is the "
+                      "round of ak-subset)")
+        if args.target_cov is None:
+            refuse_unused(args, "max_flights", "without --target-cov under --method subset (one subset "
+                          "simulation runs to its end; the budget bounds repeated ones)")
     try:
         study = reliability_study(args.config, fpm_m=args.fpm, method=args.method, region=args.region, p0=args.p0,
                                   per_level=args.per_level, target_cov=args.target_cov,

@@ -9,9 +9,9 @@ import time
 from ...cli_args import (
     add_executor_arguments,
     executor_from_args,
-    integer,
     output_folder,
     seed_type,
+    size,
 )
 
 __all__ = ["register"]
@@ -36,9 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="variants TOML file, or a shipped name (default: the shipped 'default', data/variants/default.toml)")
     p.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
                    help="output folder: DIR/variants/<name>/ per variant, findings.csv, report/ (resumable)")
-    p.add_argument("--runs", type=integer(20, 1_000_000), default=_RUNS, metavar="N",
+    p.add_argument("--runs", type=size("study-runs", 20), default=_RUNS, metavar="N",
                    help=f"Monte Carlo runs of each variant's campaign (default {_RUNS}; HDMR indices need 300)")
-    p.add_argument("--validation-runs", type=integer(20, 1_000_000), default=_VALIDATION_RUNS, metavar="N",
+    p.add_argument("--validation-runs", type=size("study-runs", 20), default=_VALIDATION_RUNS, metavar="N",
                    help=f"runs of each validation campaign, one per region and variant (default {_VALIDATION_RUNS})")
     p.add_argument("--seed", type=seed_type(), default=None, metavar="S",
                    help="seed of every campaign and tornado (default: the shipped files', 2014, as hfsim paper)")

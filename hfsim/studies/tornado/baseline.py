@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ...errors import ConfigError, check_number, must_be
 from ...factors import FACTOR_NAMES, FACTORS
+from ...files import read_json, write_failed, write_text_atomic
 from .config import ATOL_M, RTOL, TornadoConfig
 from .result import FactorSwing, TornadoResult
 
@@ -49,11 +50,11 @@ def write_baseline(result: TornadoResult, path: str | Path, *, command: str) -> 
         "versions": _versions(),
         **result.to_dict(),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
-    return path
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_failed(path, exc) from None
+    return write_text_atomic(json.dumps(data, indent=2) + "\n", path)
 
 
 @dataclass(frozen=True)
@@ -81,12 +82,7 @@ def read_baseline(path: str | Path) -> StoredTornado:
     where = f"baseline file {str(path)!r}"
     if not path.is_file():
         raise ConfigError(f"{where} does not exist (write one with --update)")
-    try:
-        data = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{where} is not valid JSON: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{where} cannot be read: {exc}") from None
+    data = read_json(path, "baseline file")
     if not isinstance(data, dict) or data.get("format") != BASELINE_FORMAT:
         got = data.get("format") if isinstance(data, dict) else data
         raise ConfigError(f"{where} is not a tornado baseline: its format must be {BASELINE_FORMAT!r}; got {got!r}")

@@ -17,7 +17,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from ...cli_args import add_executor_arguments, executor_from_args, number, output_folder
+from ...cli_args import add_executor_arguments, executor_from_args, number, output_file, output_folder, refuse_unused
 
 __all__ = ["register"]
 
@@ -76,10 +76,15 @@ def _tornado(args: argparse.Namespace) -> int:
 
     if args.update and not args.check:
         raise ConfigError("--update needs --check BASELINE: the file to rewrite")
+    if not args.check:
+        for dest in ("rtol", "atol_m"):
+            refuse_unused(args, dest, "without --check (it is the tolerance of the comparison)")
     if args.check == SHIPPED:
         if args.update:
             raise ConfigError("--check --update needs the baseline file to rewrite: --check FILE --update")
         args.check = str(shipped_baseline())
+    if args.update:
+        output_file("--check", args.check)  # before any flight: a read-only baseline fails fast
     config = load_tornado(args.config)
     stored = None
     if args.check and not args.update:
