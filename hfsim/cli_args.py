@@ -165,21 +165,26 @@ def refuse_unused(args: argparse.Namespace, dest: str, why: str) -> None:
 
 
 def output_file(flag: str, path) -> None:
-    """Check, before any work, that hfsim can write the file `path` (replace it atomically: its
-    folder, or the first folder that exists above it, is writable; it is not a folder)."""
+    """Check, before any work, that hfsim can write the file `path` (replace it atomically: the
+    first folder that exists above it is writable; it is not a folder, nor under a file)."""
+    import os
     from pathlib import Path
 
-    from .errors import ConfigError, check_output_folder
+    from .errors import ConfigError, _read_only
 
     path = Path(path).expanduser()
     if path.is_dir():
         raise ConfigError(f"{flag} must be a file, not a folder; got {str(path)!r}")
-    try:
-        check_output_folder(flag, path.parent if str(path.parent) else ".")
-    except ConfigError as exc:
-        text = str(exc)
-        raise ConfigError(text.replace("must be a folder hfsim can write", "must be a file in a folder hfsim can "
-                                       "write", 1).replace(f"; got {str(path.parent)!r}", f"; got {str(path)!r}")) from None
+    existing = path.parent
+    while not existing.exists() and existing.parent != existing:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"{flag} must be a file hfsim can write, not under the file {str(existing)!r}; "
+                          f"got {str(path)!r}")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        why = "a read-only file system" if _read_only(existing) else "no permission to write there"
+        raise ConfigError(f"{flag} must be a file in a folder hfsim can write ({why}: {str(existing)!r}); "
+                          f"got {str(path)!r}")
 
 
 def refuse_inside(flag: str, out, dataset) -> None:

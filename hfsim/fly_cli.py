@@ -7,7 +7,7 @@ import json
 import math
 from pathlib import Path
 
-from .cli_args import integer, output_folder, real, seed_type
+from .cli_args import integer, output_folder, real, refuse_unused, seed_type
 from .errors import must_be
 from .factors import FACTORS, table2_baseline, validate_factor_values
 
@@ -81,6 +81,8 @@ def run(args) -> int:
     from .pilot import PilotSettings
 
     if args.from_dir is not None or args.run_id is not None:
+        for dest in (*FACTORS, "scenario", "aircraft", "error_mode", "law", "seed"):
+            refuse_unused(args, dest, "with --from (the run is flown with its own values)")
         return _replay(args)
     factors = _factor_values(args)
     overrides = {k: v for k, v in (("error_mode", args.error_mode), ("law", args.law)) if v}

@@ -49,3 +49,29 @@ def test_check_seed_gives_a_seed_sequence_or_one_line():
     for bad in (-1, 1.5, "7", True):
         with pytest.raises(ConfigError, match=r"^seed must be an integer >= 0 or a numpy.random.SeedSequence; got "):
             check_seed("seed", bad)
+
+
+def test_output_file_is_checked_before_any_work(tmp_path):
+    from hfsim.cli_args import output_file
+
+    output_file("--check", tmp_path / "new" / "baseline.json")  # a folder hfsim can make
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(ConfigError, match=r"^--check must be a file hfsim can write, not under the file "):
+        output_file("--check", tmp_path / "afile" / "baseline.json")
+    with pytest.raises(ConfigError, match=r"^--check must be a file, not a folder; got "):
+        output_file("--check", tmp_path)
+
+
+def test_an_output_folder_inside_the_dataset_it_reads_is_refused(tmp_path):
+    from hfsim.cli_args import refuse_inside
+
+    ds = tmp_path / "ds"
+    ds.mkdir()
+    refuse_inside("--out", ds, ds)  # not a dataset: the reader's own error says so
+    (ds / "manifest.json").write_text("{}")
+    for out in (ds, ds / "report", ds / "a" / ".." / "b"):
+        with pytest.raises(ConfigError, match=rf"^--out must be a folder outside the dataset '{ds}', which is read, "
+                           "never written; got "):
+            refuse_inside("--out", out, ds)
+    refuse_inside("--out", tmp_path / "report", ds)
+    refuse_inside("--out", tmp_path, ds)  # a parent holds the dataset, but a report there does not touch it

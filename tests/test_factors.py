@@ -55,6 +55,34 @@ def test_distribution_errors(table, message):
     assert message in str(info.value)
 
 
+def test_truncnormal_bounds_follow_the_mass_rule_of_truncate():
+    """A truncnormal 40 sigma outside its bounds gave every run its upper bound; the same numbers
+    written as normal with truncate were refused. Both are refused, by one rule."""
+    own = {"distribution": "truncnormal", "mean": 0.0, "sigma": 0.1, "low": 4.0, "high": 5.0}
+    truncated = {"distribution": "normal", "mean": 0.0, "sigma": 0.1, "truncate": [4.0, 5.0]}
+    for factor in (None, FACTORS["elevator_motor_error_deg"]):
+        with pytest.raises(ConfigError, match=r"^x.low and .high must be bounds that hold some of the truncnormal "
+                           r"distribution's mass \(mean 0, sigma 0.1\); got \[4.0, 5.0\]$"):
+            parse_distribution("x", own, factor)
+        with pytest.raises(ConfigError, match=r"^x.truncate must be bounds that hold some of the normal"):
+            parse_distribution("x", truncated, factor)
+    # 5 sigma out still holds mass (3e-7): it is a legitimate tail, and its values stay inside
+    tail = parse_distribution("x", {**own, "low": 0.5, "high": 0.6})
+    assert np.all((tail.ppf([0.0, 0.5, 1.0]) >= 0.5) & (tail.ppf([0.0, 0.5, 1.0]) <= 0.6))
+
+
+@pytest.mark.parametrize("table", [
+    {"distribution": "uniform", "low": -1e308, "high": 1e308},
+    {"distribution": "rayleigh", "sigma": 1e308},
+    {"distribution": "shifted_rayleigh", "shift": 1e308, "sigma": 1e308},
+    {"distribution": "normal", "mean": 1e308, "sigma": 1e308},
+])
+def test_a_distribution_that_overflows_is_refused_without_a_factor(table):
+    """Domain check of every distribution, with no factor range to hold it: its values must be finite."""
+    with pytest.raises(ConfigError, match=rf"^x must be a {table['distribution']} distribution of finite values; got "):
+        parse_distribution("x", table)
+
+
 def test_truncnormal_and_uniform_ppf_stay_inside():
     u = np.linspace(0.001, 0.999, 50)
     tn = parse_distribution("f", {"distribution": "truncnormal", "sigma": 2.0, "low": -0.08, "high": 0.08})

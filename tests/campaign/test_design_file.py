@@ -11,6 +11,7 @@ from cli_helpers import assert_one_line_error, run_hfsim
 
 from hfsim.campaign import InlineExecutor, load_campaign, run_campaign
 from hfsim.dataset import read_runs
+from hfsim.design import read_design_file
 from hfsim.errors import ConfigError
 from hfsim.factors import FACTOR_NAMES, table1_population, table2_baseline
 
@@ -91,3 +92,41 @@ def test_design_file_needs_design_file_and_the_other_way_round(tmp_path):
     with pytest.raises(ConfigError, match="campaign.design_file .*nowhere.csv' does not exist"):
         load_campaign(toml)
     assert table2_baseline()  # (the baseline is unrelated: a design file needs no baseline)
+
+
+def test_a_duplicated_column_is_refused_naming_it(tmp_path):
+    """pandas renames a CSV's second 'x' to 'x.1' and pyarrow cannot pick one: both refused, by name."""
+    points = _points()
+    toml = _config(tmp_path, points, ".csv")
+    csv = tmp_path / "points.csv"
+    lines = csv.read_text().splitlines()
+    csv.write_text("\n".join([lines[0] + ",dwell_time_s"] + [line + ",9.0" for line in lines[1:]]) + "\n")
+    assert_one_line_error(run_hfsim("campaign", "run", toml, "--out", tmp_path / "d"), "points.csv",
+                          "must name each column once; got the column 'dwell_time_s' 2 times")
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(points, preserve_index=False)
+    pq.write_table(table.append_column("reaction_time_s", pa.array([0.3] * len(points))), tmp_path / "twice.parquet")
+    with pytest.raises(ConfigError, match=r"^design_file 'twice.parquet' must name each column once; got the column "
+                       r"'reaction_time_s' 2 times$"):
+        read_design_file(tmp_path / "twice.parquet")
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+def test_a_boolean_column_is_not_a_number(tmp_path, suffix):
+    """True was flown as a dwell of 1.0 s."""
+    points = _points().assign(dwell_time_s=[True, False] * 3 + [True])
+    toml = _config(tmp_path, points, suffix)
+    assert_one_line_error(run_hfsim("campaign", "run", toml, "--out", tmp_path / "d"), f"points{suffix}",
+                          "column dwell_time_s must be numbers, not booleans; got True")
+    assert not (tmp_path / "d").exists()
+
+
+def test_a_text_column_is_refused_even_when_it_reads_as_numbers(tmp_path):
+    points = _points()
+    points["reaction_time_s"] = points["reaction_time_s"].map(repr)
+    points.to_parquet(tmp_path / "text.parquet", index=False)
+    with pytest.raises(ConfigError, match=r"^design_file 'text.parquet', column reaction_time_s must be a numeric "
+                       r"column, not text; got "):
+        read_design_file(tmp_path / "text.parquet")
