@@ -417,3 +417,54 @@ def test_nested_files_are_one_line_or_still_valid(kind, depth, places, tmp_path)
         assert path.name in line or "junk" in line, line
     else:
         pytest.skip("the nesting left a valid file")
+
+
+def _design_damages():
+    rng = random.Random(SEED + 4)
+    hows = ("duplicate", "boolean", "text", "drop")
+    return [(hows[i % 4], rng.randrange(6), rng.choice([".csv", ".parquet"])) for i in range(12)]
+
+
+DESIGN_DAMAGES = _design_damages()
+
+
+@pytest.mark.parametrize("how, column, suffix", DESIGN_DAMAGES,
+                         ids=[f"{h}-{c}{s}-{i}" for i, (h, c, s) in enumerate(DESIGN_DAMAGES)])
+def test_damaged_design_files_are_one_line_or_still_valid(how, column, suffix, tmp_path):
+    """A design file with a factor column duplicated, made boolean or text, or dropped."""
+    import pandas as pd
+
+    from hfsim.design import read_design_file
+    from hfsim.errors import HfsimError
+    from hfsim.factors import FACTOR_NAMES
+
+    name = FACTOR_NAMES[column]
+    frame = pd.DataFrame({n: [0.3, 0.4, 0.35] for n in FACTOR_NAMES}).assign(pitch_observation_error_rad=[0.01, 0.0, 0.02])
+    if how == "boolean":
+        frame[name] = [True, False, True]
+    elif how == "text":
+        frame[name] = frame[name].map(str)
+    elif how == "drop":
+        frame = frame.drop(columns=name)
+    path = tmp_path / f"points{suffix}"
+    if how == "duplicate" and suffix == ".csv":
+        text = frame.to_csv(index=False).splitlines()
+        path.write_text("\n".join([text[0] + f",{name}"] + [line + ",0.3" for line in text[1:]]) + "\n")
+    elif how == "duplicate":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+        pq.write_table(table.append_column(name, pa.array([0.3, 0.3, 0.3])), path)
+    elif suffix == ".csv":
+        frame.to_csv(path, index=False)
+    else:
+        frame.to_parquet(path, index=False)
+    try:
+        read_design_file(path)
+    except HfsimError:
+        line = _one_line_exit_2(["campaign", "run", _design_campaign(tmp_path, path.name), "--out", tmp_path / "d"])
+        assert path.name in line and name in line, line
+        assert not (tmp_path / "d").exists()
+    else:  # a text column of a CSV is read as the numbers it holds
+        pytest.skip("the damage left a valid file")

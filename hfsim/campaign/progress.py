@@ -7,7 +7,7 @@ written above it instead of through it.
 
 The bar is drawn only where stderr is a terminal (tqdm's ``disable=None``). Anywhere else (``2>
 log``, a batch scheduler's log file) nothing is redrawn and no carriage return is written: the
-bar's stage ends with one line, ``paper: 40 runs (ok 38, departed 2, failed 0) in 12.3 s``.
+bar's stage ends with one line, ``paper: 40/40 runs (departed 2, ok 38) in 12.3 s``.
 """
 
 from __future__ import annotations
