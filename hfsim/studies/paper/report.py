@@ -3,8 +3,11 @@ no links outside its folder) beside the PNG figures it shows, built from the sta
 
 from __future__ import annotations
 
+import csv
 import html
 import json
+import math
+import re
 import shutil
 from pathlib import Path
 
@@ -15,7 +18,7 @@ from ...factors import FACTORS
 from ...files import INDEX_HTML, INDICES_PNG, PRIM_TRAJECTORY_PNG, REGION_PAPER_JSON, SUMMARY_MD
 from ...schema import MANIFEST_NAME
 
-__all__ = ["write_paper_report", "paper_comparison"]
+__all__ = ["write_paper_report", "paper_comparison", "golden_numbers"]
 
 _STYLE = """
 body { font-family: system-ui, -apple-system, Segoe UI, Helvetica, Arial, sans-serif; margin: 2em auto;
@@ -407,8 +410,6 @@ _DEPARTURES = (("load factor", "past the structural load-factor limits"), ("alph
 
 def _permutations(analysis_dir: Path) -> int:
     """The number of permutations the ranking used (read from its summary; 2000 by default)."""
-    import re
-
     text = (analysis_dir / SUMMARY_MD).read_text() if (analysis_dir / SUMMARY_MD).is_file() else ""
     m = re.search(r"\((\d+) permutations", text)
     return int(m.group(1)) if m else 2000
@@ -451,8 +452,9 @@ def _poor_inside(validation_dir: Path, region_name: str, fpm_m: float) -> str:
             f"{runs.loc[good, best].mean():.3g} {f.unit} for the good ones, {gap:.1f} standard deviations).")
 
 
-def _second_opinions(ranking: pd.DataFrame, tornado: pd.DataFrame, indices, features) -> str:
-    """The KDE's top three beside the tornado's, the given-data sensitivity's and the extra trees'."""
+def second_opinions(ranking: pd.DataFrame, tornado: pd.DataFrame, indices, features) -> list[tuple[str, list[str]]]:
+    """The KDE's top three beside the tornado's, the given-data sensitivity's and the extra trees':
+    (method, its top three factors) in that order."""
     kde = ranking.sort_values("rank")
     kde = kde.loc[kde["significant"].astype(bool), "factor"].tolist()[:3]
     torn = [f for g in tornado_order(tornado) for f in g][:3]
@@ -464,6 +466,13 @@ def _second_opinions(ranking: pd.DataFrame, tornado: pd.DataFrame, indices, feat
                      f"{html.escape(str(main['index'].iloc[0]))})", gsa))
     if features is not None:
         rows.append(("extra-trees feature scores", features.sort_values("rank")["factor"].tolist()[:3]))
+    return rows
+
+
+def _second_opinions(ranking: pd.DataFrame, tornado: pd.DataFrame, indices, features) -> str:
+    """The table of `second_opinions` and a sentence on where they agree."""
+    rows = second_opinions(ranking, tornado, indices, features)
+    kde, torn = rows[0][1], rows[1][1]
     frame = pd.DataFrame([{"method": m, "top three": _names(t)} for m, t in rows])
     sets = [set(t) for _, t in rows if t]
     common = set.intersection(*sets) if sets else set()
@@ -523,3 +532,100 @@ def _robustness_link(out_dir: Path, report_dir: Path) -> str:
     return ("<p>Which of these findings hold across the paper's ambiguous readings (the climb's size, true "
             "integrals, errors as noise, gains, the time step) is the robustness study's question: "
             f"<code>hfsim robustness --out {html.escape(str(out_dir / 'robustness'))}</code>.</p>")
+
+# --- the golden of the report's numbers ---------------------------------------------------------
+
+def _cell(text: str) -> object:
+    """A CSV cell as written: an int, a float (exactly the written decimal), None when empty, or
+    the text itself."""
+    if text == "":
+        return None
+    for kind in (int, float):
+        try:
+            value = kind(text)
+        except ValueError:
+            continue
+        return value if kind is int or math.isfinite(value) else str(value)
+    return text
+
+
+def _csv_rows(path: Path) -> list[dict[str, object]] | None:
+    if not path.is_file():
+        return None
+    with open(path, newline="", encoding="utf-8") as fh:
+        return [{k: _cell(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def _json_or_none(path: Path) -> object:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _finite(value: object) -> object:
+    """Numbers as JSON keeps them exactly: numpy scalars as Python ones, NaN and infinities as text."""
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else str(value)
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _text(cell: str) -> str:
+    """A report cell without its HTML markup."""
+    return html.unescape(re.sub(r"<[^>]+>", "", str(cell)))
+
+
+GOLDEN_SECTIONS = ("campaign", "tornado", "ranking", "feature_scores", "second_opinions", "knn", "regions",
+                   "region_files", "sensitivity", "validations", "tail", "comparison")
+"""The sections of `golden_numbers`, always present (None where a stage made no such file)."""
+
+
+def golden_numbers(out_dir: str | Path) -> dict[str, object]:
+    """Every number the report of `hfsim paper --out out_dir` shows (tables, verdicts, intervals),
+    read from the files its stages wrote, as one JSON-ready dict: CSV cells exactly as written,
+    JSON files as stored. Clock readings (stage times, wall times) and versions are left out.
+    ``tests/golden/paper.json`` holds it for the defaults (``tests/test_paper_golden.py``)."""
+    from ...dataset import read_runs
+    from ...files import (
+        BOX_JSON, FEATURE_SCORES_CSV, INDICES_CSV, KNN_JSON, RANKING_CSV, REGION_OBLIQUE_JSON, REGIONS_CSV,
+        TORNADO_CSV, VALIDATIONS_CSV,
+    )
+
+    out = Path(out_dir)
+    campaign_dir, analysis_dir = out / "campaign", out / "analysis"
+    validation_dir, sensitivity_dir = out / "validation", out / "sensitivity"
+    runs = read_runs(campaign_dir, columns=["status", "error", "fpi_m"]).to_pandas()
+    paper_region = _json_or_none(analysis_dir / REGION_PAPER_JSON)
+    fpm_m = float(paper_region["fpm_m"] if paper_region else np.nanmedian(runs["fpi_m"]))
+    tornado = pd.read_csv(out / "tornado" / TORNADO_CSV)
+    ranking = pd.read_csv(analysis_dir / RANKING_CSV)
+    indices_csv, features_csv = sensitivity_dir / INDICES_CSV, analysis_dir / FEATURE_SCORES_CSV
+    validations_csv = validation_dir / "report" / VALIDATIONS_CSV
+    indices = pd.read_csv(indices_csv) if indices_csv.is_file() else None
+    features = pd.read_csv(features_csv) if features_csv.is_file() else None
+    validations = pd.read_csv(validations_csv) if validations_csv.is_file() else None
+    comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m))
+    numbers = {
+        "campaign": {"runs": len(runs), "status_counts": dict(sorted(runs["status"].value_counts().items())),
+                     "departure_reasons": _departure_reasons(runs), "fpm_m": fpm_m},
+        "tornado": {"rows": _csv_rows(out / "tornado" / TORNADO_CSV),
+                    "order": order_text(tornado_order(tornado))},
+        "ranking": _csv_rows(analysis_dir / RANKING_CSV),
+        "feature_scores": _csv_rows(features_csv),
+        "second_opinions": [{"method": _text(m), "top_three": t}
+                            for m, t in second_opinions(ranking, tornado, indices, features)],
+        "knn": _json_or_none(analysis_dir / KNN_JSON),
+        "regions": _csv_rows(analysis_dir / REGIONS_CSV),
+        "region_files": {name: _json_or_none(analysis_dir / file) for name, file in
+                         (("prim", BOX_JSON), ("oblique", REGION_OBLIQUE_JSON), ("paper", REGION_PAPER_JSON))},
+        "sensitivity": _csv_rows(indices_csv),
+        "validations": _csv_rows(validations_csv),
+        "tail": tail_probability(validation_dir, fpm_m),
+        "comparison": [{"finding": r["finding"], "paper": _text(r["paper"]), "hfsim": _text(r["hfsim"]),
+                        "agrees": _text(r["agrees"])} for r in comparison.to_dict("records")],
+    }
+    return _finite(numbers)
