@@ -405,9 +405,11 @@ def plot_validations(validations: Sequence[RegionValidation], *, pair: tuple[str
     regions = [v.region for v in validations]
     pair = tuple(pair) if pair else _common_pair(regions)
     n = len(validations)
-    fig = Figure(figsize=(5.2 + 4.2 * n, 5.4), layout="constrained")
-    axes = fig.subplots(1, n + 1, squeeze=False, width_ratios=[1.25] + [1] * n)[0]
-    ax = axes[0]
+    # two rows, legible at a page's width: (a) the ratios across the top, one scatter per region below
+    fig = Figure(figsize=(max(7.0, 3.7 * n), 9.0), layout="constrained")
+    grid = fig.add_gridspec(2, max(n, 1), height_ratios=[1.0, 1.15])
+    ax = fig.add_subplot(grid[0, :])
+    axes = [ax] + [fig.add_subplot(grid[1, k]) for k in range(n)]
     xs = np.arange(n)
     for i, v in enumerate(validations):
         r = v.region
@@ -421,19 +423,19 @@ def plot_validations(validations: Sequence[RegionValidation], *, pair: tuple[str
             err = [[d - lo], [hi - d]] if lo is not None and hi is not None and np.isfinite(lo) else None
             ax.errorbar([i + 0.22], [d], yerr=err, fmt="D", color="tab:orange", ms=7, capsize=4,
                         label="density held out (CV; all runs for a box not fit on them)" if i == 0 else None)
-        ax.annotate(f"{v.good}/{v.runs}", (i, v.ci_low), xytext=(0, -14), textcoords="offset points",
-                    ha="center", fontsize=8)
-    ax.set_xticks(xs, [f"{v.region.name}\n(n = {v.runs})" for v in validations], fontsize=9)
+        ax.annotate(f"{v.good}/{v.runs}", (i, v.ci_low), xytext=(0, -15), textcoords="offset points",
+                    ha="center", fontsize=10)
+    ax.set_xticks(xs, [f"{v.region.name}\n(n = {v.runs})" for v in validations], fontsize=10)
     ax.set_xlim(-0.6, n - 0.4)
     low = min([v.ci_low for v in validations if np.isfinite(v.ci_low)] + [r.density_in_sample for r in regions
               if np.isfinite(r.density_in_sample)] + [0.5])
     ax.set_ylim(max(0.0, low - 0.08), 1.02)
     ax.set_ylabel("share of good runs [1]")
     ax.grid(axis="y", color="0.9")
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=9.5, loc="lower left")
     fpm = validations[0].fpm_m if validations else float("nan")
     ax.set_title(f"(a) good ratio at FPM = {fpm:.3g} m, {100 * (validations[0].confidence if n else .95):.0f} % "
-                 "Wilson intervals", fontsize=10)
+                 "Wilson intervals", fontsize=11)
     fx, fy = pair
     for k, (v, axk) in enumerate(zip(validations, axes[1:])):
         lab = v.labels
@@ -444,7 +446,7 @@ def plot_validations(validations: Sequence[RegionValidation], *, pair: tuple[str
         axk.set_ylabel(_label(fy))
         axk.xaxis.set_major_locator(MaxNLocator(4))
         axk.yaxis.set_major_locator(MaxNLocator(5))
-        axk.ticklabel_format(axis="both", style="sci", scilimits=(-2, 3))
+        axk.ticklabel_format(axis="both", style="plain", useOffset=False)  # no offset text over the label
         axk.margins(0.08)
         drawn = _draw_region_2d(axk, v.region, fx, fy, style)
         title = f"({chr(ord('b') + k)}) {REGION_TITLES.get(v.region.name, v.region.name)}: {v.good} good of {v.runs}"
@@ -453,6 +455,6 @@ def plot_validations(validations: Sequence[RegionValidation], *, pair: tuple[str
             title += f"\nalso {hidden}"
         elif not drawn:
             title += "\n(restricts neither factor of this pair)"
-        axk.set_title(title, fontsize=8)
-        axk.legend(fontsize=7, loc="upper right")
+        axk.set_title(title, fontsize=9.5)
+        axk.legend(fontsize=8.5, loc="upper right")
     return fig

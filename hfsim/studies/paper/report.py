@@ -30,6 +30,9 @@ th { background: #f3f3f3; } td.num { text-align: right; font-variant-numeric: ta
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
 figcaption { font-size: .9em; color: #555; } .agree { color: #11703a; font-weight: 600; }
 .differ { color: #a2410a; font-weight: 600; } code { background: #f5f5f5; padding: 0 .2em; }
+nav.toc { background: #f7f7f7; border: 1px solid #e3e3e3; padding: .5em 1.2em; display: inline-block; }
+nav.toc ol { margin: .3em 0; padding-left: 1.4em; } details { margin: 1em 0; } summary { cursor: pointer; font-weight: 600; }
+h3 { font-size: 1.05em; margin-top: 1.2em; }
 .grid { display: grid; grid-template-columns: repeat(auto-fit, minmax(28em, 1fr)); gap: 1em; }
 """
 
@@ -38,13 +41,17 @@ def _symbol(name: str) -> str:
     return FACTORS[name].symbol if name in FACTORS else name
 
 
-def _table(frame: pd.DataFrame, numeric_format: str = "{:.4g}") -> str:
+def _table(frame: pd.DataFrame, numeric_format: str = "{:.4g}", numeric: frozenset[str] = frozenset()) -> str:
+    """An HTML table of `frame`; numbers, and the text of the `numeric` columns (numbers already
+    formatted), right-aligned."""
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
     rows = []
     for _, row in frame.iterrows():
         cells = []
-        for value in row:
-            if isinstance(value, (float, np.floating)):
+        for column, value in row.items():
+            if column in numeric and isinstance(value, str):
+                cells.append(f'<td class="num">{value}</td>')
+            elif isinstance(value, (float, np.floating)):
                 cells.append(f'<td class="num">{numeric_format.format(value)}</td>')
             elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
                 cells.append(f'<td class="num">{value}</td>')
@@ -288,39 +295,27 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
 
     parts.append("<h2>2. Sensitivity tornado (Table 2, Fig 3)</h2>")
     parts.append(_figure(report_dir, tornado_dir / "tornado.png", "FPI at each factor's -20 % and +20 % point."))
-    compact = tornado[["rank", "factor", "low_value", "high_value", "fpi_low_m", "fpi_baseline_m", "fpi_high_m",
-                       "swing_m"]].copy()
-    compact["factor"] = [html.escape(_symbol(f)) for f in compact["factor"]]
-    compact.columns = ["rank", "factor", "low", "high", "FPI low [m]", "FPI base [m]", "FPI high [m]", "swing [m]"]
-    parts.append(_table(compact))
+    compact = pd.DataFrame({
+        "rank": tornado["rank"],
+        "factor": [html.escape(_symbol(f)) for f in tornado["factor"]],
+        "low (-20 %)": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["low_value"])],
+        "high (+20 %)": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["high_value"])],
+        **{label: [f"{v:.2f}" for v in tornado[col]] for label, col in (
+            ("FPI at low [m]", "fpi_low_m"), ("FPI at baseline [m]", "fpi_baseline_m"),
+            ("FPI at high [m]", "fpi_high_m"), ("swing [m]", "swing_m"))}})
+    parts.append(_table(compact, numeric=NUMERIC_COLUMNS))
     parts.append(f"<p>Order, with swings within {TORNADO_TIE_M:g} m tied: "
-                 f"<b>{html.escape(order_text(tornado_order(tornado)))}</b>. Units of low and high are the "
-                 "factors' (see the figure); the full table is <code>tornado/tornado.csv</code>.</p>")
+                 f"<b>{html.escape(order_text(tornado_order(tornado)))}</b>. The full table is "
+                 "<code>tornado/tornado.csv</code>.</p>")
 
     parts.append("<h2>3. Analysis: KDE ranking (Fig 4) and second opinions</h2>")
     parts.append(_figure(report_dir, analysis_dir / "fig4_kde.png",
                          "Kernel density of each factor for good and poor runs, in rank order; '=' marks ties."))
-    cols = [c for c in ("rank", "factor", "score", "score_low", "score_high", "p_value", "p_adjusted", "significant",
-                        "rank_low", "rank_high", "tied_with") if c in ranking.columns]
-    shown = ranking[cols].copy()
-    shown["factor"] = [html.escape(_symbol(f)) for f in shown["factor"]]
-    if "tied_with" in shown:
-        shown["tied_with"] = [html.escape(", ".join(_symbol(t) for t in str(v).split(";") if t)) or "none"
-                              for v in shown["tied_with"]]
-    if "significant" in shown:
-        shown["significant"] = ["yes" if bool(v) else "no" for v in shown["significant"]]
-    from ...analysis.kde_ranking import format_p_value
-
-    n_perm = _permutations(analysis_dir)
-    shown["p_value"] = [format_p_value(float(v), n_perm) for v in shown["p_value"]]
-    if "p_adjusted" in shown:
-        shown["p_adjusted"] = [f"{v:.2g}" for v in shown["p_adjusted"]]
-    shown["score"] = [f"{v:+.3f}" for v in shown["score"]]
-    parts.append(_table(shown))
+    parts.append(_table(_ranking_table(ranking, _permutations(analysis_dir)), numeric=NUMERIC_COLUMNS))
     parts.append("<p><b>score</b>: the bias-corrected distance (leave-one-out total variation for tv) with its 95 % "
-                 "bootstrap interval; <b>p_value</b>: permutation p of the raw distance (its floor is 1/(n+1)); "
-                 "<b>p_adjusted</b>: Holm over the factors, which decides <b>significant</b>; factors whose rank "
-                 "intervals overlap are tied, and their order is noise.</p>")
+                 "bootstrap interval; <b>p</b>: permutation p of the raw distance (its floor is 1/(n+1)); "
+                 "<b>p (Holm)</b>: Holm's adjustment over the factors, which decides <b>significant</b>; factors "
+                 "whose rank intervals overlap are tied, and their order is noise.</p>")
     parts.append(_second_opinions(ranking, tornado, indices, features))
     if indices is not None:
         parts.append(_figure(report_dir, sensitivity_dir / INDICES_PNG,
@@ -334,8 +329,7 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append(_figure(report_dir, analysis_dir / "fig5_top3.png",
                          "Good and poor runs in the space of the top three factors (Fig 5)."))
     figs = []
-    for png in sorted(analysis_dir.glob("fig6_knn_*.png")):
-        a, b = png.stem[len("fig6_knn_"):].split("__")
+    for png, (a, b) in _maps_by_importance(analysis_dir, ranking):
         figs.append(_figure(report_dir, png, f"k-NN map of {_symbol(a)} and {_symbol(b)} (k = {knn.get('k')}): "
                                              "P(good) with its 0.5 boundary, and the regions drawn where they "
                                              "restrict this pair (Figs 6-7)."))
@@ -343,8 +337,7 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
 
     parts.append("<h2>5. Good regions: PRIM's box, the oblique band, the paper's box</h2>")
     if regions is not None and not regions.empty:
-        parts.append(_table(regions[[c for c in ("region", "method", "coverage", "density_in_sample",
-                                                 "density_held_out", "mass", "n_inside") if c in regions.columns]]))
+        parts.append(_table(_regions_table(regions), numeric=NUMERIC_COLUMNS))
         parts.append("<ul>" + "".join(f"<li><b>{html.escape(str(r))}</b>: {html.escape(str(t))}</li>"
                                       for r, t in zip(regions["region"], regions["restrictions"])) + "</ul>")
     parts.append("<p>coverage: share of the good runs inside; density: share of the runs inside that are good, on the "
@@ -361,19 +354,19 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
                          "Good ratio of each region's validation campaign with its 95 % Wilson interval, beside "
                          "the region's densities in sample and held out."))
     if validations is not None:
-        cols = [c for c in ("region", "runs", "good", "good_ratio", "ci_low", "ci_high", "density_in_sample",
-                            "density_held_out", "coverage", "p_value_held_out") if c in validations]
-        parts.append(_table(validations[cols]))
+        parts.append(_table(_validations_table(validations), numeric=NUMERIC_COLUMNS))
         parts.append("<ul>" + "".join(f"<li><b>{html.escape(str(r))}</b>: {html.escape(str(t))}</li>"
                                       for r, t in zip(validations["region"], validations["restrictions"])) + "</ul>")
         parts.append("<p>Each campaign draws new pilots from the Table 1 population restricted to the region (by "
                      "rejection) and is compared with what the region claims, never with the population; "
-                     "p_value_held_out: two-sided exact binomial test against the held-out density. Also written "
-                     "as <code>report/validations.csv</code>.</p>")
+                     "p: two-sided exact binomial test against the held-out density. The paper's box has no "
+                     "held-out claim (it was not fitted to these runs; the paper reports 98.8 % inside it): "
+                     "\"-\". Also written as <code>report/validations.csv</code>.</p>")
     parts.append(_reliability_section(validation_dir, fpm_m))
 
     parts.append("<h2>8. Beside the paper</h2>")
-    parts.append(_table(paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m))))
+    comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m))
+    parts.append(_table(comparison.rename(columns={"paper": "the paper", "agrees": "agrees?"})))
     parts.append(_robustness_link(out_dir, report_dir))
 
     parts.append("<h2>9. Settings, versions and stage times</h2>")
@@ -390,8 +383,11 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
            "pilot model (effective)": PilotSettings.from_mapping(campaign_cfg.get("pilot")).to_dict(),
            "scenario": scenario.to_dict(),
            "campaign": campaign_cfg}
-    parts.append(f"<pre>{html.escape(json.dumps(cfg, indent=2, default=str))}</pre>")
+    parts.append("<details><summary>Settings: the study's, the pilot model's, the scenario's and the campaign's "
+                 "(click to open)</summary>" + "".join(f"<h3>{html.escape(title)}</h3>" + _settings_table(values)
+                                                     for title, values in cfg.items()) + "</details>")
 
+    parts = _with_contents(parts)
     page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
             "<meta name='viewport' content='width=device-width, initial-scale=1'>"
             f"<title>hfsim paper report</title><style>{_STYLE}</style></head><body>"
@@ -401,6 +397,117 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
 
     write_text_atomic(page, index)
     return index
+
+
+NOT_APPLICABLE = "-"
+"""What a table cell shows where a value does not apply (the paper's box has no held-out claim)."""
+
+NUMERIC_COLUMNS = frozenset({
+    "rank", "FPI at low [m]", "FPI at baseline [m]", "FPI at high [m]", "swing [m]", "score [1]", "95 % interval",
+    "p", "p (Holm)", "rank interval", "coverage [1]", "density in sample [1]", "density held out [1]",
+    "held out, 95 % interval", "mass [1]", "runs inside", "runs", "good", "good ratio", "95 % Wilson interval",
+    "p vs held out", "low (-20 %)", "high (+20 %)", "wall time [s]"})
+"""The report's columns of formatted numbers (right-aligned)."""
+
+
+def _no_claim(region: str) -> bool:
+    """True for a region without a held-out claim: the paper's box, which was not fitted to the runs."""
+    return region == "paper"
+
+
+def _ranking_table(ranking: pd.DataFrame, n_permutations: int) -> pd.DataFrame:
+    """The KDE ranking with human headers: scores to 0.001, p-values to two significant digits."""
+    from ...analysis.kde_ranking import format_p_value
+
+    r = ranking.sort_values("rank")
+    out = {"rank": [str(v) for v in r["rank"]], "factor": [html.escape(_symbol(f)) for f in r["factor"]],
+           "score [1]": [f"{v:+.3f}" for v in r["score"]],
+           "95 % interval": [f"[{a:+.3f}, {b:+.3f}]" for a, b in zip(r["score_low"], r["score_high"])],
+           "p": [format_p_value(float(v), n_permutations) for v in r["p_value"]]}
+    if "p_adjusted" in r:
+        out["p (Holm)"] = [f"{v:.2g}" for v in r["p_adjusted"]]
+    out["significant"] = ["yes" if bool(v) else "no" for v in r["significant"]]
+    if "rank_low" in r:
+        out["rank interval"] = [f"{a}-{b}" for a, b in zip(r["rank_low"], r["rank_high"])]
+    if "tied_with" in r:
+        out["tied with"] = [html.escape(", ".join(_symbol(t) for t in str(v).split(";") if t)) or "none"
+                            for v in r["tied_with"].fillna("")]
+    return pd.DataFrame(out)
+
+
+def _regions_table(regions: pd.DataFrame) -> pd.DataFrame:
+    """The good regions with human headers: shares to 0.001; "-" for a held-out density that does
+    not apply."""
+    held = [NOT_APPLICABLE if _no_claim(n) else f"{d:.3f}" for n, d in zip(regions["region"], regions["density_held_out"])]
+    ci = [NOT_APPLICABLE if _no_claim(n) or not np.isfinite(a) else f"[{a:.3f}, {b:.3f}]"
+          for n, a, b in zip(regions["region"], regions["held_out_ci_low"], regions["held_out_ci_high"])]
+    return pd.DataFrame({"region": [html.escape(str(v)) for v in regions["region"]],
+                         "method": [html.escape(str(v)) for v in regions["method"]],
+                         "coverage [1]": [f"{v:.3f}" for v in regions["coverage"]],
+                         "density in sample [1]": [f"{v:.3f}" for v in regions["density_in_sample"]],
+                         "density held out [1]": held, "held out, 95 % interval": ci,
+                         "mass [1]": [f"{v:.3f}" for v in regions["mass"]],
+                         "runs inside": [str(int(v)) for v in regions["n_inside"]]})
+
+
+def _validations_table(validations: pd.DataFrame) -> pd.DataFrame:
+    """The validation campaigns with human headers: ratios in % to 0.1, densities to 0.001, p to two
+    significant digits; "-" where the region has no held-out claim."""
+    v = validations
+    none = [_no_claim(n) for n in v["region"]]
+    return pd.DataFrame({
+        "region": [html.escape(str(n)) for n in v["region"]], "runs": [str(int(n)) for n in v["runs"]],
+        "good": [str(int(n)) for n in v["good"]], "good ratio": [f"{x:.1%}" for x in v["good_ratio"]],
+        "95 % Wilson interval": [f"[{a:.1%}, {b:.1%}]" for a, b in zip(v["ci_low"], v["ci_high"])],
+        "density in sample [1]": [f"{x:.3f}" for x in v["density_in_sample"]],
+        "density held out [1]": [NOT_APPLICABLE if n else f"{x:.3f}" for n, x in zip(none, v["density_held_out"])],
+        "coverage [1]": [f"{x:.3f}" for x in v["coverage"]],
+        "p vs held out": [NOT_APPLICABLE if n or not np.isfinite(x) else f"{x:.2g}"
+                          for n, x in zip(none, v["p_value_held_out"])]})
+
+
+def _maps_by_importance(analysis_dir: Path, ranking: pd.DataFrame) -> list[tuple[Path, tuple[str, str]]]:
+    """The k-NN maps of the analysis, the pair of the best-ranked factors first (by the sum of the
+    two ranks, then the better of them)."""
+    rank = dict(zip(ranking["factor"], ranking["rank"]))
+    maps = []
+    for png in analysis_dir.glob("fig6_knn_*.png"):
+        a, b = png.stem[len("fig6_knn_"):].split("__")
+        maps.append((png, (a, b)))
+    worst = len(rank) + 1
+    return sorted(maps, key=lambda m: (rank.get(m[1][0], worst) + rank.get(m[1][1], worst),
+                                       min(rank.get(m[1][0], worst), rank.get(m[1][1], worst)), m[0].name))
+
+
+def _flat(values: object, prefix: str = "") -> list[tuple[str, str]]:
+    """Nested settings as (dotted key, text) rows: lists joined by commas."""
+    if isinstance(values, dict):
+        return [row for k, v in values.items() for row in _flat(v, f"{prefix}.{k}" if prefix else str(k))]
+    if isinstance(values, (list, tuple)):
+        if all(not isinstance(v, (dict, list, tuple)) for v in values):
+            return [(prefix, ", ".join(str(v) for v in values))]
+        return [row for i, v in enumerate(values) for row in _flat(v, f"{prefix}[{i}]")]
+    return [(prefix, "-" if values is None else str(values))]
+
+
+def _settings_table(values: object) -> str:
+    rows = _flat(values)
+    return ("<table><thead><tr><th>setting</th><th>value</th></tr></thead><tbody>"
+            + "".join(f"<tr><td><code>{html.escape(k)}</code></td><td>{html.escape(v)}</td></tr>" for k, v in rows)
+            + "</tbody></table>")
+
+
+def _with_contents(parts: list[str]) -> list[str]:
+    """The page's parts with an id on each numbered section heading and a table of contents after
+    the introduction."""
+    items, out = [], []
+    for part in parts:
+        m = re.match(r"<h2>(\d+)\. (.*?)</h2>", part)
+        if m:
+            items.append(f'<li><a href="#s{m.group(1)}">{m.group(2)}</a></li>')
+            part = f'<h2 id="s{m.group(1)}">{m.group(1)}. {m.group(2)}</h2>' + part[m.end():]
+        out.append(part)
+    return out[:2] + ['<nav class="toc"><b>Contents</b><ol>' + "".join(items) + "</ol></nav>"] + out[2:]
 
 
 _DEPARTURES = (("load factor", "past the structural load-factor limits"), ("alpha", "with alpha out of the "
@@ -532,6 +639,7 @@ def _robustness_link(out_dir: Path, report_dir: Path) -> str:
     return ("<p>Which of these findings hold across the paper's ambiguous readings (the climb's size, true "
             "integrals, errors as noise, gains, the time step) is the robustness study's question: "
             f"<code>hfsim robustness --out {html.escape(str(out_dir / 'robustness'))}</code>.</p>")
+
 
 # --- the golden of the report's numbers ---------------------------------------------------------
 
