@@ -75,7 +75,7 @@ class PilotSettings:
 
     The default gains let an ideal pilot (no errors, 0.1 s dwell and reaction, 0.5 m threshold)
     track the paper scenario's climb with an FPI of 1.9 m (peak error 4 m at C), and make a slow
-    pilot's sampled loop oscillate; see ``tests/test_flight.py`` and the README.
+    pilot's sampled loop oscillate; see ``tests/test_flight.py`` and docs/model.md.
     """
 
     scan_sequence: tuple[str, ...] = PAPER_SCAN_SEQUENCE

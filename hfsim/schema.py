@@ -36,7 +36,8 @@ STATUS_DEPARTED = "departed"
 STATUS_FAILED = "failed"
 STATUSES = (STATUS_OK, STATUS_DEPARTED, STATUS_FAILED)
 
-# column name -> (arrow type name, unit or "", meaning). The README's schema table is this table.
+# column name -> (arrow type name, unit or "", meaning). The schema tables of
+# docs/reference/dataset.md are this table (tests/test_docs.py).
 RUN_COLUMNS: dict[str, tuple[str, str, str]] = {
     "run_id": ("int64", "", "Index of the run in the design, 0 .. runs-1."),
     **{name: ("float64", "see glossary", "Human factor value of this run.") for name in FACTOR_NAMES},

@@ -91,10 +91,12 @@ def test_readme_defines_each_term_at_its_first_use(term, meaning):
     assert first and README[first.start():first.start() + len(term) + 40].startswith(f"{term}**, the {meaning}")
 
 
-def test_readme_python_imports_exist():
-    block = re.search(r"```python\n(.*?)```", README, re.S).group(1)
-    imports = [line for line in block.splitlines() if line.startswith(("from hfsim", "import hfsim"))]
-    assert imports
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_python_imports_of_the_docs_exist(page):
+    blocks = re.findall(r"```python\n(.*?)```", page.read_text(), re.S)
+    imports = [line for b in blocks for line in b.splitlines() if line.startswith(("from hfsim", "import hfsim"))]
+    if page.name == "README.md":
+        assert imports
     exec("\n".join(imports), {})
 
 
