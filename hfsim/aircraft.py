@@ -4,8 +4,10 @@ An aircraft is a TOML file (``aircraft/f16.toml``): which stock JSBSim airframe 
 hfsim's XML systems to add, the properties to set before the trim, and the map between hfsim's
 SI names and JSBSim's properties. No stock file is copied into the repository: at run time
 :func:`compose` reads the airframe from the installed ``jsbsim`` package, strips its top-level
-``<input>`` and ``<output>`` elements (sockets and data logs), inserts hfsim's ``<system>``
-elements before ``<flight_control>``, and writes the result to a cache folder keyed by the hash
+``<input>`` and ``<output>`` elements (sockets and data logs) and the stock elements the TOML's
+``remove_from_stock`` names (flight-control channels or components, or ``<system>`` files, that
+hfsim's path bypasses), inserts hfsim's ``<system>`` elements before ``<flight_control>``, and
+writes the result to a cache folder keyed by the hash
 of everything that went into it, so that a flight never rewrites XML.
 """
 
@@ -43,7 +45,7 @@ _ENVELOPE_KEYS = (
     "nz_min_g", "nz_max_g",
 )
 _SECTIONS = ("aircraft", "signals", "commands", "tunables", "envelope")
-_AIRCRAFT_KEYS = ("name", "description", "jsbsim_model", "systems", "dt_s", "properties")
+_AIRCRAFT_KEYS = ("name", "description", "jsbsim_model", "systems", "remove_from_stock", "dt_s", "properties")
 _SIGNAL_KEYS = ("property", "scale")
 
 
@@ -67,6 +69,9 @@ class AircraftSpec:
     description: str
     jsbsim_model: str
     systems: tuple[Path, ...]
+    remove_from_stock: tuple[str, ...]
+    """Stock elements left out of the composed model: names of ``<flight_control>`` channels or
+    components, or of ``<system file=...>`` elements (see :func:`compose`)."""
     dt_s: float
     properties: tuple[tuple[str, float], ...]
     signals: Mapping[str, Signal]
@@ -124,6 +129,10 @@ def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
             known = [p.stem for p in systems_dir.glob("*.xml")]
             raise unknown_name("system in aircraft.systems", str(sys_name), known)
         systems.append(sys_path)
+    removed = head.get("remove_from_stock", [])
+    if not isinstance(removed, list) or not all(isinstance(n, str) and n for n in removed):
+        raise must_be("aircraft.remove_from_stock", "a list of names of stock channels, components or systems",
+                      removed)
     props = head.get("properties", {})
     if not isinstance(props, Mapping):
         raise must_be("aircraft.properties", "a table of property = number", props)
@@ -148,6 +157,7 @@ def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
         description=str(head.get("description", "")),
         jsbsim_model=model,
         systems=tuple(systems),
+        remove_from_stock=tuple(removed),
         dt_s=float(dt_s),
         properties=tuple((str(k), float(v)) for k, v in props.items()),
         signals=_signal_table(data.get("signals"), "signals", _REQUIRED_SIGNALS),
@@ -181,12 +191,77 @@ def _stock_root() -> Path:
     return Path(jsbsim.get_default_root_dir())
 
 
-def _composed_xml(stock_xml: Path, systems: tuple[Path, ...]) -> bytes:
+def _stock_elements(root: ET.Element) -> dict[str, tuple[ET.Element, ET.Element]]:
+    """The stock elements `remove_from_stock` may name, as ``name -> (parent, element)``: each
+    ``<system file=...>``, each ``<flight_control>`` channel and each component of a channel."""
+    found: dict[str, tuple[ET.Element, ET.Element]] = {}
+    for element in root.findall("system"):
+        if element.get("file"):
+            found[element.get("file")] = (root, element)
+    for fcs in root.findall("flight_control"):
+        for channel in fcs.findall("channel"):
+            if channel.get("name"):
+                found[channel.get("name")] = (fcs, channel)
+            for component in channel:
+                if component.get("name"):
+                    found[component.get("name")] = (channel, component)
+    return found
+
+
+def _property_names(element: ET.Element) -> set[str]:
+    """The properties the components in `element` define (their ``name`` attributes)."""
+    return {e.get("name") for e in element.iter() if e.get("name") and "/" in e.get("name")}
+
+
+def _referenced(root: ET.Element) -> set[str]:
+    """Every word of the model's text and attribute values: the properties something reads."""
+    words: set[str] = set()
+    for element in root.iter():
+        for text in (element.text, *element.attrib.values()):
+            if text:
+                words.update(w.lstrip("-") for w in text.split())
+    return words
+
+
+def _remove_stock(root: ET.Element, names: tuple[str, ...], stock_dir: Path) -> None:
+    """Leave out the stock elements `names`. A property of a removed component that something
+    left still reads is declared instead, at 0 (the value JSBSim gives a property before its
+    component first runs), so that the model loads; the aircraft file removes only what its
+    flight never uses (hfsim's ``fcs/fbw-override`` path bypasses it)."""
+    if not names:
+        return
+    found = _stock_elements(root)
+    removed: set[str] = set()
+    for name in names:
+        if name not in found:
+            raise unknown_name("stock element in aircraft.remove_from_stock", name, found)
+        parent, element = found[name]
+        if element not in list(parent):
+            continue  # inside a channel removed already
+        parent.remove(element)
+        removed |= _property_names(element)
+        if element.tag == "system":
+            system_file = stock_dir / "Systems" / f"{name}.xml"
+            if system_file.is_file():
+                removed |= _property_names(ET.parse(system_file).getroot())
+    still_read = sorted(removed & _referenced(root))
+    fcs = root.find("flight_control")
+    if still_read and fcs is None:
+        raise must_be("aircraft.remove_from_stock", "elements nothing else reads", still_read)
+    for at, prop in enumerate(still_read):
+        declared = ET.Element("property", {"value": "0"})
+        declared.text = prop
+        declared.tail = "\n  "
+        fcs.insert(at, declared)
+
+
+def _composed_xml(stock_xml: Path, systems: tuple[Path, ...], removed: tuple[str, ...] = ()) -> bytes:
     tree = ET.parse(stock_xml)
     root = tree.getroot()
     for child in list(root):
         if child.tag in ("input", "output"):
             root.remove(child)
+    _remove_stock(root, removed, stock_xml.parent)
     children = list(root)
     at = next((i for i, c in enumerate(children) if c.tag == "flight_control"), len(children))
     for offset, sys_path in enumerate(systems):
@@ -215,7 +290,7 @@ def compose(spec: AircraftSpec) -> ComposedModel:
     if not stock_xml.is_file():
         known = [p.name for p in (stock / "aircraft").iterdir() if (p / f"{p.name}.xml").is_file()]
         raise unknown_name("JSBSim aircraft in aircraft.jsbsim_model", spec.jsbsim_model, known)
-    xml = _composed_xml(stock_xml, spec.systems)
+    xml = _composed_xml(stock_xml, spec.systems, spec.remove_from_stock)
     digest = hashlib.sha256(xml)
     for sys_path in spec.systems:
         digest.update(sys_path.name.encode() + b"\0" + sys_path.read_bytes())

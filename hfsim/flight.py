@@ -231,6 +231,8 @@ class Flyer:
                 take_over_deg = sim.read("pilot_elevator_command_deg")
                 sim.write("pilot_elevator_command_deg", take_over_deg)
                 sim.write("altitude_hold_engaged", 0.0)
+                if "altitude_hold_active" in ac.commands:  # nothing reads the hold from here on
+                    sim.write("altitude_hold_active", 0.0)
                 pilot = PilotAgent(self.pilot, factors, expectation, step * dt, take_over_deg, seed)
                 sim.write("elevator_motor_error_deg", 0.0)  # until the pilot's first action
                 self._reset_load_factor(sim)  # the extremes count from B

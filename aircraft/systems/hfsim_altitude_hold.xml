@@ -7,6 +7,9 @@
 
   The command goes to the pilot interface, which passes it through the hand's lag so that the
   pilot takes over from exactly where the autopilot left the elevator.
+
+  The channel runs while hfsim/ap/active is 1: the flight sets it to 0 at B, where the pilot
+  interface stops reading the command, so that the hold costs nothing from B to D.
 -->
 <system name="hfsim-altitude-hold">
   <property value="9842.52">hfsim/ap/altitude-target-ft</property>
@@ -15,8 +18,9 @@
   <property value="0.05">hfsim/ap/climb-rate-gain-deg_fps</property>
   <property value="1.5">hfsim/ap/pitch-kp-deg_deg</property>
   <property value="0.5">hfsim/ap/pitch-ki-deg_degs</property>
+  <property value="1">hfsim/ap/active</property>
 
-  <channel name="Altitude hold">
+  <channel name="Altitude hold" execute="hfsim/ap/active">
     <fcs_function name="hfsim/ap/pitch-offset-deg">
       <function>
         <difference>
