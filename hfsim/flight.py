@@ -27,7 +27,8 @@ from .aircraft import AircraftSpec, ComposedModel, compose, load_aircraft
 from .errors import check_number, unknown_name
 from .factors import validate_factor_values
 from .performance import flight_performance_index
-from .pilot import PilotAgent, PilotEvent, PilotSettings
+from .pilot import PilotEvent, PilotSettings
+from .pilots import is_continuous, make_agent, settings_from_mapping
 from .scenario import Scenario, load_scenario
 from .schema import STATUS_DEPARTED, STATUS_OK
 from .sim import Sim, TrimPoint
@@ -187,7 +188,9 @@ class Flyer:
         sc, ac = self.scenario, self.aircraft
         trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg)
 
-        sim.write("neuromuscular_bandwidth_rad_s", 1.0 / self.pilot.neuromuscular_time_constant_s)
+        continuous = is_continuous(self.pilot)  # it steps the aircraft itself (hfsim.pilots)
+        if not continuous:
+            sim.write("neuromuscular_bandwidth_rad_s", 1.0 / self.pilot.neuromuscular_time_constant_s)
         sim.write("altitude_hold_target_m", sc.altitude_m)
         sim.write("altitude_hold_pitch_trim_deg", trim.pitch_rad * DEG_PER_RAD)
         sim.write("altitude_hold_engaged", 1.0)
@@ -209,10 +212,10 @@ class Flyer:
         watched = ("altitude_m", "pitch_rad", "roll_rad", "alpha_rad", "nz_min_g", "nz_max_g")
         readers = {name: sim.reader(name) for name in dict.fromkeys((*signals, *watched))}
 
-        def ceil_step(t_s: float) -> int:
-            return max(0, math.ceil(t_s / dt - 1e-9))
+        def ceil_step(t_s: float) -> int | float:
+            return max(0, math.ceil(t_s / dt - 1e-9)) if t_s != math.inf else math.inf
 
-        pilot: PilotAgent | None = None
+        pilot = None
         step, n = 0, 0
         next_sample, next_pilot = 0, math.inf
         reason: str | None = None
@@ -231,7 +234,8 @@ class Flyer:
                 take_over_deg = sim.read("pilot_elevator_command_deg")
                 sim.write("pilot_elevator_command_deg", take_over_deg)
                 sim.write("altitude_hold_engaged", 0.0)
-                pilot = PilotAgent(self.pilot, factors, expectation, step * dt, take_over_deg, seed)
+                pilot = make_agent(self.pilot, factors, expectation, step * dt, take_over_deg, seed,
+                                   scenario=sc, dt_s=dt)
                 sim.write("elevator_motor_error_deg", 0.0)  # until the pilot's first action
                 self._reset_load_factor(sim)  # the extremes count from B
                 next_pilot = ceil_step(pilot.next_event_time_s)
@@ -243,7 +247,7 @@ class Flyer:
             target = min(next_sample, next_pilot, end_step)
             if pilot is None:
                 target = min(target, handover_step)
-            if not sim.run_steps(target - step):
+            if not (pilot.run_steps(sim, target - step) if continuous and pilot else sim.run_steps(target - step)):
                 step = sim.step_count
                 reason = f"JSBSim stopped at t = {step * dt:.2f} s"
                 break
@@ -319,7 +323,7 @@ def flight_inputs(
     out = {f"scenario {scenario_path.name}": digest(scenario_path)}
     for label, path in input_files(load_aircraft(aircraft)).items():
         out[label] = digest(path)
-    settings = PilotSettings.from_mapping(pilot, field="pilot").to_dict()
+    settings = settings_from_mapping(pilot, field="pilot").to_dict()
     out["pilot settings"] = json.dumps(settings, sort_keys=True)
     for dist, version in package_versions("jsbsim").items():
         out[dist] = version

@@ -30,6 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help=f"{factor.label} {factor.symbol} [{factor.unit}] (default {factor.baseline:g})")
     p.add_argument("--scenario", default="paper", help="scenario name or TOML path (default paper)")
     p.add_argument("--aircraft", default="f16", help="aircraft name or TOML path (default f16)")
+    p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
+                   help="pilot family (default discrete, the paper's; see docs/pilots.md)")
     p.add_argument("--error-mode", choices=("bias", "noise"), default=None,
                    help="errors as a constant bias of the flight (default) or per-reading noise")
     p.add_argument("--law", choices=("as_printed", "integral"), default=None,
@@ -78,13 +80,18 @@ def _factor_values(args) -> dict[str, float]:
 
 def run(args) -> int:
     from .flight import Flyer
-    from .pilot import PilotSettings
+    from .pilots import settings_from_mapping
 
     if args.from_dir is not None or args.run_id is not None:
         return _replay(args)
     factors = _factor_values(args)
-    overrides = {k: v for k, v in (("error_mode", args.error_mode), ("law", args.law)) if v}
-    flyer = Flyer(args.scenario, args.aircraft, PilotSettings.from_mapping(overrides), verbose=args.jsbsim_messages)
+    overrides = {k: v for k, v in (("model", args.pilot_model), ("error_mode", args.error_mode),
+                                   ("law", args.law)) if v}
+    if args.law and args.pilot_model not in (None, "discrete"):
+        raise must_be("--law", f"absent with --pilot-model {args.pilot_model} (a setting of the discrete pilot)",
+                      args.law)
+    settings = settings_from_mapping(overrides, field="pilot")
+    flyer = Flyer(args.scenario, args.aircraft, settings, verbose=args.jsbsim_messages)
     result = flyer.fly(factors, seed=args.seed)
     out = Path(args.out)
     title = ", ".join(f"{FACTORS[k].symbol}={v:g}" for k, v in factors.items())

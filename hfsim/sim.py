@@ -130,6 +130,13 @@ class Sim:
             return get
         return lambda: get() * scale
 
+    def writer(self, name: str):
+        """A one-argument function that sets one command (for hot loops)."""
+        put, scale = self._write[name]
+        if scale == 1.0:
+            return put
+        return lambda value: put(value * scale)
+
     @property
     def time_s(self) -> float:
         return self.step_count * self.dt_s

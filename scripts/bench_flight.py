@@ -8,6 +8,7 @@ the ratio flight / bare (target <= 1.15). A bare loop of the stock f16 (without 
 is shown too, for what the systems themselves cost per step.
 
     python scripts/bench_flight.py [--repeats 15]
+    python scripts/bench_flight.py --pilot-models [--repeats 15]   # continuous / discrete pilot
 """
 
 from __future__ import annotations
@@ -48,7 +49,10 @@ def bare_loop(root_dir, model, n_steps: int, dt_s: float, properties) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--pilot-models", action="store_true", help="continuous against discrete pilot")
     args = parser.parse_args()
+    if args.pilot_models:
+        return pilot_models(args.repeats)
 
     spec = load_aircraft("f16")
     composed = compose(spec)
@@ -77,6 +81,30 @@ def main() -> None:
           f"({stock / n_steps * 1e6:5.1f} us/step)")
     ratio = flight / bare
     print(f"  flight / bare = {ratio:.3f}  (target <= 1.15: {'met' if ratio <= 1.15 else 'NOT met'})")
+
+
+def pilot_models(repeats: int) -> None:
+    """Each continuous pilot family against the discrete pilot on the same flight (Table 1
+    medians, no errors), interleaved; medians over repetitions (target: ratio <= 1.3)."""
+    from hfsim.factors import table1_population
+    from hfsim.pilots import MODELS, settings_from_mapping
+
+    factors = {name: float(spec.ppf(0.5)) for name, spec in table1_population().items()}
+    factors.update(pitch_observation_error_rad=0.0, altitude_observation_error_m=0.0, elevator_motor_error_deg=0.0)
+    flyers = {m: Flyer(pilot=settings_from_mapping({"model": m})) for m in MODELS}
+    times: dict[str, list[float]] = {m: [] for m in MODELS}
+    for flyer in flyers.values():
+        flyer.fly(factors)  # warm up
+    for _ in range(repeats):
+        for model, flyer in flyers.items():
+            t0 = time.perf_counter()
+            flyer.fly(factors)
+            times[model].append(time.perf_counter() - t0)
+    base = statistics.median(times["discrete"])
+    for model in MODELS:
+        med = statistics.median(times[model])
+        print(f"  pilot {model:10s} {med * 1e3:8.1f} ms  ratio to discrete {med / base:.3f}"
+              f"{'' if model == 'discrete' else '  (target <= 1.3: ' + ('met)' if med / base <= 1.3 else 'NOT met)')}")
 
 
 if __name__ == "__main__":

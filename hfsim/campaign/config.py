@@ -39,7 +39,7 @@ from pathlib import Path
 from ..design import DESIGNS
 from ..errors import ConfigError, check_integer, check_name, check_number, check_table, must_be, unknown_name
 from ..factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution, table1_population
-from ..pilot import PilotSettings
+from .. import pilots
 from ..resources import known_names, read_toml, resolve
 
 __all__ = [
@@ -96,7 +96,7 @@ class CampaignConfig:
     """One distribution per factor, in canonical order (all six are always present)."""
     output: OutputConfig = field(default_factory=OutputConfig)
     pilot: dict[str, object] | None = None
-    """The ``[pilot]`` table as written (validated by ``hfsim.pilot.PilotSettings``), or None."""
+    """The ``[pilot]`` table as written (validated by ``hfsim.pilots``: its ``model`` picks the family), or None."""
     design_file: str | None = None
     """With ``design = "file"``: the Parquet or CSV file of the runs' factor values (absolute path)."""
 
@@ -162,7 +162,7 @@ class CampaignConfig:
             design=design,
             factors=_factors(data.get("factors", {})),
             output=_output(data.get("output", {})),
-            pilot=PilotSettings.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
+            pilot=pilots.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
             design_file=design_file,
         )
 

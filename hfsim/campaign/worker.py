@@ -46,9 +46,9 @@ FlyerFactory = Callable[[str, str, "Mapping[str, object] | None"], object]
 def jsbsim_flyer(scenario: str, aircraft: str, pilot: Mapping[str, object] | None, *, signals=None):
     """The default flyer factory: ``hfsim.flight.Flyer`` with the campaign's pilot settings."""
     from ..flight import Flyer
-    from ..pilot import PilotSettings
+    from ..pilots import settings_from_mapping
 
-    settings = None if pilot is None else PilotSettings.from_mapping(pilot, field="campaign.pilot")
+    settings = None if pilot is None else settings_from_mapping(pilot, field="campaign.pilot")
     return Flyer(scenario=scenario, aircraft=aircraft, pilot=settings, signals=signals)
 
 

@@ -381,10 +381,10 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     versions = (manifest.get("sessions") or [{}])[-1].get("versions", {})
     parts.append(_table(pd.DataFrame([{"package": html.escape(k), "version": html.escape(str(v))}
                                       for k, v in versions.items()])))
-    from ...pilot import PilotSettings
+    from ...pilots import settings_from_mapping
 
     cfg = {"paper settings": settings.to_dict() if hasattr(settings, "to_dict") else settings.__dict__,
-           "pilot model (effective)": PilotSettings.from_mapping(campaign_cfg.get("pilot")).to_dict(),
+           "pilot model (effective)": settings_from_mapping(campaign_cfg.get("pilot")).to_dict(),
            "scenario": scenario.to_dict(),
            "campaign": campaign_cfg}
     parts.append(f"<pre>{html.escape(json.dumps(cfg, indent=2, default=str))}</pre>")

@@ -12,7 +12,7 @@ one)::
     scenario.reference.climb_m = 300.0     # any key of the scenario file, by its section
 
     [variants.integral]
-    pilot.law = "integral"                 # any hfsim.pilot.PilotSettings field
+    pilot.law = "integral"                 # any setting of hfsim.pilots (docs/pilots.md)
     pilot.pitch_ki_deg_per_deg_s = 0.5
 
     [variants.dt_60]
@@ -105,11 +105,9 @@ def _scenario_keys() -> dict[str, tuple[str, ...]]:
 
 
 def _pilot_keys() -> tuple[str, ...]:
-    from dataclasses import fields
+    from ...pilots import MODELS, setting_names
 
-    from ...pilot import PilotSettings
-
-    return tuple(f.name for f in fields(PilotSettings))
+    return tuple(dict.fromkeys(name for model in MODELS for name in setting_names(model)))
 
 
 def _restate(message: str, paths: list[str], prefix: str) -> str:
@@ -128,7 +126,7 @@ class Variant:
     why: str = ""
     """The physics of the reading: why it moves (or keeps) the findings; shown in the report."""
     pilot: dict[str, object] = field(default_factory=dict)
-    """PilotSettings fields to set (the campaign's and the tornado's ``[pilot]`` table)."""
+    """Pilot settings to set, of any family with its ``model`` (the campaign's and the tornado's ``[pilot]`` table)."""
     scenario: dict[str, dict[str, object]] = field(default_factory=dict)
     """Scenario file keys to set, by section (``{"reference": {"climb_m": 300.0}}``)."""
     aircraft: dict[str, object] = field(default_factory=dict)
@@ -198,7 +196,7 @@ def _text(field: str, value: object) -> str:
 
 
 def _pilot(field: str, value: object) -> dict[str, object]:
-    from ...pilot import PilotSettings
+    from ...pilots import settings_from_mapping
 
     if not isinstance(value, Mapping):
         raise must_be(field, "a table of pilot settings", value)
@@ -206,7 +204,7 @@ def _pilot(field: str, value: object) -> dict[str, object]:
     for key in value:
         if key not in known:
             raise _unknown(field, str(key), known)
-    PilotSettings.from_mapping(value, field=field)  # names a bad value as variants.<name>.pilot.<key>
+    settings_from_mapping(value, field=field)  # names a bad value as variants.<name>.pilot.<key>
     return copy.deepcopy(dict(value))
 
 

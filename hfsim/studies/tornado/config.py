@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ...errors import check_integer, check_name, check_number, must_be, unknown_name
 from ...factors import FACTORS, table2_baseline, validate_factor_values
-from ...pilot import PilotSettings
+from ... import pilots
 from ...resources import read_toml, resolve
 
 __all__ = ["ATOL_M", "RTOL", "LEVELS", "TornadoConfig", "load_tornado", "tidy"]
@@ -54,7 +54,7 @@ class TornadoConfig:
     seed: int = 2014
     """Entropy of the replicates' SeedSequence; replicate r uses spawn key (r,) at every point."""
     pilot: dict[str, object] | None = field(default=None)
-    """The ``[pilot]`` table as written (validated by ``hfsim.pilot.PilotSettings``), or None."""
+    """The ``[pilot]`` table as written (validated by ``hfsim.pilots``: its ``model`` picks the family), or None."""
 
     @classmethod
     def from_dict(cls, data: Mapping[str, object], *, default_name: str | None = None) -> TornadoConfig:
@@ -87,7 +87,7 @@ class TornadoConfig:
             fraction=_fraction(head["fraction"]),
             replicates=check_integer(f"{ROOT}.replicates", head["replicates"], minimum=1, maximum=MAX_REPLICATES),
             seed=check_integer(f"{ROOT}.seed", head["seed"], minimum=0, maximum=2**63 - 1),
-            pilot=PilotSettings.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
+            pilot=pilots.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
         )
 
     @classmethod

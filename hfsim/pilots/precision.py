@@ -1,0 +1,19 @@
+"""The precision pilot (McRuer et al. 1965): the crossover pilot with McRuer's lead-lag,
+delta_hand = K (T_L s + 1)/(T_I s + 1) e^(-tau s) H_nm(s) (theta_pec - theta_c).
+
+The defaults of T_L and T_I are the adaptation McRuer's verbal adjustment rules predict on the
+F-16's pitch plant: the lag cancels the plant's zero (T_I = 1/1.355 s) and the lead its first pole
+(T_L = 1/5.23 s), so that the pilot-plus-plant loop is K/s-like near crossover. Defaults and
+their sources: docs/pilots.md.
+"""
+
+from __future__ import annotations
+
+from ._continuous import SHARED_SETTING_NAMES, ContinuousSettings, family
+
+MODEL = "precision"
+SETTING_NAMES = (*SHARED_SETTING_NAMES, "lead_time_constant_s", "lag_time_constant_s")
+DEFAULTS = ContinuousSettings(model=MODEL, pitch_gain_deg_per_deg=3.5,
+                              lead_time_constant_s=0.19, lag_time_constant_s=0.74)
+
+settings_from_mapping, make_agent = family(MODEL, DEFAULTS, SETTING_NAMES)
