@@ -28,6 +28,7 @@ COMMAND_MODULES = (
     "hfsim.studies.reliability.cli",
     "hfsim.studies.robustness.cli",
     "hfsim.studies.paper.cli",
+    "hfsim.studies.identify.cli",
 )
 
 

@@ -80,7 +80,7 @@ def trajectory_columns(signals: tuple[str, ...] | None = None) -> dict[str, tupl
     return out
 
 
-_SUFFIX_UNITS = {"_m": "m", "_s": "s", "_rad": "rad", "_deg": "deg", "_mps": "m/s", "_g": "g",
+_SUFFIX_UNITS = {"_m": "m", "_s": "s", "_rad": "rad", "_deg": "deg", "_mps": "m/s", "_g": "g", "_db": "dB",
                  "_rad_s": "rad/s", "_deg_s": "deg/s", "_norm": "1", "_n": "N"}
 
 

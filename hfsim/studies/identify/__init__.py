@@ -1,0 +1,1 @@
+"""`hfsim identify`: multisine identification of a pilot-plus-aircraft pitch loop (docs/pilots.md)."""

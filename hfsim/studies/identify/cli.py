@@ -1,0 +1,48 @@
+"""``hfsim identify [CONFIG] --out DIR [--factor NAME=VALUE ...] [--pilot-model M] [--analytic] [--quiet]``."""
+
+from __future__ import annotations
+
+import argparse
+
+from ...cli_args import output_folder
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "identify",
+        help="identify a pilot-plus-aircraft pitch loop with a multisine disturbance",
+        description="Fly the compensatory pitch-attitude disturbance task (altitude term off, theta_c the trim "
+        "pitch, a sum of 10 sines added to the hand after the neuromuscular dynamics, 80 s window after a 20 s "
+        "run-in) with one pilot of CONFIG's pilot model at the Table 1 medians (each overridable by --factor), "
+        "and estimate the loop: crossover, phase and gain margins, effective delay, linear fraction (and, for the "
+        "discrete pilot, the scan cycle's spectral radius). Writes DIR/identify.json and DIR/bode.png. "
+        "See docs/pilots.md.",
+    )
+    p.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
+                   help="campaign TOML path or shipped name: its scenario, aircraft, [pilot] (default paper)")
+    p.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="output folder")
+    p.add_argument("--factor", action="append", default=[], metavar="NAME=VALUE",
+                   help="a factor's value, by canonical name (reaction_time_s=0.4) or paper symbol (T_RT=0.4); repeatable")
+    p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
+                   help="override CONFIG's [pilot] model (its family's defaults)")
+    p.add_argument("--analytic", action="store_true",
+                   help="discrete pilot only: no flights; the scan cycle's spectral radius and describing-function margins")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_identify)
+
+
+def cmd_identify(args) -> int:
+    from pathlib import Path
+
+    from .run import identify, parse_factors
+
+    factors = parse_factors(args.factor)  # a bad flag is one line before anything flies
+    summary = identify(args.config, Path(args.out), factors, pilot_model=args.pilot_model, analytic=args.analytic)
+    if not args.quiet:
+        shown = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in summary.items()
+                          if k not in ("factors", "pilot_settings"))
+        print(shown)
+        print(f"wrote {args.out}/identify.json" + ("" if args.analytic else ", bode.png"))
+    return 0

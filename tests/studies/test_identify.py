@@ -1,0 +1,158 @@
+"""`hfsim identify`: the estimator on known loops, the discrete pilot's scan analysis, and the
+targets T1-T4 on real JSBSim flights (docs/pilots.md)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cli_helpers import assert_one_line_error, run_hfsim
+from hfsim.errors import ConfigError
+from hfsim.pilot import PilotSettings
+from hfsim.pilots import settings_from_mapping
+from hfsim.studies.identify.analytic import F16_PITCH_PLANT, describing_function_margins, scan_spectral_radius
+from hfsim.studies.identify.estimate import Multisine, estimate_loop
+from hfsim.studies.identify.run import parse_factors
+
+IDEAL = dict(dwell_time_s=0.1, pitch_observation_error_rad=0.0, altitude_observation_error_m=0.0,
+             altitude_threshold_m=0.0, reaction_time_s=0.1, elevator_motor_error_deg=0.0)
+
+
+def _known_pilot(gain, lag_s):
+    return settings_from_mapping({"model": "crossover", "pitch_gain_deg_per_deg": gain,
+                                  "neuromuscular_model": "first_order", "neuromuscular_time_constant_s": lag_s})
+
+
+def _analytic_estimate(gain, delay_s, lag_s):
+    """The estimator fed the exact bins of a known pilot on the plant model (no flight)."""
+    w = Multisine().frequencies_rad_s
+    s = 1j * w
+    yc = F16_PITCH_PLANT.response(w)
+    yp = -gain * np.exp(-delay_s * s) / (lag_s * s + 1)
+    L = yp * yc
+    D = np.ones_like(s)
+    U = -L / (1 + L) * D
+    return estimate_loop(w, U, D, yc * (U + D))
+
+
+def test_the_estimator_recovers_a_known_loop_from_its_bins():
+    est = _analytic_estimate(2.3, 0.25, 0.1)  # T1's pilot; exact margins 1.968 rad/s, 75.3 deg, 4.86 dB
+    assert est.crossover_frequency_rad_s == pytest.approx(1.968, abs=0.01)
+    assert est.phase_margin_deg == pytest.approx(75.3, abs=0.5)
+    assert est.gain_margin_db == pytest.approx(4.86, abs=0.1)
+    est = _analytic_estimate(2.45, 0.45, 0.2)  # T2's; exact 2.003 rad/s, 41.1 deg, 2.42 dB
+    assert est.crossover_frequency_rad_s == pytest.approx(2.003, abs=0.01)
+    assert est.phase_margin_deg == pytest.approx(41.1, abs=0.5)
+    assert est.gain_margin_db == pytest.approx(2.42, abs=0.1)
+
+
+def test_the_multisine_has_whole_periods_in_the_window():
+    ms = Multisine()
+    t = np.arange(9600) / 120.0
+    assert np.allclose(ms(t), ms(t + 80.0))
+    assert len(set(ms.harmonics)) == 10
+
+
+def test_scan_spectral_radius_of_the_paper_scan():
+    """T4 (analytic part): t_d = 0.5 s, T_RT = 0.4 s is scan-locked unstable, rho 1.10 +- 0.02."""
+    assert scan_spectral_radius(0.5, 0.4) == pytest.approx(1.10, abs=0.02)
+    assert scan_spectral_radius(0.1, 0.1) < 0.6
+
+
+def test_factor_flags_take_canonical_names_and_paper_symbols():
+    assert parse_factors(["T_RT=0.4", "dwell_time_s=0.5"]) == {"reaction_time_s": 0.4, "dwell_time_s": 0.5}
+    with pytest.raises(ConfigError, match=r"^unknown factor in --factor 'T_R'; did you mean 'T_RT'\?$"):
+        parse_factors(["T_R=0.4"])
+    with pytest.raises(ConfigError, match=r"^--factor must be NAME=VALUE; got 'T_RT'$"):
+        parse_factors(["T_RT"])
+
+
+def test_analytic_with_a_continuous_pilot_is_one_line(tmp_path):
+    proc = run_hfsim("identify", "--out", tmp_path / "x", "--pilot-model", "crossover", "--analytic")
+    assert_one_line_error(proc, "--analytic must be used with the discrete pilot only", "crossover")
+    proc = run_hfsim("identify", "--out", tmp_path / "x", "--factor", "reaction=0.3")
+    assert_one_line_error(proc, "unknown factor in --factor 'reaction'")
+
+
+def test_analytic_identify_writes_the_scan_radius_and_margins(tmp_path):
+    proc = run_hfsim("identify", "--out", tmp_path / "a", "--analytic", "--factor", "t_d=0.1", "--factor", "T_RT=0.1")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "a" / "identify.json").read_text())
+    assert data["pilot_model"] == "discrete"
+    assert data["factors"]["reaction_time_s"] == 0.1
+    assert data["scan_spectral_radius"] == pytest.approx(scan_spectral_radius(0.1, 0.1))
+    assert data["gain_margin_db"] == pytest.approx(6.9, abs=0.6)
+
+
+# --- real JSBSim flights ----------------------------------------------------------------------
+
+
+
+def _fly(settings, factors, **kw):
+    from hfsim.studies.identify.task import fly_identification
+
+    return fly_identification(settings, factors, **kw)
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_t3_the_plant_in_the_loop_matches_the_model_and_the_load_factor_gain():
+    """T3: theta/delta_hand within 1 dB and 5 deg of -25.4 (s + 1.355)/(s (s + 5.23)(s + 12.3))
+    e^(-0.01 s) over the forcing band (0.16-12 rad/s), identified in the known pilot's loop (the
+    forcing is the instrument); nz/delta_hand -0.25 +- 0.02 g/deg below 1 rad/s."""
+    flight = _fly(_known_pilot(2.3, 0.1), {**IDEAL, "reaction_time_s": 0.25})
+    pitch, nz = flight.plant()
+    ratio = pitch / F16_PITCH_PLANT.response(flight.multisine.frequencies_rad_s)
+    assert np.max(np.abs(20 * np.log10(np.abs(ratio)))) <= 1.0
+    assert np.max(np.abs(np.degrees(np.angle(ratio)))) <= 5.0
+    low = flight.multisine.frequencies_rad_s < 1.0
+    assert np.all(nz[low].real < 0) and np.all(np.abs(np.abs(nz[low]) - 0.25) <= 0.02)  # -0.25 g/deg
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("target, gain, delay_s, lag_s, wc, pm, gm, linear", [
+    ("T1", 2.3, 0.25, 0.1, (1.96, 0.10), (75.0, 3.0), (4.9, 0.4), 0.99),
+    ("T2", 2.45, 0.45, 0.2, (2.00, 0.10), (41.0, 3.0), (2.4, 0.3), 0.0),
+])
+def test_t1_t2_known_linear_pilots(target, gain, delay_s, lag_s, wc, pm, gm, linear):
+    est = _fly(_known_pilot(gain, lag_s), {**IDEAL, "reaction_time_s": delay_s}).estimate
+    assert est.crossover_frequency_rad_s == pytest.approx(wc[0], abs=wc[1])
+    assert est.phase_margin_deg == pytest.approx(pm[0], abs=pm[1])
+    assert est.gain_margin_db == pytest.approx(gm[0], abs=gm[1])
+    assert est.linear_fraction >= linear
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_t4_the_ideal_discrete_pilot():
+    """T4, ideal pilot: w_180 4.1 +- 0.2 rad/s, gain margin 6.9 +- 0.6 dB; and the describing
+    function agrees. (Its pilot delay, 0.45 s measured, is reported in docs/pilots.md.)"""
+    est = _fly(PilotSettings(), IDEAL).estimate
+    assert est.phase_crossover_rad_s == pytest.approx(4.1, abs=0.2)
+    assert est.gain_margin_db == pytest.approx(6.9, abs=0.6)
+    df = describing_function_margins(0.1, 0.1)
+    assert df["phase_crossover_rad_s"] == pytest.approx(est.phase_crossover_rad_s, rel=0.08)
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_t4_the_scan_locked_pilot_diverges_at_its_spectral_radius():
+    """T4: t_d = 0.5 s, T_RT = 0.4 s: rho = 1.10, and the flown loop diverges. Unforced, from a
+    0.005 rad pitch bias, the pitch oscillation grows cycle after cycle at about rho per scan
+    cycle (4.1 s); the stable T_RT = 0.3 s pilot (rho 0.79) decays."""
+    quiet = Multisine(amplitude_scale_deg=0.0)
+    cycle_s = 5 * 0.5 + 4 * 0.4
+    for rt, grows in ((0.4, True), (0.3, False)):
+        flight = _fly(PilotSettings(), {**IDEAL, "dwell_time_s": 0.5, "reaction_time_s": rt,
+                                        "pitch_observation_error_rad": 0.005}, multisine=quiet, run_in_s=0.0)
+        t, pitch = flight.time_s, flight.pitch_deg
+        spans = [np.ptp(pitch[(t >= t[0] + k * cycle_s * 2) & (t < t[0] + (k + 1) * cycle_s * 2)]) for k in range(2, 9)]
+        if grows:
+            assert all(b > a for a, b in zip(spans, spans[1:])), spans
+            per_cycle = (spans[-1] / spans[0]) ** (1 / (2 * (len(spans) - 1)))
+            assert per_cycle == pytest.approx(scan_spectral_radius(0.5, rt), abs=0.03)
+        else:
+            assert all(b < a for a, b in zip(spans, spans[1:])), spans
