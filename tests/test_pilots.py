@@ -105,3 +105,15 @@ def test_t8_a_continuous_pilot_flies_the_paper_climb_smoothly(model):
 def test_fly_cli_refuses_a_discrete_setting_under_a_continuous_model(tmp_path):
     proc = run_hfsim("fly", "--pilot-model", "crossover", "--law", "integral", "--out", tmp_path / "f")
     assert_one_line_error(proc, "--law must be absent with --pilot-model crossover")
+
+
+def test_the_phase_margin_rule_lowers_k_as_the_delay_grows_and_pins_the_plant():
+    from hfsim.pilots.gains import effective_settings, phase_margin_gain
+
+    settings = settings_from_mapping({"model": "crossover", "gain_rule": "phase_margin"})
+    gains = [phase_margin_gain(settings, tau) for tau in (0.45, 0.8, 1.1)]
+    assert gains == sorted(gains, reverse=True)
+    assert gains == pytest.approx([2.34, 1.86, 1.50], abs=0.02)  # the 2.39, 1.74, 1.39 had another H_nm
+    flown = effective_settings(settings, {"reaction_time_s": 0.45})
+    assert flown.gain_rule == "fixed" and flown.pitch_gain_deg_per_deg == gains[0]
+    assert "pitch_plant" in settings.to_dict()

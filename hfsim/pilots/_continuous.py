@@ -94,7 +94,13 @@ class ContinuousSettings:
         _check(self, "pilot")
 
     def to_dict(self) -> dict[str, object]:
-        return {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()}
+        """Plain data for the manifest; with the ``phase_margin`` rule, the plant it uses too."""
+        d = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()}
+        if self.gain_rule == "phase_margin":
+            from .plant import F16_PITCH_PLANT
+
+            d["pitch_plant"] = asdict(F16_PITCH_PLANT)
+        return d
 
 
 SHARED_SETTING_NAMES = tuple(f.name for f in fields(ContinuousSettings)

@@ -124,13 +124,19 @@ def _spline_at(logw: np.ndarray, y: np.ndarray, x: float) -> float:
 
 def unwrap_deg(H: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
     """The phase of H at sparse bins, unwrapped by prediction: each bin's phase is the 360-deg
-    branch nearest to the straight line (in w) through the two bins before it (a delay's phase is
-    linear in w; np.unwrap's nearest-to-previous rule fails between bins far apart). [deg]"""
+    branch nearest to a guess, the bin before it plus half the phase slope (in w) of the two bins
+    before it when that slope falls (a delay's phase falls linearly in w; half the slope, because
+    it flattens where a lag saturates), else the bin before it. np.unwrap's nearest-to-previous
+    rule alone fails between bins far apart. [deg]"""
     raw = np.degrees(np.angle(H))
     w = np.arange(len(raw), dtype=float) if w is None else np.asarray(w, dtype=float)
     out = raw.copy()
     for i in range(1, len(raw)):
-        guess = out[i - 1] if i == 1 else out[i - 1] + (out[i - 1] - out[i - 2]) * (w[i] - w[i - 1]) / (w[i - 1] - w[i - 2])
+        guess = out[i - 1]
+        if i >= 2:
+            slope = (out[i - 1] - out[i - 2]) / (w[i - 1] - w[i - 2])
+            if slope < 0:
+                guess += 0.5 * slope * (w[i] - w[i - 1])
         out[i] = raw[i] + 360.0 * np.round((guess - raw[i]) / 360.0)
     return out
 
