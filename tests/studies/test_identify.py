@@ -240,3 +240,21 @@ def test_t10_oscillating_discrete_flights_are_scan_locked():
             locked += abs(period_s / (5 * td + 4 * rt) - 1.0) <= 0.05
     assert oscillating >= 6, oscillating
     assert locked >= 0.95 * oscillating, (locked, oscillating)
+
+
+def test_runs_identify_a_population_one_row_each_and_resume(tmp_path):
+    import pandas as pd
+
+    from hfsim.studies.identify.run import identify_population
+
+    path = identify_population("paper", tmp_path / "r", 3, analytic=True)
+    table = pd.read_csv(path)
+    assert list(table.run_id) == [0, 1, 2]
+    assert {"reaction_time_s", "dwell_time_s", "scan_spectral_radius", "gain_margin_db"} <= set(table.columns)
+    for _, row in table.iterrows():
+        assert row.scan_spectral_radius == pytest.approx(scan_spectral_radius(row.dwell_time_s, row.reaction_time_s))
+    stamp = path.stat().st_mtime_ns
+    identify_population("paper", tmp_path / "r", 3, analytic=True)  # resumed: nothing left to do
+    assert path.stat().st_mtime_ns == stamp
+    proc = run_hfsim("identify", "--out", tmp_path / "r", "--runs", "4", "--analytic")
+    assert_one_line_error(proc, "identify.csv must be written with the same config, pilot and --runs to resume")

@@ -1,10 +1,10 @@
-"""``hfsim identify [CONFIG] --out DIR [--factor NAME=VALUE ...] [--pilot-model M] [--analytic] [--quiet]``."""
+"""``hfsim identify [CONFIG] --out DIR [--factor NAME=VALUE ...] [--runs N] [--pilot-model M] [--analytic] [--quiet]``."""
 
 from __future__ import annotations
 
 import argparse
 
-from ...cli_args import output_folder
+from ...cli_args import integer, output_folder
 
 __all__ = ["register"]
 
@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a factor's value, by canonical name (reaction_time_s=0.4) or paper symbol (T_RT=0.4); repeatable")
     p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
                    help="override CONFIG's [pilot] model (its family's defaults)")
+    p.add_argument("--runs", type=integer(1, 1_000_000), default=None, metavar="N",
+                   help="N pilots of CONFIG's population instead of one: DIR/identify.csv, one row each (resumable)")
     p.add_argument("--analytic", action="store_true",
                    help="discrete pilot only: no flights; the scan cycle's spectral radius and describing-function margins")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
@@ -36,9 +38,24 @@ def register(sub: argparse._SubParsersAction) -> None:
 def cmd_identify(args) -> int:
     from pathlib import Path
 
-    from .run import identify, parse_factors
+    from ...errors import must_be
+
+    from .run import identify, identify_population, parse_factors
 
     factors = parse_factors(args.factor)  # a bad flag is one line before anything flies
+    if args.runs is not None:
+        if factors:
+            raise must_be("--factor", "absent with --runs (the population gives the factors)", args.factor)
+
+        def show(done: int, total: int) -> None:
+            if not args.quiet:
+                print(f"\r{done}/{total} pilots identified", end="" if done < total else "\n", flush=True)
+
+        path = identify_population(args.config, Path(args.out), args.runs, pilot_model=args.pilot_model,
+                                   analytic=args.analytic, progress=show)
+        if not args.quiet:
+            print(f"wrote {path}")
+        return 0
     summary = identify(args.config, Path(args.out), factors, pilot_model=args.pilot_model, analytic=args.analytic)
     if not args.quiet:
         shown = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in summary.items()
