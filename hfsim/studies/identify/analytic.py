@@ -112,7 +112,7 @@ def describing_function(w_rad_s, dwell_time_s: float, reaction_time_s: float, *,
 def describing_function_margins(dwell_time_s: float, reaction_time_s: float, *, settings=None,
                                 plant: PitchPlant = F16_PITCH_PLANT) -> dict[str, float | None]:
     """Crossover, phase margin, w_180 and gain margin of :func:`describing_function`'s loop."""
-    from .estimate import loop_phase_deg, margins_of
+    from .estimate import margins_of
 
     w = np.logspace(-1.0, 1.3, 400)
     L = describing_function(w, dwell_time_s, reaction_time_s, settings=settings, plant=plant)

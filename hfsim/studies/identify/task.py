@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ...aircraft import AircraftSpec, load_aircraft
-from ...pilot import PilotAgent, PilotSettings
+from ...pilot import PilotAgent
 from ...pilots import is_continuous
 from ...pilots._continuous import ContinuousPilot
 from ...scenario import load_scenario
@@ -166,8 +166,3 @@ def fly_identification(settings, factors, *, scenario="paper", aircraft: str | A
         estimate = None if open_loop else estimate_loop(w, U, D, TH, linear_fraction(u, t, w))
     return IdentificationFlight(t, pitch, u, d, nz, diverged, estimate, ms)
 
-
-def default_settings(model: str):
-    from ...pilots import settings_from_mapping
-
-    return settings_from_mapping({"model": model}) if model != "discrete" else PilotSettings()
