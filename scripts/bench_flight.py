@@ -25,6 +25,8 @@ loop, so its row measures a different flight and is shown for scale only.
 loops of the composed model and the stock F-16 of the same 8400 steps; with ``--parts``, of each
 variant's bare loop of 1200 steps. A count that other processes on a shared machine do not
 disturb. Needs valgrind; about a minute per model.
+
+    python scripts/bench_flight.py --pilot-models [--repeats 15]   # continuous / discrete pilot
 """
 
 from __future__ import annotations
@@ -148,7 +150,10 @@ def main() -> None:
     parser.add_argument("--parts", action="store_true", help="the share of a step of each part")
     parser.add_argument("--instructions", action="store_true", help="count instructions (valgrind) instead")
     parser.add_argument("--one-loop", nargs=5, help=argparse.SUPPRESS)  # ROOT MODEL DT_S PROPERTIES STEPS
+    parser.add_argument("--pilot-models", action="store_true", help="continuous against discrete pilot")
     args = parser.parse_args()
+    if args.pilot_models:
+        return pilot_models(args.repeats)
     if args.one_loop:
         root, model, dt_s, properties, steps = args.one_loop
         if model == "flight":
@@ -229,6 +234,30 @@ def count_instructions(spec, composed, models, n_steps: int) -> None:
         for label, model in models.items():
             without = per_step(str(model.root_dir), model.model, PART_STEPS)
             print(f"  {label:46} {without:10.0f} {(full - without) / full * 100:10.1f} %")
+
+
+def pilot_models(repeats: int) -> None:
+    """Each continuous pilot family against the discrete pilot on the same flight (Table 1
+    medians, no errors), interleaved; medians over repetitions (target: ratio <= 1.3)."""
+    from hfsim.factors import table1_population
+    from hfsim.pilots import MODELS, settings_from_mapping
+
+    factors = {name: float(spec.ppf(0.5)) for name, spec in table1_population().items()}
+    factors.update(pitch_observation_error_rad=0.0, altitude_observation_error_m=0.0, elevator_motor_error_deg=0.0)
+    flyers = {m: Flyer(pilot=settings_from_mapping({"model": m})) for m in MODELS}
+    times: dict[str, list[float]] = {m: [] for m in MODELS}
+    for flyer in flyers.values():
+        flyer.fly(factors)  # warm up
+    for _ in range(repeats):
+        for model, flyer in flyers.items():
+            t0 = time.perf_counter()
+            flyer.fly(factors)
+            times[model].append(time.perf_counter() - t0)
+    base = statistics.median(times["discrete"])
+    for model in MODELS:
+        med = statistics.median(times[model])
+        print(f"  pilot {model:10s} {med * 1e3:8.1f} ms  ratio to discrete {med / base:.3f}"
+              f"{'' if model == 'discrete' else '  (target <= 1.3: ' + ('met)' if med / base <= 1.3 else 'NOT met)')}")
 
 
 if __name__ == "__main__":
