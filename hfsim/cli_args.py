@@ -44,7 +44,7 @@ class SizeLimit:
 SIZE_LIMITS: dict[str, SizeLimit] = {
     "runs": SizeLimit(10_000_000, "flights of one campaign (campaign.runs' own bound): its design is "
                       "0.5 GB (6 factors of 8 bytes a run) and its runs table about 3 GB in memory"),
-    "study-runs": SizeLimit(1_000_000, "flights of each campaign of a study (paper, robustness, validate): "
+    "study-runs": SizeLimit(1_000_000, "flights of each campaign of a study (paper, robustness, validate, identify): "
                             "about 0.3 GB of runs rows per campaign"),
     "budget": SizeLimit(10_000, "flights of a boundary study: its Gaussian process holds a budget x budget "
                         "kernel matrix, 0.8 GB at the bound"),

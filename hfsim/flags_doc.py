@@ -20,7 +20,7 @@ FLAG_MODES: dict[str, dict[str, str]] = {
         **{flag: "without --from (refused with it: the run flies with its own values)" for flag in (
             "--dwell-time-s", "--pitch-observation-error-rad", "--altitude-observation-error-m",
             "--altitude-threshold-m", "--reaction-time-s", "--elevator-motor-error-deg",
-            "--scenario", "--aircraft", "--error-mode", "--law", "--seed")},
+            "--scenario", "--aircraft", "--pilot-model", "--error-mode", "--law", "--seed")},
     },
     "hfsim tornado": {
         "--update": "with --check FILE",

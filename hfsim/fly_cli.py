@@ -83,7 +83,7 @@ def run(args) -> int:
     from .pilots import settings_from_mapping
 
     if args.from_dir is not None or args.run_id is not None:
-        for dest in (*FACTORS, "scenario", "aircraft", "error_mode", "law", "seed"):
+        for dest in (*FACTORS, "scenario", "aircraft", "pilot_model", "error_mode", "law", "seed"):
             refuse_unused(args, dest, "with --from (the run is flown with its own values)")
         return _replay(args)
     factors = _factor_values(args)

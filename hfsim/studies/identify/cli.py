@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ...cli_args import integer, output_folder
+from ...cli_args import output_folder, size
 
 __all__ = ["register"]
 
@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a factor's value, by canonical name (reaction_time_s=0.4) or paper symbol (T_RT=0.4); repeatable")
     p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
                    help="override CONFIG's [pilot] model (its family's defaults)")
-    p.add_argument("--runs", type=integer(1, 1_000_000), default=None, metavar="N",
+    p.add_argument("--runs", type=size("study-runs"), default=None, metavar="N",
                    help="N pilots of CONFIG's population instead of one: DIR/identify.csv, one row each (resumable)")
     p.add_argument("--analytic", action="store_true",
                    help="discrete pilot only: no flights; the scan cycle's spectral radius and describing-function margins")
