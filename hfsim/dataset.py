@@ -11,6 +11,7 @@ pyarrow and pandas are imported on use.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 from collections import Counter
@@ -20,12 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DatasetError, HfsimError, check_integer, must_be
+from .errors import DatasetError, HfsimError, check_file_name, check_integer, must_be
 from .factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution
 from .schema import (
     LOCK_NAME,
     MANIFEST_FORMAT,
     MANIFEST_NAME,
+    MERGE_JOURNAL_NAME,
+    MERGED_FROM_KEY,
     RUN_COLUMNS,
     RUNS_DIR,
     SHARD_GLOB,
@@ -37,14 +40,19 @@ from .schema import (
 )
 
 __all__ = [
+    "RANDOM_DESIGNS",
     "Dataset",
+    "canonical_hash",
     "dataset_error",
     "dataset_status",
     "factor_supports",
     "is_dataset",
+    "is_random_sample",
     "load_dataset",
     "load_run",
+    "merged_from",
     "read_manifest",
+    "reconciled",
     "read_runs",
     "read_trajectories",
     "row_seed",
@@ -61,6 +69,26 @@ _REQUIRED_RUN_COLUMNS = ("run_id", "status")
 def dataset_error(field: str, requirement: str, got: object) -> DatasetError:
     """The one error template (``<field> must be <requirement>; got <got>``) as a DatasetError."""
     return DatasetError(str(must_be(field, requirement, got)))
+
+
+def canonical_hash(data: object) -> str:
+    """SHA-256 of `data` as canonical JSON (sorted keys): a manifest's ``config_hash``."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+RANDOM_DESIGNS = ("mc", "lhs", "sobol")
+"""The designs whose runs are a random sample of the factors' population."""
+
+
+def is_random_sample(manifest: Mapping) -> bool:
+    """True where a dataset's runs are a random sample of its population: a ``campaign`` with an
+    ``mc``, ``lhs`` or ``sobol`` design. Boundary, reliability, tornado, gsa and validation
+    datasets, and ``file`` designs, choose their runs, so their rates are not the population's."""
+    config = manifest.get("config") if isinstance(manifest, Mapping) else None
+    head = config.get("campaign") if isinstance(config, Mapping) else None
+    design = head.get("design") if isinstance(head, Mapping) else None
+    return manifest.get("kind") == "campaign" and design in RANDOM_DESIGNS
 
 
 def is_dataset(folder: str | Path) -> bool:
@@ -84,15 +112,119 @@ def read_manifest(folder: str | Path) -> dict:
         raise DatasetError(f"{str(path)!r} is not valid JSON ({exc}); the dataset is damaged") from None
     except OSError as exc:
         raise DatasetError(f"{str(path)!r} cannot be read: {exc.strerror or exc}") from None
+    except RecursionError:
+        raise DatasetError(f"{str(path)!r} is not valid JSON (nested too deeply); the dataset is damaged") from None
     if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
         raise DatasetError(f"{str(path)!r} is not an hfsim dataset manifest")
+    _check_manifest(manifest, path)
     return manifest
 
 
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+_MANIFEST_FIELDS = {  # field -> (check, what it must be); absent fields are not checked
+    "kind": (lambda v: isinstance(v, str), "a string"),
+    "name": (lambda v: v is None or isinstance(v, str), "a string"),
+    "config": (lambda v: isinstance(v, dict), "an object"),
+    "config_hash": (lambda v: isinstance(v, str), "a string"),
+    "inputs": (lambda v: isinstance(v, dict), "an object"),
+    "columns": (lambda v: isinstance(v, dict), "an object"),
+    "flight": (lambda v: isinstance(v, dict), "an object"),
+    "runs_total": (lambda v: v is None or (_is_int(v) and v >= 0), "an integer >= 0 or null"),
+    "runs_done": (lambda v: _is_int(v) and v >= 0, "an integer >= 0"),
+    "complete": (lambda v: isinstance(v, bool), "true or false"),
+    "counts": (lambda v: isinstance(v, dict) and all(_is_int(x) for x in v.values()), "an object of integers"),
+    "sessions": (lambda v: isinstance(v, list) and all(isinstance(x, dict) for x in v), "a list of objects"),
+}
+_SESSION_FIELDS = {
+    "runs_flown": (lambda v: _is_int(v) and v >= 0, "an integer >= 0"),
+    "wall_time_s": (lambda v: _is_number(v) and v >= 0, "a number >= 0"),
+    "ended": (lambda v: isinstance(v, str), "a string"),
+}
+_FLIGHT_FIELDS = {
+    "scenario": (lambda v: isinstance(v, str), "a string"),
+    "aircraft": (lambda v: isinstance(v, str), "a string"),
+    "pilot": (lambda v: v is None or isinstance(v, dict), "an object or null"),
+}
+
+
+def _check_fields(data: Mapping, fields: Mapping, where: str) -> None:
+    for name, (ok, what) in fields.items():
+        if name in data and not ok(data[name]):
+            raise dataset_error(f"{where}{name}", what, data[name])
+
+
+def _check_manifest(manifest: dict, path: Path) -> None:
+    """The manifest's fields have the types readers use, and its config hashes to its config_hash
+    (else one line naming the field: the manifest was edited or damaged)."""
+    where = f"{str(path)!r}: "
+    _check_fields(manifest, _MANIFEST_FIELDS, where)
+    for i, session in enumerate(manifest.get("sessions", [])):
+        _check_fields(session, _SESSION_FIELDS, f"{where}sessions[{i}].")
+    if "flight" in manifest:
+        _check_fields(manifest["flight"], _FLIGHT_FIELDS, f"{where}flight.")
+    if "config" in manifest and "config_hash" in manifest and canonical_hash(manifest["config"]) != manifest["config_hash"]:
+        raise DatasetError(f"{str(path)!r}: config does not hash to config_hash "
+                           f"{manifest['config_hash'][:12]}...; the manifest was edited or is damaged")
+
+
 def shards(folder: str | Path, sub: str = RUNS_DIR) -> list[Path]:
-    """The shard files of ``folder/sub`` (``runs`` or ``trajectories``), in name order."""
+    """The committed shard files of ``folder/sub`` (``runs`` or ``trajectories``), in name order.
+
+    Where a merge is under way (its journal, ``DIR/.merge-journal.json``, exists), its merged
+    shard is left out until the journal says ``committed``, and its sources after that: a run is
+    never counted twice, in the middle of a merge or after a kill in it."""
     where = Path(folder) / sub
-    return sorted(where.glob(SHARD_GLOB)) if where.is_dir() else []
+    if not where.is_dir():
+        return []
+    found = sorted(where.glob(SHARD_GLOB))
+    skip = _merge_in_progress(Path(folder))
+    return [p for p in found if p.name not in skip] if skip else found
+
+
+def _merge_in_progress(folder: Path) -> set[str]:
+    """The shard names a merge journal says are not (or no longer) committed."""
+    path = folder / MERGE_JOURNAL_NAME
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return set()
+    except (OSError, ValueError, RecursionError):
+        raise DatasetError(f"{str(path)!r} is not a readable merge journal; the dataset is damaged: "
+                           "run the writing command again, or move the file out of the folder") from None
+    if not isinstance(data, dict) or not isinstance(data.get("sources"), list):
+        raise DatasetError(f"{str(path)!r} is not a merge journal of hfsim; the dataset is damaged")
+    if data.get("state") == "committed":
+        return {str(n) for n in data["sources"]}
+    return {str(data.get("merged"))}
+
+
+def merged_from(path: Path) -> list[str]:
+    """The shard names a merged shard's metadata lists (``[]`` for a shard that is not merged);
+    each checked to be one file name (one line naming the shard otherwise)."""
+    meta = read_schema(path).metadata or {}
+    raw = meta.get(MERGED_FROM_KEY)
+    if raw is None:
+        return []
+    field = f"{MERGED_FROM_KEY.decode()} of {str(path)!r}"
+    try:
+        names = json.loads(raw)
+    except (ValueError, RecursionError):
+        raise DatasetError(f"{field} must be a JSON list of shard names; got {raw[:40]!r}") from None
+    if not isinstance(names, list):
+        raise dataset_error(field, "a JSON list of shard names", names)
+    for name in names:
+        try:
+            check_file_name(field, name, path.parent)
+        except HfsimError as exc:
+            raise DatasetError(f"{exc}; the shard is damaged or not from hfsim: nothing was removed") from None
+    return names
 
 
 def _bad_shard(path: Path, why: str) -> DatasetError:
@@ -137,10 +269,11 @@ def _concat(tables: list, folder: Path):
 
 
 def read_runs(folder: str | Path, columns: list[str] | None = None):
-    """The runs table of a dataset (every shard, as a pyarrow Table), sorted by run_id.
+    """The runs table of a dataset (every committed shard, as a pyarrow Table), sorted by run_id.
 
     `columns` selects columns (every shard must have them). A dataset with no shard yet gives an
-    empty table of the schema's columns.
+    empty table of the schema's columns. A dataset it cannot trust is refused in one line naming
+    the shards: a run in two shards, a null run_id, a status that is not one of :data:`STATUSES`.
     """
     import pyarrow as pa
 
@@ -150,10 +283,35 @@ def read_runs(folder: str | Path, columns: list[str] | None = None):
     if not parts:
         names = columns or list(RUN_COLUMNS)
         return pa.table({c: pa.array([], type=_arrow_type(c)) for c in names})
-    table = _concat([_read_shard(p, columns, _REQUIRED_RUN_COLUMNS) for p in parts], folder)
-    if "run_id" in table.column_names:
-        table = table.sort_by("run_id")
-    return table
+    wanted = None if columns is None else list(dict.fromkeys([*_REQUIRED_RUN_COLUMNS, *columns]))
+    tables = [_read_shard(p, wanted, _REQUIRED_RUN_COLUMNS) for p in parts]
+    _check_runs(tables, parts, folder)
+    table = _concat(tables, folder).sort_by("run_id")
+    return table if columns is None else table.select(list(columns))
+
+
+def _check_runs(tables: list, parts: list[Path], folder: Path) -> None:
+    """Refuse runs a reader cannot count: null run ids, unknown statuses, a run in two shards."""
+    seen: dict[int, str] = {}
+    for table, part in zip(tables, parts):
+        ids = table.column("run_id")
+        if ids.null_count:
+            raise DatasetError(f"{str(part)!r} has a run with a null run_id; the dataset is damaged "
+                               "(move that shard out of the folder, and resume to fly its runs again)")
+        statuses = set(table.column("status").to_pylist())
+        unknown = sorted(statuses - set(STATUSES), key=str)
+        if unknown:
+            raise DatasetError(f"{str(part)!r} has a run of status {unknown[0]!r}, not one of "
+                               f"{', '.join(STATUSES)}; the dataset is damaged (move that shard out of the folder)")
+        mine = ids.to_numpy()
+        if np.unique(mine).size != mine.size:
+            run = int(mine[np.flatnonzero(np.diff(np.sort(mine)) == 0)[0]])  # a repeat within one shard
+            raise DatasetError(f"run {run} is twice in {str(part)!r}; the dataset is damaged")
+        for run in mine.tolist():
+            other = seen.setdefault(run, part.name)
+            if other != part.name:
+                raise DatasetError(f"run {run} of {str(folder)!r} is in two shards, {other} and {part.name} "
+                                   "(a copied shard?); move one of them out of the folder")
 
 
 def _arrow_type(column: str):
@@ -230,7 +388,9 @@ def _is_locked(folder: Path) -> bool:
 
 
 def dataset_status(folder: str | Path) -> dict[str, object]:
-    """Counts by status, done/total, throughput, sessions and completeness of a dataset folder."""
+    """Counts by status, done/total, throughput, sessions and completeness of a dataset folder.
+
+    The counts are those of the committed shards (the manifest's are a cache, not read here)."""
     folder = Path(folder)
     manifest = read_manifest(folder)
     table = read_runs(folder, columns=["run_id", "status"])
@@ -243,7 +403,8 @@ def dataset_status(folder: str | Path) -> dict[str, object]:
     writing = _is_locked(folder)
     # a session still marked running while nobody holds the lock was killed
     ended = [("killed" if s.get("ended") == "running" and not writing else s.get("ended", "?")) for s in sessions]
-    name = manifest.get("name") or (manifest.get("config") or {}).get("campaign", {}).get("name", "?")
+    head = (manifest.get("config") or {}).get("campaign")
+    name = manifest.get("name") or (head.get("name") if isinstance(head, dict) else None) or "?"
     return {
         "name": name,
         "kind": manifest.get("kind", "campaign"),
@@ -343,7 +504,20 @@ def load_dataset(path: str | Path, *, columns: tuple[str, ...] = ()) -> Dataset:
     available = set(read_schema(shards(path, RUNS_DIR)[0]).names)
     wanted = [c for c in (*_ANALYSIS_COLUMNS, *columns) if c in available]
     runs = read_runs(path, columns=list(dict.fromkeys(wanted))).to_pandas()
-    return _build(path, manifest, runs)
+    return _build(path, reconciled(manifest, runs["status"].tolist()), runs)
+
+
+def reconciled(manifest: Mapping, statuses) -> dict:
+    """The manifest with its counts (a cache the writer keeps) replaced by those of the runs on
+    disk, given their `statuses`."""
+    counts = Counter(statuses)
+    out = dict(manifest)
+    out["runs_done"] = sum(counts.values())
+    out["counts"] = {s: counts.get(s, 0) for s in STATUSES}
+    total = manifest.get("runs_total")
+    if total is not None:
+        out["complete"] = out["runs_done"] == total
+    return out
 
 
 def _build(path: Path, manifest: Mapping, runs) -> Dataset:

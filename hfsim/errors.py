@@ -29,6 +29,8 @@ __all__ = [
     "check_number",
     "check_seed",
     "check_output_folder",
+    "check_file_name",
+    "Terminated",
 ]
 
 
@@ -49,6 +51,11 @@ class UnknownNameError(ConfigError, KeyError):
 
 class TrimError(HfsimError):
     """JSBSim could not trim the aircraft at the requested point."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what a batch scheduler sends), raised where Ctrl-C's KeyboardInterrupt would be,
+    so that it is handled the same way: what finished is written, and the command resumes."""
 
 
 class DatasetError(HfsimError):
@@ -86,6 +93,28 @@ def check_name(field: str, value: object) -> str:
         raise must_be(field, "given", None)
     if not isinstance(value, str) or not value.strip():
         raise must_be(field, "a non-empty string", value)
+    return value
+
+
+def check_file_name(field: str, value: object, folder=None) -> str:
+    """A name that becomes one file inside `folder`: one path component, no separator, not ``.``
+    or ``..``, no NUL, and (where `folder` is given) the joined path inside it.
+
+    Every name read from data (a shard's metadata, a manifest, a config) passes here before it
+    is joined to a folder, so that data never names a file outside the folder it names into.
+    """
+    import os
+    from pathlib import Path
+
+    if not isinstance(value, str) or not value:
+        raise must_be(field, "a file name (a non-empty string)", value)
+    seps = {"/", "\\", os.sep, os.altsep or "/"}
+    if any(s in value for s in seps) or "\0" in value or value in (".", "..") or value != value.strip():
+        raise must_be(field, "a file name (one path component, no separator, not '..')", value)
+    if folder is not None:
+        base = Path(folder).resolve()
+        if (base / value).resolve().parent != base:
+            raise must_be(field, f"a file name inside {str(folder)!r}", value)
     return value
 
 

@@ -29,7 +29,14 @@ per-session versions. Datasets of format 1 are read, not resumed."""
 SCHEMA_HASH_KEY = b"hfsim.config_hash"
 """Key of the parquet schema metadata that carries the manifest's config hash."""
 MERGED_FROM_KEY = b"hfsim.merged_from"
-"""Key of the metadata of a merged shard: the JSON list of the shards it replaces."""
+"""Key of the metadata of a merged shard: the JSON list of the shards it replaces (a record;
+resuming trusts it only in datasets written before the merge journal)."""
+MERGE_JOURNAL_NAME = ".merge-journal.json"
+"""``DIR/.merge-journal.json``: the one merge in progress (its merged shard, its sources and
+whether the merged shards are complete); a start completes or undoes that merge from it alone."""
+MERGE_JOURNAL_KEY = "merge_journal"
+"""Manifest key set by writers that keep the merge journal: without it (an older dataset) a
+start checks a merged shard's rows against its sources before it trusts ``merged_from``."""
 
 STATUS_OK = "ok"
 STATUS_DEPARTED = "departed"

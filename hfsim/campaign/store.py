@@ -30,11 +30,13 @@ from __future__ import annotations
 
 import datetime as _dt
 import fcntl
-import hashlib
 import json
 import logging
 import os
+import re
+import signal
 import socket
+import threading
 import time
 import uuid
 from collections import Counter
@@ -45,13 +47,15 @@ from pathlib import Path
 import numpy as np
 
 from .. import package_versions
-from ..dataset import read_manifest, shards
-from ..errors import ConfigError, DatasetError
-from ..files import write_failed, write_json_atomic
+from ..dataset import canonical_hash, read_manifest, shards
+from ..errors import ConfigError, DatasetError, HfsimError, Terminated, check_file_name, must_be
+from ..files import write_failed
 from ..factors import FACTOR_NAMES
 from ..schema import (
     LOCK_NAME,
     MANIFEST_FORMAT,
+    MERGE_JOURNAL_KEY,
+    MERGE_JOURNAL_NAME,
     MANIFEST_FORMAT_VERSION,
     MANIFEST_NAME,
     MERGED_FROM_KEY,
@@ -65,7 +69,9 @@ from ..schema import (
 from .worker import FlightSpec, RunOutcome, RunTask
 
 __all__ = [
+    "FILE_OPS",
     "FLUSH_INTERVAL_S",
+    "FileOps",
     "SHARD_RUNS",
     "DatasetLock",
     "DatasetSpec",
@@ -83,16 +89,15 @@ SHARD_RUNS = 200
 MERGE_RUNS = 5000
 """When a session ends, its shards are merged into shards of at most this many runs."""
 
+_MERGED_NAME = re.compile(r"-m\d{4}\.parquet$")
+"""The name of a merged shard (``part-SESSION-m0001.parquet``)."""
+
 _ARROW_TYPES = ("int64", "int32", "float64", "string", "bool")
 
 
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
-
-def _canonical_hash(data: object) -> str:
-    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _schema(columns: Mapping[str, str], config_hash: str, extra_metadata: Mapping[bytes, bytes] | None = None):
@@ -119,17 +124,106 @@ def trajectory_schema(config_hash: str, signals: tuple[str, ...] | None = None):
 # --- writing files -----------------------------------------------------------------------------------
 
 
-def _write_atomic(table, path: Path) -> None:
+class FileOps:
+    """Every file-level operation of the writer, in one place: create, write, fsync, replace,
+    unlink. The crash-point harness (tests/campaign/test_crash_points.py) subclasses it to stop
+    the writer at each operation in turn, as a kill would, and checks that a resume gives the
+    same dataset."""
+
+    def create(self, path: Path) -> int:
+        return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+
+    def write(self, fd: int, data) -> None:
+        view = memoryview(data).cast("B")
+        while view:
+            view = view[os.write(fd, view):]
+
+    def fsync(self, fd: int) -> None:
+        os.fsync(fd)
+
+    def replace(self, src: Path, dst: Path) -> None:
+        os.replace(src, dst)
+
+    def unlink(self, path: Path) -> None:
+        path.unlink(missing_ok=True)
+
+
+FILE_OPS = FileOps()
+
+
+def _write_atomic(fs: FileOps, data, path: Path) -> None:
+    """Write the bytes `data` to `path` through a dot-named temporary file, fsync and rename:
+    a reader (or a resume after a kill) sees the old file or the new one, never half of one."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        fd = fs.create(tmp)
+        try:
+            fs.write(fd, data)
+            fs.fsync(fd)
+        finally:
+            os.close(fd)
+        fs.replace(tmp, path)
+    except OSError as exc:
+        try:
+            fs.unlink(tmp)
+        except OSError:
+            pass
+        raise write_failed(path, exc) from None
+
+
+def _parquet_bytes(table, path: Path):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    sink = pa.BufferOutputStream()
     try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except (OSError, pa.ArrowException) as exc:
-        tmp.unlink(missing_ok=True)
+        pq.write_table(table, sink)
+    except pa.ArrowException as exc:
         raise write_failed(path, exc) from None
+    return sink.getvalue()
+
+
+def _json_bytes(data: object) -> bytes:
+    return (json.dumps(data, indent=2) + "\n").encode()
+
+
+class _DeferSignals:
+    """Hold SIGINT and SIGTERM while the writer changes files and its record of them together
+    (a shard renamed into place and the buffer it came from emptied; a merge and its journal),
+    and deliver them when it is done: a Ctrl-C never leaves a shard written twice or a manifest
+    that lags its shards. Only the main thread receives signals; elsewhere this does nothing."""
+
+    _SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self._depth = 0
+        self._saved: dict[int, object] = {}
+        self._pending: list[int] = []
+
+    def __enter__(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        if self._depth == 0:
+            self._pending = []
+            self._saved = {s: signal.getsignal(s) for s in self._SIGNALS}
+            for s in self._SIGNALS:
+                signal.signal(s, self._hold)
+        self._depth += 1
+
+    def _hold(self, signum, frame) -> None:
+        self._pending.append(signum)
+
+    def __exit__(self, *exc) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        self._depth -= 1
+        if self._depth:
+            return
+        for s, handler in self._saved.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        pending, self._pending = self._pending, []
+        if pending:
+            signal.raise_signal(pending[0])  # the caller's handler runs now, as if it came now
 
 
 def _versions() -> dict[str, str]:
@@ -173,11 +267,11 @@ class DatasetSpec:
 
     @property
     def config_hash(self) -> str:
-        return _canonical_hash(self.config)
+        return canonical_hash(self.config)
 
     @property
     def inputs_hash(self) -> str:
-        return _canonical_hash(self.inputs)
+        return canonical_hash(self.inputs)
 
 
 def inputs_of(flight: FlightSpec) -> dict[str, str]:
@@ -257,9 +351,10 @@ class DatasetLock:
 class DatasetWriter:
     """Writes one dataset: lock, manifest, resume state and buffered shards.
 
-    Use as a context manager; on exit (normal, error or Ctrl-C) it writes what it holds, merges
-    this session's shards, updates the manifest and releases the lock. While open it knows every
-    run on disk (:attr:`done_ids`, :meth:`result`), so a study can fly batch after batch into it.
+    Use as a context manager; on exit (normal, error, Ctrl-C or SIGTERM) it writes what it
+    holds, merges the unmerged shards, updates the manifest and releases the lock. While open it
+    knows every run on disk (:attr:`done_ids`, :meth:`result`), so a study can fly batch after
+    batch into it. `fs` is where its file operations go (:class:`FileOps`; tests inject crashes).
     """
 
     def __init__(
@@ -270,6 +365,7 @@ class DatasetWriter:
         shard_runs: int = SHARD_RUNS,
         flush_interval_s: float = FLUSH_INTERVAL_S,
         merge: bool = True,
+        fs: FileOps | None = None,
     ) -> None:
         self.folder = Path(folder)
         self.spec = spec
@@ -277,9 +373,12 @@ class DatasetWriter:
         self.shard_runs = shard_runs
         self.flush_interval_s = flush_interval_s
         self.merge = merge
-        """Merge this session's shards when it ends (tests switch it off to see the shards)."""
+        """Merge the unmerged shards when the writer closes (tests switch it off to see the shards)."""
         self.done_ids: set[int] = set()
         self.counts: Counter[str] = Counter()
+        self._on_disk: Counter[str] = Counter()  # the statuses of the runs in shards on disk
+        self._fs = fs or FILE_OPS
+        self._defer = _DeferSignals()
         self._known: dict[int, tuple] = {}  # run_id -> (factors, seed entropy, spawn key)
         self._results: dict[int, tuple[str, float]] = {}  # run_id -> (status, fpi_m)
         self._lock = DatasetLock(self.folder)
@@ -287,7 +386,7 @@ class DatasetWriter:
         self._trajectories: list[tuple[int, dict[str, np.ndarray]]] = []
         self._session_id = f"{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}"
         self._seq = 0
-        self._written: list[tuple[str, int]] = []  # this session's shards: (name, runs)
+        self._unmerged: list[tuple[str, int]] = []  # shards not merged yet (any session's): (name, runs)
         self._last_flush = time.monotonic()
         self._manifest: dict = {}
         self._session: dict | None = None
@@ -301,7 +400,14 @@ class DatasetWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        ended = "ok" if exc_type is None else ("interrupted" if exc_type is KeyboardInterrupt else "error")
+        if exc_type is None:
+            ended = "ok"
+        elif issubclass(exc_type, Terminated):
+            ended = "terminated"
+        elif issubclass(exc_type, KeyboardInterrupt):
+            ended = "interrupted"
+        else:
+            ended = "error"
         self.close(ended)
 
     def open(self) -> None:
@@ -313,27 +419,36 @@ class DatasetWriter:
             raise write_failed(self.folder, exc) from None
         self._lock.acquire()
         try:
-            self._clean_temporaries()
-            self._check_folder()
-            for sub in (RUNS_DIR, TRAJECTORIES_DIR):
-                try:
-                    (self.folder / sub).mkdir(exist_ok=True)
-                except OSError as exc:
-                    raise write_failed(self.folder / sub, exc) from None
-            self._clean_shards()
-            self._read_done()
-            self._write_manifest()
+            with self._defer:
+                self._clean_temporaries()
+                self._check_folder()
+                for sub in (RUNS_DIR, TRAJECTORIES_DIR):
+                    try:
+                        (self.folder / sub).mkdir(exist_ok=True)
+                    except OSError as exc:
+                        raise write_failed(self.folder / sub, exc) from None
+                self._recover_merge()
+                self._clean_shards()
+                self._read_done()
+                self._manifest[MERGE_JOURNAL_KEY] = 1
+                self._write_manifest()
         except BaseException:
             self._lock.release()
             raise
+
+    def _unlink(self, path: Path) -> None:
+        try:
+            self._fs.unlink(path)
+        except OSError as exc:
+            raise write_failed(path, exc) from None
 
     def _clean_temporaries(self) -> None:
         """Remove the temporary files that dead sessions left (we hold the lock: none is live)."""
         for where in (self.folder, self.folder / RUNS_DIR, self.folder / TRAJECTORIES_DIR):
             if where.is_dir():
-                for tmp in where.glob(".*.tmp"):
+                for tmp in sorted(where.glob(".*.tmp")):
                     try:
-                        tmp.unlink()
+                        self._fs.unlink(tmp)
                     except OSError:
                         pass
 
@@ -358,6 +473,7 @@ class DatasetWriter:
             "runs_done": 0,
             "counts": dict.fromkeys(STATUSES, 0),
             "sessions": [],
+            MERGE_JOURNAL_KEY: 1,
         }
 
     def _check_folder(self) -> None:
@@ -396,26 +512,108 @@ class DatasetWriter:
             )
         self._manifest = manifest
 
-    def _clean_shards(self) -> None:
-        """Finish a merge cut short, and drop trajectory shards whose runs shard never landed."""
-        from ..dataset import read_schema
+    # -- merges: the journal, and datasets written before it -----------------------------------
 
-        for sub in (RUNS_DIR, TRAJECTORIES_DIR):
-            for shard in shards(self.folder, sub):
-                try:
-                    meta = read_schema(shard).metadata or {}
-                except DatasetError:  # a bad shard is named by the reader below
-                    continue
-                for name in json.loads(meta.get(MERGED_FROM_KEY, b"[]")):
-                    source = self.folder / sub / name
-                    if source.exists():
-                        logger.info("removing %s, merged into %s", source, shard.name)
-                        source.unlink()
+    def _journal_path(self) -> Path:
+        return self.folder / MERGE_JOURNAL_NAME
+
+    def _write_journal(self, state: str, merged: str, sources: list[str]) -> None:
+        data = {"state": state, "merged": merged, "sources": sources}
+        _write_atomic(self._fs, _json_bytes(data), self._journal_path())
+
+    def _read_journal(self) -> tuple[str, str, list[str]] | None:
+        path = self._journal_path()
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError, RecursionError) as exc:
+            raise DatasetError(f"{str(path)!r} cannot be read ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); "
+                               "the dataset is damaged: move the file out of the folder to resume") from None
+        field_name = f"merge journal {str(path)!r}"
+        if not isinstance(data, dict) or data.get("state") not in ("writing", "committed"):
+            raise DatasetError(str(must_be(f"{field_name} state", "'writing' or 'committed'",
+                                           data.get("state") if isinstance(data, dict) else data)))
+        sources = data.get("sources")
+        if not isinstance(sources, list):
+            raise DatasetError(str(must_be(f"{field_name} sources", "a list of shard names", sources)))
+        names = [self._shard_name(f"{field_name} sources", n) for n in sources]
+        return data["state"], self._shard_name(f"{field_name} merged", data.get("merged")), names
+
+    def _shard_name(self, field_name: str, name: object) -> str:
+        try:
+            return check_file_name(field_name, name, self.folder / RUNS_DIR)
+        except HfsimError as exc:
+            raise DatasetError(f"{exc}; the dataset is damaged or not from hfsim: nothing was removed") from None
+
+    def _recover_merge(self) -> None:
+        """Complete (committed) or undo (writing) the merge a kill cut short, from its journal alone."""
+        journal = self._read_journal()
+        if journal is None:
+            return
+        state, merged, sources = journal
+        if state == "committed":  # both merged shards are whole: the sources go
+            logger.info("completing the merge into %s", merged)
+            doomed = [(sub, n) for sub in (RUNS_DIR, TRAJECTORIES_DIR) for n in sources]
+        else:  # the merged shards may be half there: they go, the sources stay
+            logger.info("undoing the merge into %s", merged)
+            doomed = [(sub, merged) for sub in (RUNS_DIR, TRAJECTORIES_DIR)]
+        for sub, name in doomed:
+            self._unlink(self.folder / sub / name)
+        self._unlink(self._journal_path())
+
+    def _clean_shards(self) -> None:
+        """Check every shard's ``merged_from``; in datasets written before the journal, finish or
+        drop a merge cut short; drop trajectory shards whose runs shard never landed."""
+        from ..dataset import merged_from
+
+        legacy = MERGE_JOURNAL_KEY not in self._manifest
         runs = {p.name for p in shards(self.folder, RUNS_DIR)}
         for shard in shards(self.folder, TRAJECTORIES_DIR):
+            names = merged_from(shard)  # checked (one line if not a list of names) even if unused
             if shard.name not in runs:
                 logger.info("removing orphan trajectory shard %s", shard)
-                shard.unlink()
+                self._unlink(shard)
+        for shard in shards(self.folder, RUNS_DIR):
+            names = merged_from(shard)
+            if not legacy or not names:
+                continue
+            present = [n for n in names if n != shard.name and any(
+                (self.folder / sub / n).exists() for sub in (RUNS_DIR, TRAJECTORIES_DIR))]
+            if not present:
+                continue
+            if self._merged_holds(shard.name, present):
+                logger.info("removing %s, merged into %s", present, shard.name)
+                doomed = [(sub, n) for sub in (RUNS_DIR, TRAJECTORIES_DIR) for n in present]
+            else:
+                logger.warning("%s does not hold the rows of the shards it names; keeping those", shard)
+                doomed = [(sub, shard.name) for sub in (RUNS_DIR, TRAJECTORIES_DIR)]
+            for sub, name in doomed:
+                self._unlink(self.folder / sub / name)
+
+    def _merged_holds(self, merged: str, sources: list[str]) -> bool:
+        """True where every row of `sources` (runs and trajectories) is in the merged shard."""
+        from ..dataset import _read_shard
+
+        for sub, keys in ((RUNS_DIR, ["run_id"]), (TRAJECTORIES_DIR, ["run_id", "time_s"])):
+            paths = [self.folder / sub / n for n in sources if (self.folder / sub / n).exists()]
+            if not paths:
+                continue
+            if not (self.folder / sub / merged).exists():
+                return False
+            theirs = [_read_shard(p, None, ("run_id",)).to_pandas() for p in paths]
+            mine = _read_shard(self.folder / sub / merged, None, ("run_id",)).to_pandas()
+            import pandas as pd
+
+            theirs = pd.concat(theirs, ignore_index=True)
+            if list(theirs.columns) != list(mine.columns):
+                return False
+            mine = mine[mine["run_id"].isin(set(theirs["run_id"]))]
+            theirs = theirs.sort_values(keys, kind="stable", ignore_index=True)
+            mine = mine.sort_values(keys, kind="stable", ignore_index=True)
+            if not mine.equals(theirs):
+                return False
+        return True
 
     def _read_done(self) -> None:
         from ..dataset import _read_shard
@@ -425,18 +623,25 @@ class DatasetWriter:
             table = _read_shard(shard, columns, ("run_id",))
             data = table.to_pydict()
             for i, run_id in enumerate(data["run_id"]):
+                status = data["status"][i]
+                if run_id is None or status not in STATUSES:
+                    what = "a null run_id" if run_id is None else f"status {status!r}, not one of {', '.join(STATUSES)}"
+                    raise DatasetError(f"{str(shard)!r} has a run with {what}; the dataset is damaged "
+                                       "(move that shard out of the folder and resume)")
                 if run_id in self.done_ids:
                     raise DatasetError(
                         f"run {run_id} is in {str(self.folder)!r} twice; the dataset is damaged "
                         f"(one copy is in {shard.name}: move that shard out of the folder and resume)"
                     )
                 self.done_ids.add(run_id)
-                status = data["status"][i]
                 self.counts[status] += 1
+                self._on_disk[status] += 1
                 fpi = data["fpi_m"][i]
                 self._results[run_id] = (status, np.nan if fpi is None else float(fpi))
                 self._known[run_id] = (tuple(data[n][i] for n in FACTOR_NAMES), str(data["seed_entropy"][i]),
                                        data["seed_spawn_key"][i])
+            if not _MERGED_NAME.search(shard.name):
+                self._unmerged.append((shard.name, table.num_rows))
 
     # -- what is known ----------------------------------------------------------------------
 
@@ -467,21 +672,22 @@ class DatasetWriter:
         """Record a session (the executor it flies on and the versions it runs); once per writer."""
         if self._session is not None:
             return
-        self._session_start = time.monotonic()
-        self._session = {
-            "id": self._session_id,
-            **executor,
-            "host": socket.gethostname(),
-            "pid": os.getpid(),
-            "started_at": _now(),
-            "ended_at": None,
-            "ended": "running",
-            "runs_flown": 0,
-            "wall_time_s": 0.0,
-            "versions": _versions(),
-        }
-        self._manifest["sessions"].append(self._session)
-        self._write_manifest()
+        with self._defer:
+            self._session_start = time.monotonic()
+            self._session = {
+                "id": self._session_id,
+                **executor,
+                "host": socket.gethostname(),
+                "pid": os.getpid(),
+                "started_at": _now(),
+                "ended_at": None,
+                "ended": "running",
+                "runs_flown": 0,
+                "wall_time_s": 0.0,
+                "versions": _versions(),
+            }
+            self._manifest["sessions"].append(self._session)
+            self._write_manifest()
 
     def add(self, outcome: RunOutcome) -> None:
         """Buffer one outcome; write a shard when the buffer is full or old."""
@@ -489,42 +695,52 @@ class DatasetWriter:
         if run_id in self.done_ids:  # cannot happen with one writer; never write a run twice
             logger.warning("run %d was already written; ignoring the second outcome", run_id)
             return
-        self.done_ids.add(run_id)
-        self.counts[outcome.status] += 1
-        row = outcome.row
-        fpi = row.get("fpi_m")
-        self._results[run_id] = (outcome.status, np.nan if fpi is None else float(fpi))
-        self._known[run_id] = (tuple(float(row[n]) for n in FACTOR_NAMES), str(row["seed_entropy"]),
-                               int(row["seed_spawn_key"]))
-        self._rows.append(row)
-        if outcome.trajectory is not None and self.spec.flight.trajectories:
-            self._trajectories.append((run_id, outcome.trajectory))
-        if self._session is not None:
-            self._session["runs_flown"] += 1
-        if len(self._rows) >= self.shard_runs or time.monotonic() - self._last_flush >= self.flush_interval_s:
-            self.flush()
+        with self._defer:  # what is known and what is buffered change together
+            self.done_ids.add(run_id)
+            self.counts[outcome.status] += 1
+            row = outcome.row
+            fpi = row.get("fpi_m")
+            self._results[run_id] = (outcome.status, np.nan if fpi is None else float(fpi))
+            self._known[run_id] = (tuple(float(row[n]) for n in FACTOR_NAMES), str(row["seed_entropy"]),
+                                   int(row["seed_spawn_key"]))
+            self._rows.append(row)
+            if outcome.trajectory is not None and self.spec.flight.trajectories:
+                self._trajectories.append((run_id, outcome.trajectory))
+            if self._session is not None:
+                self._session["runs_flown"] += 1
+            if len(self._rows) >= self.shard_runs or time.monotonic() - self._last_flush >= self.flush_interval_s:
+                self.flush()
 
     def flush(self) -> None:
-        """Write the buffered runs as one shard (trajectories first, runs last) and the manifest."""
+        """Write the buffered runs as one shard (trajectories first, runs last) and the manifest.
+
+        Signals wait until the shard, the emptied buffer and the manifest agree."""
         import pyarrow as pa
 
-        self._last_flush = time.monotonic()
-        if not self._rows:
-            return
-        self._seq += 1
-        name = f"part-{self._session_id}-{self._seq:05d}.parquet"
-        try:
-            if self._trajectories:
-                _write_atomic(self._trajectory_table(), self.folder / TRAJECTORIES_DIR / name)
+        with self._defer:
+            self._last_flush = time.monotonic()
+            if not self._rows:
+                return
+            self._seq += 1
+            name = f"part-{self._session_id}-{self._seq:05d}.parquet"
             rows = sorted(self._rows, key=lambda r: r["run_id"])
-            schema = run_schema(self.config_hash, self.spec.columns)
-            _write_atomic(pa.Table.from_pylist(rows, schema=schema), self.folder / RUNS_DIR / name)
-        except DatasetError:
-            (self.folder / TRAJECTORIES_DIR / name).unlink(missing_ok=True)  # no orphan
-            raise
-        self._written.append((name, len(rows)))
-        self._rows, self._trajectories = [], []
-        self._write_manifest()
+            try:
+                if self._trajectories:
+                    path = self.folder / TRAJECTORIES_DIR / name
+                    _write_atomic(self._fs, _parquet_bytes(self._trajectory_table(), path), path)
+                schema = run_schema(self.config_hash, self.spec.columns)
+                path = self.folder / RUNS_DIR / name
+                _write_atomic(self._fs, _parquet_bytes(pa.Table.from_pylist(rows, schema=schema), path), path)
+            except DatasetError:
+                try:
+                    self._fs.unlink(self.folder / TRAJECTORIES_DIR / name)  # no orphan
+                except OSError:
+                    pass  # the next start removes it
+                raise
+            self._unmerged.append((name, len(rows)))
+            self._on_disk.update(str(r["status"]) for r in rows)
+            self._rows, self._trajectories = [], []
+            self._write_manifest()
 
     def _trajectory_table(self):
         import pyarrow as pa
@@ -538,17 +754,23 @@ class DatasetWriter:
                 columns[name] = np.concatenate([np.asarray(t[name], dtype=float) for _, t in parts])
         return pa.Table.from_pydict(columns, schema=schema)
 
-    def _merge_session_shards(self) -> None:
-        """Merge this session's small shards into shards of up to MERGE_RUNS runs each.
+    def _merge_shards(self) -> None:
+        """Merge the unmerged shards (this session's, and any a killed or full-disk session left)
+        into shards of up to MERGE_RUNS runs each, one journalled merge at a time:
 
-        A merged shard's metadata lists the shards it replaces; if a kill cuts the merge short,
-        the next start removes the sources that are still there (see ``_clean_shards``).
+        1. the journal says ``writing`` (merged shard M, its sources);
+        2. M is written, trajectories first, then runs;
+        3. the journal says ``committed``;
+        4. the sources are removed, then the journal.
+
+        A kill before 3 leaves the sources and a journal that undoes M; after it, a journal that
+        completes the merge. Readers never see a run twice: see ``_recover_merge``.
         """
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         groups, group, size = [], [], 0
-        for name, n in self._written:
+        for name, n in sorted(self._unmerged):
             if group and size + n > MERGE_RUNS:
                 groups.append(group)
                 group, size = [], 0
@@ -560,30 +782,49 @@ class DatasetWriter:
             if len(names) < 2:
                 continue
             merged = f"part-{self._session_id}-m{k:04d}.parquet"
-            sources = json.dumps(names).encode()
-            for sub in (TRAJECTORIES_DIR, RUNS_DIR):  # trajectories first, as for every shard
-                paths = [self.folder / sub / n for n in names if (self.folder / sub / n).exists()]
-                if not paths:
-                    continue
-                table = pa.concat_tables([pq.read_table(p) for p in paths])
-                meta = dict(table.schema.metadata or {})
-                meta[MERGED_FROM_KEY] = sources
-                _write_atomic(table.replace_schema_metadata(meta), self.folder / sub / merged)
+            with self._defer:
+                self._write_journal("writing", merged, names)
+                try:
+                    for sub in (TRAJECTORIES_DIR, RUNS_DIR):  # trajectories first, as for every shard
+                        paths = [self.folder / sub / n for n in names if (self.folder / sub / n).exists()]
+                        if not paths:
+                            continue
+                        table = pa.concat_tables([pq.read_table(p) for p in paths])
+                        meta = dict(table.schema.metadata or {})
+                        meta[MERGED_FROM_KEY] = json.dumps(names).encode()
+                        path = self.folder / sub / merged
+                        _write_atomic(self._fs, _parquet_bytes(table.replace_schema_metadata(meta), path), path)
+                    self._write_journal("committed", merged, names)
+                except DatasetError:
+                    self._undo(merged)
+                    raise
+                for sub in (RUNS_DIR, TRAJECTORIES_DIR):
+                    for n in names:
+                        self._unlink(self.folder / sub / n)
+                self._unlink(self._journal_path())
+                done = set(names)
+                self._unmerged = [(n, r) for n, r in self._unmerged if n not in done]
+
+    def _undo(self, merged: str) -> None:
+        """Remove a merge's half-written shards and its journal (a disk that filled); what cannot
+        be removed now, the journal has the next start remove."""
+        try:
             for sub in (RUNS_DIR, TRAJECTORIES_DIR):
-                for n in names:
-                    (self.folder / sub / n).unlink(missing_ok=True)
-        self._written = []
+                self._fs.unlink(self.folder / sub / merged)
+            self._fs.unlink(self._journal_path())
+        except OSError:
+            pass
 
     def _write_manifest(self) -> None:
         m = self._manifest
-        m["runs_done"] = len(self.done_ids)
-        m["counts"] = {s: self.counts.get(s, 0) for s in STATUSES}
+        m["runs_done"] = sum(self._on_disk.values())  # a cache: readers count the shards
+        m["counts"] = {s: self._on_disk.get(s, 0) for s in STATUSES}
         m["complete"] = self.complete
         if self._marked_complete:
             m["runs_total"] = len(self.done_ids)
         if self._session is not None:
             self._session["wall_time_s"] = round(time.monotonic() - self._session_start, 3)
-        write_json_atomic(m, self.folder / MANIFEST_NAME)
+        _write_atomic(self._fs, _json_bytes(m), self.folder / MANIFEST_NAME)
 
     @property
     def complete(self) -> bool:
@@ -596,29 +837,40 @@ class DatasetWriter:
         self._marked_complete = True
 
     def close(self, ended: str = "ok") -> None:
+        with self._defer:
+            try:
+                self._close(ended)
+            finally:
+                self._lock.release()
+
+    def _close(self, ended: str) -> None:
+        if not self._manifest:
+            return
         try:
-            if not self._manifest:
-                return
+            self.flush()
+        except DatasetError:
+            if ended == "ok":
+                raise
+            # The error that stops the campaign is already reported (usually this same write
+            # error); a second line would break the one-line error contract.
+            logger.info("could not write the last runs while stopping (%s)", ended)
+            return
+        merge_error = None
+        if ended == "ok" and self.merge:
             try:
-                self.flush()
-                if ended == "ok" and self.merge:
-                    self._merge_session_shards()
-            except DatasetError:
-                if ended == "ok":
-                    raise
-                # The error that stops the campaign is already reported (usually this same write
-                # error); a second line would break the one-line error contract.
-                logger.info("could not write the last runs while stopping (%s)", ended)
-                return
-            if self._session is not None:
-                self._session["ended"] = ended
-                self._session["ended_at"] = _now()
-            if self.complete:
-                self._manifest["ended_at"] = self._manifest.get("ended_at") or _now()
-            try:
-                self._write_manifest()
-            except DatasetError:
-                if ended == "ok":
-                    raise
-        finally:
-            self._lock.release()
+                self._merge_shards()
+            except DatasetError as exc:  # every run is on disk: only the layout waits
+                merge_error = exc
+        if self._session is not None:
+            self._session["ended"] = ended
+            self._session["ended_at"] = _now()
+        if self.complete:
+            self._manifest["ended_at"] = self._manifest.get("ended_at") or _now()
+        try:
+            self._write_manifest()
+        except DatasetError:
+            if ended == "ok" and merge_error is None:
+                raise
+        if merge_error is not None:
+            logger.warning("%s; every run is on disk and the dataset is usable; its shards are merged at "
+                           "the next writing command on it", str(merge_error).split("; what was written")[0])

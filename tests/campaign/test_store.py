@@ -74,16 +74,88 @@ def test_a_session_merges_its_shards_and_keeps_every_row(tmp_path, config):
     assert read_trajectories(merged).equals(read_trajectories(unmerged))
 
 
-def test_a_merge_cut_short_is_finished_on_the_next_start(tmp_path, config):
+def _legacy(out):
+    """Make `out` look written before the merge journal (its manifest lacks the key)."""
+    manifest = json.loads((out / "manifest.json").read_text())
+    del manifest["merge_journal"]
+    (out / "manifest.json").write_text(json.dumps(manifest))
+
+
+def _fake_merge(out, names, subs=("trajectories", "runs"), merged="part-zz-m0001.parquet", listed=None):
+    for sub in subs:  # the merged shards landed; the sources were not removed
+        table = pa.concat_tables([pq.read_table(out / sub / n) for n in names])
+        meta = {**table.schema.metadata, MERGED_FROM_KEY: json.dumps(listed or names).encode()}
+        pq.write_table(table.replace_schema_metadata(meta), out / sub / merged)
+
+
+def test_a_legacy_merge_cut_short_is_finished_on_the_next_start(tmp_path, config):
     out = _fly(config, tmp_path / "d", shard_runs=10, merge=False)
     names = sorted(p.name for p in (out / "runs").glob("part-*"))
-    for sub in ("trajectories", "runs"):  # the merged shards landed; the sources were not removed
-        table = pa.concat_tables([pq.read_table(out / sub / n) for n in names])
-        meta = {**table.schema.metadata, MERGED_FROM_KEY: json.dumps(names).encode()}
-        pq.write_table(table.replace_schema_metadata(meta), out / sub / "part-zz-m0001.parquet")
+    _legacy(out)
+    _fake_merge(out, names)
     _fly(config, out)  # opens, cleans, finds every run done
     assert [p.name for p in (out / "runs").glob("part-*")] == ["part-zz-m0001.parquet"]
     assert read_runs(out).column("run_id").to_pylist() == list(range(30))
+
+
+def test_a_legacy_kill_between_the_merged_shards_keeps_every_trajectory(tmp_path, config):
+    """Issue 19's data loss: killed after the merged trajectories shard, before the runs one."""
+    out = _fly(config, tmp_path / "d", shard_runs=10, merge=False)
+    before = read_trajectories(out)
+    names = sorted(p.name for p in (out / "runs").glob("part-*"))
+    _legacy(out)
+    _fake_merge(out, names, subs=("trajectories",))
+    _fly(config, out)
+    assert read_trajectories(out).equals(before)
+    assert sorted(read_trajectories(out).to_pandas().run_id.unique()) == list(range(30))
+
+
+def test_a_legacy_merged_shard_without_its_sources_rows_is_dropped(tmp_path, config):
+    out = _fly(config, tmp_path / "d", shard_runs=10, merge=False)
+    names = sorted(p.name for p in (out / "runs").glob("part-*"))
+    _legacy(out)
+    _fake_merge(out, names[:2], listed=names)  # claims three sources, holds two
+    _fly(config, out, merge=False)
+    assert sorted(p.name for p in (out / "runs").glob("part-*")) == names  # the sources stay
+    assert read_runs(out).column("run_id").to_pylist() == list(range(30))
+
+
+@pytest.mark.parametrize("bad", ["../../victim.txt", "/VICTIM", "sub/x.parquet", "..", "a\\b"])
+@pytest.mark.parametrize("legacy", [True, False])
+def test_merged_from_naming_a_path_is_refused_and_touches_nothing(tmp_path, config, bad, legacy):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    out = _fly(config, tmp_path / "d", shard_runs=10, merge=False)
+    names = sorted(p.name for p in (out / "runs").glob("part-*"))
+    if legacy:
+        _legacy(out)
+    bad = bad.replace("/VICTIM", str(victim))
+    (out / "sub").mkdir()
+    (out / "sub" / "x.parquet").write_text("also mine")
+    _fake_merge(out, names, listed=[names[0], bad])
+    files = sorted(p for p in tmp_path.rglob("*") if p.is_file() and p.name != ".lock")
+    with pytest.raises(DatasetError, match="must be a file name .*nothing was removed"):
+        _fly(config, out)
+    assert sorted(p for p in tmp_path.rglob("*") if p.is_file() and p.name != ".lock") == files
+    assert victim.read_text() == "keep me"
+
+
+def test_a_merge_journal_is_completed_or_undone_on_the_next_start(tmp_path, config):
+    for state in ("writing", "committed"):
+        out = _fly(config, tmp_path / state, shard_runs=10, merge=False)
+        reference = read_runs(out).to_pandas()
+        names = sorted(p.name for p in (out / "runs").glob("part-*"))
+        _fake_merge(out, names)
+        journal = {"state": state, "merged": "part-zz-m0001.parquet", "sources": names}
+        (out / ".merge-journal.json").write_text(json.dumps(journal))
+        # readers already see each run once, in the middle of the merge
+        pd.testing.assert_frame_equal(read_runs(out).to_pandas(), reference)
+        assert dataset_status(out)["runs_done"] == 30
+        _fly(config, out, merge=False)
+        left = sorted(p.name for p in (out / "runs").glob("part-*"))
+        assert left == (names if state == "writing" else ["part-zz-m0001.parquet"])
+        assert not (out / ".merge-journal.json").exists()
+        pd.testing.assert_frame_equal(read_runs(out).to_pandas(), reference)
 
 
 def test_rows_match_the_design_and_seeds(tmp_path, config):
