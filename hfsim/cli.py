@@ -11,10 +11,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
+import threading
 
 from . import __version__
-from .errors import HfsimError
+from .errors import HfsimError, Terminated
 
 # module that registers each command, in the order `hfsim --help` lists them
 COMMAND_MODULES = (
@@ -74,14 +76,24 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if getattr(args, "verbose", False) else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    if threading.current_thread() is threading.main_thread():  # SIGTERM is stopped like Ctrl-C
+        signal.signal(signal.SIGTERM, _terminated)
     try:
         return int(args.func(args) or 0)
     except HfsimError as exc:
         print(f"{args.verb}: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print(f"{args.verb}: terminated (SIGTERM); what finished is kept: run the same command to resume",
+              file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"{args.verb}: interrupted", file=sys.stderr)
         return 130
+
+
+def _terminated(signum, frame):
+    raise Terminated()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -112,6 +112,7 @@ def _worker_main(conn) -> None:
     model) now, before the first task arrives.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # ... and SIGTERM (a batch scheduler's, to the group)
     while True:
         try:
             task = conn.recv()
@@ -272,6 +273,7 @@ class LocalExecutor:
 
     def map_unordered(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
         self._ready()
+        self._refill()
         pending: deque[RunTask] = deque(tasks)
         slots = self._slots
         clean = False
@@ -298,12 +300,16 @@ class LocalExecutor:
                 for slot in slots:  # left half-flown in a worker that a later batch would reuse
                     if slot.task is not None:
                         slot.kill()
-                self._slots = [s for s in slots if s.task is None]
-                while len(self._slots) < self.workers:
-                    fresh = _Slot(self._context)
-                    for spec in self._prepared:
-                        fresh.give_spec(spec)
-                    self._slots.append(fresh)
+                self._slots = [s for s in slots if s.task is None]  # the next batch refills
+
+    def _refill(self) -> None:
+        """Start processes for the ones a stopped batch killed (not while it stops: a SIGTERM
+        to the process group may have ended the fork server too)."""
+        while len(self._slots) < self.workers:
+            fresh = _Slot(self._context)
+            for spec in self._prepared:
+                fresh.give_spec(spec)
+            self._slots.append(fresh)
 
     def _hand_out(self, pending: deque) -> None:
         for slot in self._slots:

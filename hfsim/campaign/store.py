@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import fcntl
+import functools
 import json
 import logging
 import os
@@ -226,8 +227,14 @@ class _DeferSignals:
             signal.raise_signal(pending[0])  # the caller's handler runs now, as if it came now
 
 
+@functools.lru_cache(maxsize=1)
+def _version_table() -> tuple:
+    return tuple(package_versions("jsbsim", "numpy", "scipy", "pyarrow", python=True).items())
+
+
 def _versions() -> dict[str, str]:
-    return package_versions("jsbsim", "numpy", "scipy", "pyarrow", python=True)
+    """The versions a session runs (read once per process: they do not change while it runs)."""
+    return dict(_version_table())
 
 
 # --- what a dataset is tied to -----------------------------------------------------------------------
@@ -275,10 +282,10 @@ class DatasetSpec:
 
 
 def inputs_of(flight: FlightSpec) -> dict[str, str]:
-    """The input hashes of a flight spec; a test flyer (``flyer_factory``) is named instead of the
+    """The input hashes of a flight spec; a test flyer (``flyer_factory`` or ``flyer``) is named instead of the
     JSBSim files it does not read."""
-    if flight.flyer_factory is not None:
-        return {"flyer": repr(flight.flyer_factory), "scenario": str(flight.scenario),
+    if flight.fake:
+        return {"flyer": flight.to_dict()["flyer"], "scenario": str(flight.scenario),
                 "aircraft": str(flight.aircraft), "pilot settings": json.dumps(flight.pilot, sort_keys=True)}
     from ..flight import flight_inputs
 

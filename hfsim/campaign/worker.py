@@ -65,7 +65,30 @@ class FlightSpec:
     signals: tuple[str, ...] | None = None
     """Signals of the stored trajectory (None: the standard ones, ``schema.TRAJECTORY_COLUMNS``)."""
     flyer_factory: FlyerFactory | None = None
-    """None means :func:`jsbsim_flyer`."""
+    """None means :func:`jsbsim_flyer` (or :attr:`flyer`)."""
+    flyer: str | None = None
+    """A flyer factory by import path, ``"package.module:callable"`` (a plain string: picklable
+    and the same in every process; tests name a fake flight here). Used where `flyer_factory`
+    is None."""
+
+    def factory(self) -> FlyerFactory:
+        """The flyer factory: `flyer_factory`, else the one `flyer` names, else :func:`jsbsim_flyer`."""
+        if self.flyer_factory is not None:
+            return self.flyer_factory
+        if self.flyer is None:
+            return jsbsim_flyer
+        import importlib
+
+        module, _, name = self.flyer.partition(":")
+        try:
+            return getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            raise ValueError(f"flyer {self.flyer!r} cannot be imported ({exc}); give 'module:callable'") from None
+
+    @property
+    def fake(self) -> bool:
+        """True where the flight is not JSBSim's (a test's flyer)."""
+        return self.flyer_factory is not None or self.flyer is not None
 
     def to_dict(self) -> dict[str, object]:
         """Plain data for the manifest (the flyer factory by name)."""
@@ -76,12 +99,12 @@ class FlightSpec:
             "trajectories": self.trajectories,
             "trajectory_rate_hz": self.trajectory_rate_hz,
             "signals": None if self.signals is None else list(self.signals),
-            "flyer": None if self.flyer_factory is None else repr(self.flyer_factory),
+            "flyer": repr(self.flyer_factory) if self.flyer_factory is not None else self.flyer,
         }
 
     def cache_key(self) -> tuple:
         pilot = None if self.pilot is None else json.dumps(self.pilot, sort_keys=True, default=str)
-        return (self.flyer_factory or jsbsim_flyer, self.scenario, self.aircraft, pilot, self.signals)
+        return (self.flyer_factory or self.flyer or jsbsim_flyer, self.scenario, self.aircraft, pilot, self.signals)
 
 
 @dataclass(frozen=True)
@@ -169,7 +192,7 @@ def _flyer(spec: FlightSpec):
     key = spec.cache_key()
     flyer = cache.get(key)
     if flyer is None:
-        factory = spec.flyer_factory or jsbsim_flyer
+        factory = spec.factory()
         extra = {} if spec.signals is None else {"signals": spec.signals}
         flyer = cache[key] = factory(spec.scenario, spec.aircraft, spec.pilot, **extra)
     return flyer
