@@ -16,15 +16,16 @@ import time
 import numpy as np
 import pandas as pd
 import pyarrow.dataset as pads
+import pyarrow.parquet as pq
 import pytest
 
-from hfsim.campaign import DaskExecutor, LocalExecutor
+from hfsim.campaign import DaskExecutor, InlineExecutor, LocalExecutor
 from hfsim.campaign.config import load_campaign
 from hfsim.campaign.run import run_campaign
 from hfsim.campaign.worker import jsbsim_flyer
-from hfsim.dataset import read_runs
+from hfsim.dataset import dataset_status, load_dataset, read_runs
 
-from .fakes import KillingFactory, RaisingWrapper
+from .fakes import KillingFactory, RaisingWrapper, fake_flyer
 
 pytestmark = [pytest.mark.slow, pytest.mark.jsbsim]
 
@@ -133,7 +134,28 @@ def test_sigkill_mid_way_resumes_to_exactly_n_unique_runs(config, reference, tmp
     pd.testing.assert_frame_equal(traj, _trajectories(reference))
 
 
-def test_ctrl_c_stops_cleanly_and_resumes(config, reference, tmp_path):
+def _shard_rows(folder) -> int:
+    """Rows in every runs shard on disk, read without hfsim's reader."""
+    files = sorted((folder / "runs").glob("part-*.parquet"))
+    return sum(pq.read_metadata(f).num_rows for f in files)
+
+
+def _assert_counts_true(out) -> None:
+    """What readers report equals the rows on disk, and so does the manifest's cache."""
+    on_disk = _shard_rows(out)
+    assert dataset_status(out)["runs_done"] == len(read_runs(out)) == on_disk
+    if on_disk:  # load_dataset refuses a dataset without runs
+        assert load_dataset(out).manifest["runs_done"] == on_disk
+    assert json.loads((out / "manifest.json").read_text())["runs_done"] == on_disk
+
+
+@pytest.mark.parametrize("signum, code, line", [
+    (signal.SIGINT, 130, "hfsim campaign run: interrupted"),
+    (signal.SIGTERM, 143, "hfsim campaign run: terminated (SIGTERM); what finished is kept: run the same "
+                          "command to resume"),
+])
+def test_ctrl_c_stops_cleanly_and_resumes(config, reference, tmp_path, signum, code, line):
+    """Ctrl-C (SIGINT to the terminal's process group) or a batch scheduler's SIGTERM to the group."""
     out = tmp_path / "d"
     proc = _start(f"""
         import sys
@@ -144,16 +166,90 @@ def test_ctrl_c_stops_cleanly_and_resumes(config, reference, tmp_path):
                        "--out", {str(out)!r}, "--workers", "2", "--quiet"]))
     """, tmp_path)
     _wait_for_shards(out, 1, proc)
-    os.killpg(proc.pid, signal.SIGINT)  # what a terminal does on Ctrl-C
+    os.killpg(proc.pid, signum)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert err.decode().strip().splitlines()[-1] == "hfsim campaign run: interrupted"
+    assert proc.returncode == code, err
+    assert err.decode().strip().splitlines() == [line]
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["sessions"][-1]["ended"] == "interrupted"
+    assert manifest["sessions"][-1]["ended"] == ("interrupted" if signum == signal.SIGINT else "terminated")
     assert manifest["runs_done"] == len(read_runs(out)) >= 3
+    _assert_counts_true(out)
     cfg = config.replace(name="paper")
     _run(cfg, out, LocalExecutor(2))  # the lock was released
     pd.testing.assert_frame_equal(_runs(out), _runs(reference))
+
+
+class _SleepyFlyer:
+    def __init__(self):
+        self.inner = fake_flyer(None, None, None)
+
+    def fly(self, factors, seed):
+        time.sleep(0.01)  # a flight that takes time, so that a signal lands mid-campaign
+        return self.inner.fly(factors, seed)
+
+
+def sleepy_fake(scenario, aircraft, pilot):
+    """The fake flight, 10 ms each (named by import path in FlightSpec.flyer)."""
+    return _SleepyFlyer()
+
+
+SLEEPY = "campaign.test_executors:sleepy_fake"
+
+
+@pytest.fixture
+def sleepy(monkeypatch):
+    """Campaigns of this process fly the sleepy fake (as the subprocess of the test does)."""
+    import dataclasses
+
+    import hfsim.campaign.run as run_module
+
+    original = run_module.flight_spec
+    monkeypatch.setattr(run_module, "flight_spec",
+                        lambda c, f=None: dataclasses.replace(original(c, f), flyer=SLEEPY))
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_at_random_moments_leaves_true_counts_and_resumes_identically(tmp_path, signum, sleepy):
+    """A stop at 10 seeded random moments of a 300-run campaign (the fake flight, 2 workers, a
+    shard every 3 runs): each time what readers count equals the rows on disk, and the resume
+    gives the rows of an uninterrupted campaign."""
+    import random
+
+    rng = random.Random(18 + signum)
+    runs = 300
+    config = load_campaign("paper").replace(name="paper", runs=runs, seed=11)
+    reference = run_campaign(config, tmp_path / "ref", InlineExecutor(), quiet=True)
+    stopped = 0
+    for i in range(10):
+        out = tmp_path / f"d{i}"
+        proc = _start(f"""
+            import dataclasses, sys
+            import hfsim.campaign.run as run_module
+            from hfsim.campaign.store import DatasetWriter
+            from hfsim.cli import main
+            DatasetWriter.__init__.__kwdefaults__["shard_runs"] = 3
+            original = run_module.flight_spec
+            run_module.flight_spec = lambda c, f=None: dataclasses.replace(original(c, f), flyer={SLEEPY!r})
+            sys.exit(main(["campaign", "run", "paper", "--runs", "{runs}", "--seed", "11",
+                           "--out", {str(out)!r}, "--workers", "2", "--quiet"]))
+        """, tmp_path)
+        deadline = time.monotonic() + 60
+        while not (out / "manifest.json").exists():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        time.sleep(rng.uniform(0.0, 1.5))
+        os.killpg(proc.pid, signum)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode in (0, 130 if signum == signal.SIGINT else 143), err
+        assert "Traceback" not in err.decode() and len(err.decode().strip().splitlines()) <= 1, err
+        stopped += proc.returncode != 0
+        _assert_counts_true(out)
+        run_campaign(config, out, InlineExecutor(), quiet=True)
+        assert sorted(pq.read_table(out / "runs").column("run_id").to_pylist()) == list(range(runs))
+        pd.testing.assert_frame_equal(_runs(out).drop(columns="attempt"), _runs(reference).drop(columns="attempt"))
+        pd.testing.assert_frame_equal(_trajectories(out), _trajectories(reference))
+    assert stopped >= 5  # most moments land mid-campaign
 
 
 def test_raising_flights_fail_and_dead_workers_are_retried_once(config, reference, tmp_path):
