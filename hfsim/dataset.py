@@ -42,7 +42,9 @@ from .schema import (
 __all__ = [
     "RANDOM_DESIGNS",
     "Dataset",
+    "NONRANDOM_NOTE",
     "canonical_hash",
+    "check_random_sample",
     "dataset_error",
     "dataset_status",
     "factor_supports",
@@ -89,6 +91,31 @@ def is_random_sample(manifest: Mapping) -> bool:
     head = config.get("campaign") if isinstance(config, Mapping) else None
     design = head.get("design") if isinstance(head, Mapping) else None
     return manifest.get("kind") == "campaign" and design in RANDOM_DESIGNS
+
+
+def sample_kind(manifest: Mapping) -> str:
+    """What a dataset's runs are, in words (``a boundary study``, ``a campaign of a file design``)."""
+    config = manifest.get("config") if isinstance(manifest, Mapping) else None
+    head = config.get("campaign") if isinstance(config, Mapping) else None
+    design = head.get("design") if isinstance(head, Mapping) else None
+    kind = manifest.get("kind", "campaign")
+    return f"a campaign of a {design} design" if kind == "campaign" else f"a {kind} study"
+
+
+NONRANDOM_NOTE = ("the runs of {where!r} are {what}, not a random sample of the population: rates, "
+                  "rankings and densities describe these runs, not the population")
+"""What a report says of a dataset read with --allow-nonrandom."""
+
+
+def check_random_sample(manifest: Mapping, folder: str | Path, verb: str, *, allow_nonrandom: bool = False) -> str | None:
+    """Refuse (one line) a dataset that is not a random sample (:func:`is_random_sample`) unless
+    `allow_nonrandom`; then return the sentence its report carries (None for a random sample)."""
+    if is_random_sample(manifest):
+        return None
+    note = NONRANDOM_NOTE.format(where=str(folder), what=sample_kind(manifest))
+    if not allow_nonrandom:
+        raise DatasetError(f"{verb}: {note}; give --allow-nonrandom to read it anyway")
+    return note
 
 
 def is_dataset(folder: str | Path) -> bool:

@@ -94,3 +94,156 @@ def test_a_bad_shard_is_named_by_every_reader(tmp_path, damage):
                  ["campaign", "run", "paper", "--runs", "6", "--out", out, "--quiet"]):
         proc = run_hfsim(*args)
         assert_one_line_error(proc, shard.name, "is not a readable shard of an hfsim dataset")
+
+
+# --- readers that refuse what they cannot trust ---------------------------------------------------
+
+
+def _cli(*argv) -> tuple[int, str]:
+    """Run ``hfsim ARGV`` in this process: (exit code, stderr)."""
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    from hfsim.cli import main
+
+    err = io.StringIO()
+    with redirect_stderr(err), redirect_stdout(io.StringIO()):
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as exc:
+            code = exc.code
+    return code, err.getvalue()
+
+
+def _one_line(argv, *fragments) -> str:
+    code, err = _cli(*argv)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "Traceback" not in err, (argv, code, err)
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+    return lines[0]
+
+
+@pytest.fixture
+def fake_dataset(tmp_path):
+    """A 12-run campaign flown with the fake flight, in three shards."""
+    from campaign.fakes import fake_flyer
+
+    from hfsim.campaign import InlineExecutor, load_campaign, run_campaign
+
+    config = load_campaign("paper").replace(runs=12, name="fake")
+    return run_campaign(config, tmp_path / "d", InlineExecutor(), quiet=True, flyer_factory=fake_flyer,
+                        shard_runs=4, merge=False)
+
+
+def _rewrite_shard(shard: Path, change) -> None:
+    table = pq.read_table(shard)
+    pq.write_table(change(table).replace_schema_metadata(table.schema.metadata), shard)
+
+
+def _set_column(table, name, values):
+    i = table.schema.get_field_index(name)
+    return table.set_column(i, table.schema.field(i), pa.array(values, type=table.schema.field(i).type))
+
+
+def _damage(out: Path, how: str) -> str:
+    """Damage a dataset as issue 19 found; return a fragment of the refusal."""
+    import shutil
+
+    first = sorted((out / "runs").glob("part-*.parquet"))[0]
+    if how == "duplicated shard":  # a copy under another name
+        shutil.copy(first, first.with_name("part-copy.parquet"))
+        return "is in two shards"
+    if how == "null run id":
+        _rewrite_shard(first, lambda t: _set_column(t, "run_id", [None] + t.column("run_id").to_pylist()[1:]))
+        return "null run_id"
+    if how == "unknown status":
+        _rewrite_shard(first, lambda t: _set_column(t, "status", ["weird"] + t.column("status").to_pylist()[1:]))
+        return "'weird'"
+    raise ValueError(how)
+
+
+@pytest.mark.parametrize("how", ["duplicated shard", "null run id", "unknown status"])
+def test_a_dataset_readers_cannot_count_is_refused_by_every_reader(fake_dataset, tmp_path, how):
+    from hfsim.dataset import load_dataset
+    from hfsim.errors import DatasetError
+
+    fragment = _damage(fake_dataset, how)
+    with pytest.raises(DatasetError, match=fragment):
+        load_dataset(fake_dataset)
+    with pytest.raises(DatasetError, match=fragment):
+        dataset_status(fake_dataset)
+    _one_line(["campaign", "status", fake_dataset], fragment)
+    _one_line(["analyze", fake_dataset, "--out", tmp_path / "r", "--no-figures"], fragment)
+
+
+def _edit_manifest(out: Path, change) -> None:
+    import json
+
+    path = out / "manifest.json"
+    manifest = json.loads(path.read_text())
+    change(manifest)
+    path.write_text(json.dumps(manifest))
+
+
+def test_a_config_that_does_not_hash_to_its_hash_is_refused(fake_dataset, tmp_path):
+    from hfsim.dataset import load_dataset
+    from hfsim.errors import DatasetError
+
+    _edit_manifest(fake_dataset, lambda m: m.update(config=[]))  # the hash left intact (issue 19)
+    _one_line(["campaign", "status", fake_dataset], "config must be an object; got []")
+    _edit_manifest(fake_dataset, lambda m: m.update(config={"campaign": {"runs": 12}}))
+    with pytest.raises(DatasetError, match="config does not hash to config_hash"):
+        load_dataset(fake_dataset)
+    _one_line(["campaign", "status", fake_dataset], "config does not hash to config_hash")
+    _one_line(["analyze", fake_dataset, "--out", tmp_path / "r"], "config")
+
+
+@pytest.mark.parametrize("field, value, fragment", [
+    ("sessions", "abc", "sessions must be a list of objects; got 'abc'"),
+    ("sessions", [1, 2], "sessions must be a list of objects; got [1, 2]"),
+    ("runs_flown", "x", "sessions[0].runs_flown must be an integer >= 0; got 'x'"),
+    ("flight", "x", "flight must be an object; got 'x'"),
+])
+def test_manifest_fields_of_the_wrong_type_are_one_line(fake_dataset, tmp_path, field, value, fragment):
+    if field == "runs_flown":
+        _edit_manifest(fake_dataset, lambda m: m["sessions"][0].update(runs_flown=value))
+    else:
+        _edit_manifest(fake_dataset, lambda m: m.update({field: value}))
+    for argv in (["campaign", "status", fake_dataset], ["fly", "--from", fake_dataset, "--run-id", "5", "--out", tmp_path / "f"],
+                 ["campaign", "run", "paper", "--runs", "12", "--out", fake_dataset, "--quiet"]):
+        _one_line(argv, fragment)
+
+
+def test_merged_from_that_is_not_json_is_one_line(fake_dataset):
+    first = sorted((fake_dataset / "runs").glob("part-*.parquet"))[0]
+    table = pq.read_table(first)
+    pq.write_table(table.replace_schema_metadata({**table.schema.metadata, b"hfsim.merged_from": b"[not json"}), first)
+    from campaign.fakes import fake_flyer
+
+    from hfsim.campaign import InlineExecutor, load_campaign, run_campaign
+    from hfsim.errors import DatasetError
+
+    config = load_campaign("paper").replace(runs=12, name="fake")
+    with pytest.raises(DatasetError, match="hfsim.merged_from of .* must be a JSON list of shard names") as info:
+        run_campaign(config, fake_dataset, InlineExecutor(), quiet=True, flyer_factory=fake_flyer)
+    assert "\n" not in str(info.value)  # one line (the CLI's case is in tests/test_fuzz_datasets.py)
+
+
+def test_analyze_refuses_a_dataset_that_is_not_a_random_sample(fake_dataset, tmp_path):
+    """A boundary study chooses its runs near the boundary: its rates are not the population's."""
+    from hfsim.dataset import is_random_sample, read_manifest
+
+    assert is_random_sample(read_manifest(fake_dataset))
+    _edit_manifest(fake_dataset, lambda m: m.update(kind="boundary"))
+    assert not is_random_sample(read_manifest(fake_dataset))
+    _one_line(["analyze", fake_dataset, "--out", tmp_path / "r", "--no-figures"],
+              "hfsim analyze:", "a boundary study, not a random sample of the population", "--allow-nonrandom")
+    _one_line(["gsa", "from-data", fake_dataset, "--out", tmp_path / "g"], "boundary")
+    region = tmp_path / "region.json"
+    region.write_text('{"format": "hfsim-region", "kind": "box", "fpm_m": 10, "bounds": {}}')
+    code, err = _cli("validate", fake_dataset, "--region", region, "--out", tmp_path / "v")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    # with the flag the analysis runs (here it stops at the tiny dataset's classes, after the check)
+    code, err = _cli("analyze", fake_dataset, "--out", tmp_path / "r", "--no-figures", "--allow-nonrandom")
+    assert "not a random sample" not in err, err

@@ -47,6 +47,9 @@ def register(subparsers) -> None:
                    help="write the box at step I of PRIM's peeling trajectory (prim_trajectory.csv) instead")
     p.add_argument("--seed", type=seed_type(), default=0, metavar="S", help="seed of the resampling (default 0)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--allow-nonrandom", action="store_true",
+                   help="analyse a dataset that is not a random sample (a boundary, tornado, ... study, "
+                   "a file design); the report then says its numbers are not the population's")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--verbose", action="store_true", help="log each step")
     p.set_defaults(func=cmd_analyze)
@@ -55,8 +58,12 @@ def register(subparsers) -> None:
 def cmd_analyze(args) -> int:
     from .report import analyze, write_report
 
+    from ..dataset import check_random_sample, read_manifest
+
     if args.feature_repeats == 1:
         raise must_be("--feature-repeats", "0 or an integer >= 2", 1)
+    note = check_random_sample(read_manifest(args.dataset), args.dataset, "hfsim analyze",
+                               allow_nonrandom=args.allow_nonrandom)
     result = analyze(
         args.dataset, fpm_m=args.fpm, poor_fraction=args.poor_fraction, metric=args.metric,
         **{k: v for k, v in (("n_bootstrap", args.bootstrap), ("n_permutations", args.permutations)) if v is not None},
@@ -66,6 +73,8 @@ def cmd_analyze(args) -> int:
     files = write_report(result, args.out, figures=not args.no_figures)
     if args.quiet:
         return 0
+    if note:
+        print(f"note: {note}")
     lab, ranking = result.labels, result.ranking.to_frame()
     top = ranking.iloc[0]
     significant = ranking["significant"].astype(bool) if "significant" in ranking.columns else None

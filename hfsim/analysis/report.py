@@ -36,7 +36,7 @@ import numpy as np
 import pandas as pd
 
 from .. import files
-from ..dataset import Dataset, load_dataset
+from ..dataset import NONRANDOM_NOTE, Dataset, is_random_sample, load_dataset, sample_kind
 from ..errors import DatasetError, HfsimError, check_integer, must_be
 from ..factors import FACTORS
 from .boxes import (DEFAULT_BOX_DENSITY, Box, KnnBoxResult, PrimResampleResult, PrimResult, _json_default, knn_box,
@@ -312,6 +312,8 @@ def _summary(result: AnalysisResult, figures: list[str]) -> str:
     out = [
         f"# hfsim analysis of `{lab.dataset.path}`",
         "",
+        *([] if is_random_sample(lab.dataset.manifest) else [
+            f"**Not a random sample**: {NONRANDOM_NOTE.format(where=str(lab.dataset.path), what=sample_kind(lab.dataset.manifest))}.", ""]),
         "## Labels (Eq 12)",
         f"- FPM = {lab.fpm_m:.4g} m ({how}).",
         f"- {s['n_runs']} runs: {s['n_good']} good, {s['n_poor']} poor (of which {s['n_departed']} departed), "

@@ -160,6 +160,9 @@ def register(subparsers) -> None:
     v.add_argument("--report", metavar="DIR", type=output_folder("--report"),
                    help="where to write validations.csv and the figure (default: DIR/report of --out)")
     add_executor_arguments(v)
+    v.add_argument("--allow-nonrandom", action="store_true",
+                   help="validate against a dataset that is not a random sample of its population "
+                   "(its in-sample densities are then not the population's; the summary says so)")
     v.add_argument("--verbose", action="store_true", help="log each step")
     v.set_defaults(func=cmd_validate)
 
@@ -172,7 +175,10 @@ def cmd_validate(args) -> int:
     if region.fpm_m is None and args.fpm is None:
         raise ConfigError(f"--fpm must be given: region file {args.region!r} carries no FPM")
     out = Path(args.out)
-    _original(args.dataset)  # a bad original dataset is refused before any process starts
+    from ..dataset import check_random_sample
+
+    original, _ = _original(args.dataset)  # a bad original dataset is refused before any process starts
+    note = check_random_sample(original.manifest, args.dataset, "hfsim validate", allow_nonrandom=args.allow_nonrandom)
     if args.analyze_only:
         validation = validate_region(region, out, fpm_m=args.fpm)
     else:
@@ -180,7 +186,11 @@ def cmd_validate(args) -> int:
             validation = run_region_validation(args.dataset, region, out, executor, runs=args.runs, seed=args.seed,
                                                mode=args.mode, fpm_m=args.fpm, quiet=args.quiet)
     report = Path(args.report) if args.report else out / "report"
-    write_region_validations([validation], report)
+    files = write_region_validations([validation], report)
+    if note:
+        with open(files["summary"], "a", encoding="utf-8") as fh:
+            fh.write(f"\n**Not a random sample**: {note}.\n")
+        print(f"note: {note}")
     r = validation.row()
 
     def f(x, spec=".3f"):

@@ -96,10 +96,14 @@ def test_an_existing_dask_cluster_gives_the_same_rows(config, reference, tmp_pat
 
 
 def _start(script: str, tmp_path) -> subprocess.Popen:
+    """Run `script` as a terminal's foreground job would: in its own process group, SIGINT not
+    ignored (a job a script started in the background inherits SIGINT ignored, and Python then
+    keeps ignoring it: Ctrl-C would not reach it either)."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     return subprocess.Popen(
         [sys.executable, "-c", textwrap.dedent(script)], cwd=tmp_path, env=env,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 
@@ -162,6 +166,7 @@ def test_ctrl_c_stops_cleanly_and_resumes(config, reference, tmp_path, signum, c
         from hfsim.campaign.store import DatasetWriter
         from hfsim.cli import main
         DatasetWriter.__init__.__kwdefaults__["shard_runs"] = 3  # shards early, so the test sees one
+        DatasetWriter.__init__.__kwdefaults__["flush_interval_s"] = 1e9  # ... of 3 runs, however slow
         sys.exit(main(["campaign", "run", "paper", "--runs", "{RUNS}", "--seed", "11",
                        "--out", {str(out)!r}, "--workers", "2", "--quiet"]))
     """, tmp_path)

@@ -150,6 +150,9 @@ def register(subparsers) -> None:
                       "delta needs >= 100 usable runs, pawn and rbd-fast 100, hdmr 300")
     data.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
                       help="folder for indices.csv, indices.json and indices.png")
+    data.add_argument("--allow-nonrandom", action="store_true",
+                      help="read a dataset that is not a random sample (a file design, another study's "
+                      "runs); its indices then describe those runs, not the population")
     _common(data, flies=False)
     data.set_defaults(func=_from_data)
 
@@ -243,9 +246,18 @@ def _from_data(args: argparse.Namespace) -> int:
     if args.method not in FROM_DATA_METHODS:
         raise unknown_name("method", args.method, FROM_DATA_METHODS)
     _check_departed(args.departed)
+    from ...dataset import check_random_sample, read_manifest
+    from .study import check_given_data
+
+    manifest = read_manifest(args.dataset)
+    if not args.allow_nonrandom:
+        check_given_data(manifest, args.dataset)  # names the verb that reads a gsa design
+    note = check_random_sample(manifest, args.dataset, "hfsim gsa from-data", allow_nonrandom=args.allow_nonrandom)
     start = time.perf_counter()
     result = indices_from_data(args.dataset, args.method, seed=0 if args.seed is None else args.seed,
-                               departed=args.departed)
+                               departed=args.departed, allow_nonrandom=args.allow_nonrandom)
+    if note:
+        print(f"note: {note}")
     print(_summary(result, args.dataset, time.perf_counter() - start))
     _print_written(write_gsa(result, args.out))
     return 0

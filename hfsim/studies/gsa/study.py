@@ -267,6 +267,7 @@ def indices_from_data(
     seed: int = 0,
     departed: str = "cap",
     n_resamples: int | None = None,
+    allow_nonrandom: bool = False,
 ):
     """Indices of a given-data method (``delta``, ``pawn``, ``rbd-fast``, ``hdmr``) from the
     runs of the dataset `dataset_dir`, which is read and never written.
@@ -275,7 +276,8 @@ def indices_from_data(
     by the rule `departed` (``cap``: the largest ok FPI; ``rank``). `seed` draws the bootstraps of
     the intervals; `n_resamples` defaults per method (:data:`~.indices.DEFAULT_RESAMPLES`). The
     method and the rule are checked before the dataset is read; the dataset must be a campaign
-    (:func:`check_given_data`) with enough usable runs (:data:`~.indices.MIN_RUNS`).
+    (:func:`check_given_data`) with enough usable runs (:data:`~.indices.MIN_RUNS`), unless
+    `allow_nonrandom` (then the indices describe the runs, not the population).
     """
     from ...dataset import load_dataset, read_manifest
     from .indices import DEPARTED_RULES, FROM_DATA_METHODS, from_data_indices
@@ -285,7 +287,8 @@ def indices_from_data(
     if departed not in DEPARTED_RULES:
         raise unknown_name("departed rule", str(departed), DEPARTED_RULES)
     folder = Path(dataset_dir)
-    check_given_data(read_manifest(folder), folder)
+    if not allow_nonrandom:
+        check_given_data(read_manifest(folder), folder)
     dataset = load_dataset(folder)
     return from_data_indices(dataset, method, seed=seed, departed=departed, n_resamples=n_resamples)
 
