@@ -59,6 +59,38 @@ def test_a_full_disk_fails_cleanly_and_resumes_to_exactly_n_runs(tiny_fs):
     assert dataset_status(out)["complete"]
 
 
+@pytest.mark.slow
+def test_a_disk_that_fills_in_the_final_merge_leaves_a_complete_dataset_and_exit_0(tiny_fs):
+    """Every run on disk, the merge finds the disk full: the dataset is complete and unmerged,
+    exit 0 and one line; the next writing command merges it."""
+    from hfsim.campaign import LocalExecutor, load_campaign, run_campaign
+
+    mount, resize = tiny_fs
+    resize(20 * 1024)
+    out = mount / "d"
+    with LocalExecutor(1) as executor:  # shards of (at most) three runs, left unmerged
+        run_campaign(load_campaign("paper").replace(runs=12), out, executor, quiet=True, shard_runs=3, merge=False)
+    before = read_runs(out)
+    sizes = [p.stat().st_size for p in (out / "trajectories").glob("part-*.parquet")]
+    assert len(sizes) >= 4 and sum(sizes) > 64 * 1024  # the merged shard cannot fit in what is left
+    stat = os.statvfs(mount)
+    resize((stat.f_blocks - stat.f_bfree) * stat.f_frsize // 1024 + 16)  # room for small files only
+    args = ["campaign", "run", "paper", "--runs", "12", "--workers", "1", "--out", out, "--quiet"]
+    full = run_hfsim(*args)
+    assert full.returncode == 0, full.stderr
+    lines = full.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in full.stderr, full.stderr
+    assert "the disk is full" in lines[0] and "merged at the next writing command" in lines[0], lines[0]
+    assert dataset_status(out)["complete"] and read_runs(out).equals(before)
+    assert len(list((out / "runs").glob("part-*.parquet"))) == len(sizes)
+    assert not list(out.rglob("*.tmp")) and not (out / ".merge-journal.json").exists()
+    resize(20 * 1024)
+    again = run_hfsim(*args)
+    assert again.returncode == 0 and not again.stderr.strip(), again.stderr
+    assert len(list((out / "runs").glob("part-*.parquet"))) == 1  # merged now
+    assert read_runs(out).drop_columns(["wall_time_s"]).equals(before.drop_columns(["wall_time_s"]))
+
+
 def test_a_read_only_output_folder_is_refused_before_any_work(tmp_path):
     ro = tmp_path / "ro"
     ro.mkdir()
