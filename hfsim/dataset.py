@@ -90,7 +90,7 @@ def is_random_sample(manifest: Mapping) -> bool:
     config = manifest.get("config") if isinstance(manifest, Mapping) else None
     head = config.get("campaign") if isinstance(config, Mapping) else None
     design = head.get("design") if isinstance(head, Mapping) else None
-    return manifest.get("kind") == "campaign" and design in RANDOM_DESIGNS
+    return manifest.get("kind", "campaign") == "campaign" and design in RANDOM_DESIGNS
 
 
 def sample_kind(manifest: Mapping) -> str:

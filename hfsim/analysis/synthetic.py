@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..dataset import canonical_hash
 from ..factors import FACTOR_NAMES, table1_population
 from ..schema import (
     MANIFEST_FORMAT,
@@ -177,8 +178,9 @@ def write_synthetic_dataset(
     manifest = {
         "format": MANIFEST_FORMAT,
         "format_version": MANIFEST_FORMAT_VERSION,
+        "kind": "campaign",
         "config": config,
-        "config_hash": "synthetic",
+        "config_hash": canonical_hash(config),
         "seed": int(seed),
         "runs": int(len(frame)),
         "status_counts": {s: int(counts.get(s, 0)) for s in (STATUS_OK, STATUS_DEPARTED, STATUS_FAILED)},

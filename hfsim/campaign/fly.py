@@ -10,7 +10,7 @@ fly one batch or many into it::
 
 Runs already on disk are not flown again (a resume), after checking that they were flown with
 the same factors and seed; the others are flown on the executor and written as they finish.
-Ctrl-C stops cleanly: finished runs are on disk and the same call resumes.
+Ctrl-C (or SIGTERM) stops cleanly: finished runs are on disk and the same call resumes.
 """
 
 from __future__ import annotations

@@ -12,18 +12,25 @@ dataset is kept whole:
 * **Shards are atomic and small.** The writer buffers finished runs and writes them as a shard
   every :data:`FLUSH_INTERVAL_S` seconds (or :data:`SHARD_RUNS` runs), so a kill loses at most a
   few seconds of flights. Each shard is written under a dot-name (``.part-...tmp``, which
-  readers ignore) and renamed into place, trajectories first and runs last: a runs shard on disk
-  means its trajectories are there too. When a session ends, its shards are merged into one
-  (the merged shard names its sources in its metadata, so a merge cut short by a kill is
-  finished on the next start).
+  readers ignore), fsynced and renamed into place, trajectories first and runs last: a runs
+  shard on disk means its trajectories are there too. SIGINT and SIGTERM wait while a shard, the
+  buffer it came from and the manifest change together.
+* **Merges are journalled.** When a writer closes, the unmerged shards are merged; each merge
+  is recorded in ``DIR/.merge-journal.json`` (``writing``, then ``committed`` once the merged
+  shards are whole) before its sources are removed, and a start completes or undoes a merge
+  from the journal alone. Datasets written before the journal are checked row by row before a
+  merged shard's ``merged_from`` is trusted. Names read from disk pass
+  :func:`hfsim.errors.check_file_name` before they become paths.
 * **Resume.** Opening an existing dataset reads its runs; the caller flies only the others.
   Trajectory shards without their runs shard, stray temporary files of dead sessions and
-  half-merged shards are cleaned first, so every ``run_id`` is once in each table.
+  half-done merges are cleaned first, so every ``run_id`` is once in each table.
 * **One writer.** ``DIR/.lock`` is held with ``fcntl.flock`` while a process writes; a second
   writer is refused. The kernel drops the lock when its holder dies, even by SIGKILL.
 * **A failed write** (a full disk, a read-only file system, no permission) is one
   :class:`~hfsim.errors.DatasetError` that says what to do; what is on disk stays as it was,
   nothing is left that blocks a resume, and the same command resumes once the cause is fixed.
+  A disk that fills in the final merge, when every run is written, is not a failure: the dataset
+  stays complete and unmerged, and the next writing command merges it (``docs/operations.md``).
 """
 
 from __future__ import annotations
@@ -207,12 +214,28 @@ class _DeferSignals:
         if self._depth == 0:
             self._pending = []
             self._saved = {s: signal.getsignal(s) for s in self._SIGNALS}
-            for s in self._SIGNALS:
-                signal.signal(s, self._hold)
+            error = self._install(dict.fromkeys(self._SIGNALS, self._hold))
+            if error is not None:  # a signal that came just before: handled as if we were not here
+                self._install(self._saved)
+                raise error
         self._depth += 1
 
     def _hold(self, signum, frame) -> None:
         self._pending.append(signum)
+
+    @staticmethod
+    def _install(handlers: dict) -> BaseException | None:
+        """Install every handler, even where a pending signal's handler raises on the way
+        (``signal.signal`` runs pending handlers first); return the first such exception."""
+        error = None
+        for s, handler in handlers.items():
+            while True:
+                try:
+                    signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+                    break
+                except BaseException as exc:  # noqa: BLE001 - KeyboardInterrupt or Terminated, raised after
+                    error = error or exc
+        return error
 
     def __exit__(self, *exc) -> None:
         if threading.current_thread() is not threading.main_thread():
@@ -220,9 +243,10 @@ class _DeferSignals:
         self._depth -= 1
         if self._depth:
             return
-        for s, handler in self._saved.items():
-            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        error = self._install(self._saved)
         pending, self._pending = self._pending, []
+        if error is not None:
+            raise error
         if pending:
             signal.raise_signal(pending[0])  # the caller's handler runs now, as if it came now
 
