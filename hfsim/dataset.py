@@ -319,26 +319,26 @@ def read_runs(folder: str | Path, columns: list[str] | None = None):
 
 def _check_runs(tables: list, parts: list[Path], folder: Path) -> None:
     """Refuse runs a reader cannot count: null run ids, unknown statuses, a run in two shards."""
-    seen: dict[int, str] = {}
     for table, part in zip(tables, parts):
         ids = table.column("run_id")
         if ids.null_count:
             raise DatasetError(f"{str(part)!r} has a run with a null run_id; the dataset is damaged "
                                "(move that shard out of the folder, and resume to fly its runs again)")
-        statuses = set(table.column("status").to_pylist())
+        statuses = set(table.column("status").unique().to_pylist())
         unknown = sorted(statuses - set(STATUSES), key=str)
         if unknown:
             raise DatasetError(f"{str(part)!r} has a run of status {unknown[0]!r}, not one of "
                                f"{', '.join(STATUSES)}; the dataset is damaged (move that shard out of the folder)")
-        mine = ids.to_numpy()
-        if np.unique(mine).size != mine.size:
-            run = int(mine[np.flatnonzero(np.diff(np.sort(mine)) == 0)[0]])  # a repeat within one shard
-            raise DatasetError(f"run {run} is twice in {str(part)!r}; the dataset is damaged")
-        for run in mine.tolist():
-            other = seen.setdefault(run, part.name)
-            if other != part.name:
-                raise DatasetError(f"run {run} of {str(folder)!r} is in two shards, {other} and {part.name} "
-                                   "(a copied shard?); move one of them out of the folder")
+    ids = np.concatenate([t.column("run_id").to_numpy() for t in tables])
+    owner = np.repeat(np.arange(len(tables)), [t.num_rows for t in tables])
+    order = np.argsort(ids, kind="stable")
+    repeat = np.flatnonzero(np.diff(ids[order]) == 0)
+    if repeat.size:
+        i, j = order[repeat[0]], order[repeat[0] + 1]
+        a, b = parts[owner[i]].name, parts[owner[j]].name
+        where = f"twice in {a}" if a == b else f"in two shards, {a} and {b} (a copied shard?)"
+        raise DatasetError(f"run {int(ids[i])} of {str(folder)!r} is {where}; the dataset is damaged: "
+                           "move one of them out of the folder")
 
 
 def _arrow_type(column: str):
