@@ -204,9 +204,14 @@ def _all_sweeps(tmp_path: Path, build, runs: int) -> dict[str, int]:
     _session(ref_folder, build, runs, FILE_OPS)
     reference = _state(ref_folder)
     counts = {"new session with its merge": _sweep(tmp_path, build, runs, None, reference)}
-    # a dataset killed half-way (two shards on disk, session 'running'), then resumed and merged
+    # a dataset killed half-way (half the runs in a shard, the session 'running': killed before
+    # its closing manifest), then resumed and merged with the other half
     half = tmp_path / "half"
-    _crash(half, build, runs, None, upto=runs // 2)
+    probe = CrashingOps(None)
+    _session(tmp_path / "count-half", build, runs, probe, upto=runs // 2)
+    last_create = max(i for i, (kind, _) in enumerate(probe.ops, start=1) if kind == "create")
+    _crash(half, build, runs, last_create, upto=runs // 2)
+    assert read_runs(half).num_rows == runs // 2
     counts["resumed session with its merge"] = _sweep(tmp_path, build, runs, half, reference)
     # a merge cut short, in each state of its journal: the start that recovers it
     full = CrashingOps(None)
@@ -285,7 +290,7 @@ def remembered_jsbsim(scenario, aircraft, pilot, **kwargs):
 @pytest.mark.slow
 @pytest.mark.jsbsim
 def test_every_crash_point_resumes_with_real_flights(scratch):
-    counts = _all_sweeps(scratch, _flight_named("campaign.test_crash_points:remembered_jsbsim"), 20)
+    counts = _all_sweeps(scratch, _flight_named("campaign.test_crash_points:remembered_jsbsim"), RUNS)
     print(f"crash points with JSBSim flights: {counts} (total {sum(counts.values())})")
 
 
