@@ -322,13 +322,13 @@ def _check_runs(tables: list, parts: list[Path], folder: Path) -> None:
     for table, part in zip(tables, parts):
         ids = table.column("run_id")
         if ids.null_count:
-            raise DatasetError(f"{str(part)!r} has a run with a null run_id; the dataset is damaged "
-                               "(move that shard out of the folder, and resume to fly its runs again)")
+            raise DatasetError(f"run_id in {str(part)!r} must be an integer; got null (the dataset is damaged: "
+                               "move that shard out of the folder, and resume to fly its runs again)")
         statuses = set(table.column("status").unique().to_pylist())
         unknown = sorted(statuses - set(STATUSES), key=str)
         if unknown:
-            raise DatasetError(f"{str(part)!r} has a run of status {unknown[0]!r}, not one of "
-                               f"{', '.join(STATUSES)}; the dataset is damaged (move that shard out of the folder)")
+            raise DatasetError(f"status in {str(part)!r} must be one of {', '.join(STATUSES)}; got {unknown[0]!r} "
+                               "(the dataset is damaged: move that shard out of the folder)")
     ids = np.concatenate([t.column("run_id").to_numpy() for t in tables])
     owner = np.repeat(np.arange(len(tables)), [t.num_rows for t in tables])
     order = np.argsort(ids, kind="stable")

@@ -188,7 +188,7 @@ def _damage(out: Path, how: str) -> str:
         return "is in two shards"
     if how == "null run id":
         _rewrite_shard(first, lambda t: _set_column(t, "run_id", [None] + t.column("run_id").to_pylist()[1:]))
-        return "null run_id"
+        return "run_id in"
     if how == "unknown status":
         _rewrite_shard(first, lambda t: _set_column(t, "status", ["weird"] + t.column("status").to_pylist()[1:]))
         return "'weird'"

@@ -656,9 +656,10 @@ class DatasetWriter:
             for i, run_id in enumerate(data["run_id"]):
                 status = data["status"][i]
                 if run_id is None or status not in STATUSES:
-                    what = "a null run_id" if run_id is None else f"status {status!r}, not one of {', '.join(STATUSES)}"
-                    raise DatasetError(f"{str(shard)!r} has a run with {what}; the dataset is damaged "
-                                       "(move that shard out of the folder and resume)")
+                    what = ("run_id", "an integer", "null") if run_id is None else (
+                        "status", "one of " + ", ".join(STATUSES), repr(status))
+                    raise DatasetError(f"{what[0]} in {str(shard)!r} must be {what[1]}; got {what[2]} (the dataset "
+                                       "is damaged: move that shard out of the folder and resume)")
                 if run_id in self.done_ids:
                     raise DatasetError(
                         f"run {run_id} is in {str(self.folder)!r} twice; the dataset is damaged "
