@@ -29,6 +29,8 @@ __all__ = [
     "check_number",
     "check_seed",
     "check_output_folder",
+    "check_file_name",
+    "Terminated",
 ]
 
 
@@ -49,6 +51,11 @@ class UnknownNameError(ConfigError, KeyError):
 
 class TrimError(HfsimError):
     """JSBSim could not trim the aircraft at the requested point."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what a batch scheduler sends), raised where Ctrl-C's KeyboardInterrupt would be,
+    so that it is handled the same way: what finished is written, and the command resumes."""
 
 
 class DatasetError(HfsimError):
