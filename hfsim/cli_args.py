@@ -27,12 +27,11 @@ def integer(minimum: int, maximum: int | None = None):
     return parse
 
 
-MAX_SEED = 2**63 - 1
-"""The largest seed hfsim accepts (it is stored as the entropy of every run's SeedSequence)."""
+from .seeds import MAX_SEED  # noqa: E402 - re-exported for the CLIs
 
 
 def seed_type():
-    """An argparse type: a seed, an integer from 0 to 2**63 - 1."""
+    """An argparse type: a seed, an integer from 0 to MAX_SEED."""
     return integer(0, MAX_SEED)
 
 

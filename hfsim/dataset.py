@@ -113,7 +113,7 @@ def read_schema(path: Path):
         raise _bad_shard(path, str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
 
 
-def _read_shard(path: Path, columns: list[str] | None, required: tuple[str, ...]):
+def read_shard(path: Path, columns: list[str] | None, required: tuple[str, ...]):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -150,7 +150,7 @@ def read_runs(folder: str | Path, columns: list[str] | None = None):
     if not parts:
         names = columns or list(RUN_COLUMNS)
         return pa.table({c: pa.array([], type=_arrow_type(c)) for c in names})
-    table = _concat([_read_shard(p, columns, _REQUIRED_RUN_COLUMNS) for p in parts], folder)
+    table = _concat([read_shard(p, columns, _REQUIRED_RUN_COLUMNS) for p in parts], folder)
     if "run_id" in table.column_names:
         table = table.sort_by("run_id")
     return table
@@ -177,7 +177,7 @@ def read_trajectories(folder: str | Path, run_ids=None, columns: list[str] | Non
     tables = []
     wanted = None if run_ids is None else pa.array(sorted(int(i) for i in run_ids), type=pa.int64())
     for p in parts:
-        t = _read_shard(p, cols, ("run_id", "time_s"))
+        t = read_shard(p, cols, ("run_id", "time_s"))
         if wanted is not None:
             t = t.filter(pc.is_in(t.column("run_id"), value_set=wanted))
         tables.append(t)

@@ -27,7 +27,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .errors import check_integer, must_be, unknown_name
+from .errors import check_integer, unknown_name
 from .factors import FACTOR_NAMES, DistributionSpec
 
 __all__ = [
@@ -120,61 +120,11 @@ def read_design_file(path, *, field: str = "design_file") -> np.ndarray:
     """
     from pathlib import Path
 
-    from .errors import ConfigError
-    from .factors import FACTORS, check_factor_value
+    from .files import factor_columns, read_table
 
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{field} {str(path)!r} does not exist")
-    suffix = path.suffix.lower()
-    try:
-        if suffix == ".parquet":
-            import pyarrow.parquet as pq
-
-            frame = pq.read_table(path).to_pandas()
-        elif suffix == ".csv":
-            import pandas as pd
-
-            frame = pd.read_csv(path)
-        else:
-            raise ConfigError(f"{field} {str(path)!r} must be a .parquet or .csv file")
-    except ConfigError:
-        raise
-    except Exception as exc:  # pyarrow/pandas parse errors, undecodable bytes
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ConfigError(f"{field} {str(path)!r} cannot be read as {suffix[1:]}: {first}") from None
-    where = f"{field} {path.name!r}"
-    missing = [n for n in FACTOR_NAMES if n not in frame.columns]
-    if missing:
-        import difflib
-
-        close = difflib.get_close_matches(missing[0], [str(c) for c in frame.columns], n=1)
-        hint = f" (is {close[0]!r} a misspelling?)" if close else ""
-        raise ConfigError(f"{where} must have a column {missing[0]!r}{hint}: one per factor, by canonical "
-                          f"name; got columns {[str(c) for c in frame.columns][:8]}")
-    if len(frame) == 0:
-        raise ConfigError(f"{where} must have at least one row; got none")
-    out = np.empty((len(frame), len(FACTOR_NAMES)))
-    for j, name in enumerate(FACTOR_NAMES):
-        try:
-            column = frame[name].to_numpy(dtype=float)
-        except (TypeError, ValueError):
-            bad = next(i for i, v in enumerate(frame[name]) if not _is_number(v))
-            raise must_be(f"{where}, row {bad}, column {name}", "a number", frame[name].iloc[bad]) from None
-        for i in np.flatnonzero(~np.isfinite(column))[:1]:
-            raise must_be(f"{where}, row {int(i)}, column {name}", "a finite number", float(column[int(i)]))
-        for i, value in enumerate(column.tolist()):  # cheap: the checks are comparisons
-            check_factor_value(FACTORS[name], value, f"{where}, row {i}, column {name}")
-        out[:, j] = column
-    return out
-
-
-def _is_number(value) -> bool:
-    try:
-        float(value)
-    except (TypeError, ValueError):
-        return False
-    return True
+    frame = read_table(path, field)
+    return factor_columns(frame, f"{field} {path.name!r}")
 
 
 def design_factors(config) -> np.ndarray:

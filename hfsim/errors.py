@@ -27,7 +27,6 @@ __all__ = [
     "check_name",
     "check_integer",
     "check_number",
-    "check_seed",
     "check_output_folder",
 ]
 
@@ -155,24 +154,6 @@ def check_number(
     if high is not None and (number > high or (high_open and number == high)):
         raise must_be(field, requirement, value)
     return number
-
-
-def check_seed(field: str, seed: object):
-    """A master seed: an integer >= 0, or a ``numpy.random.SeedSequence`` (returned as is).
-
-    Returns a ``numpy.random.SeedSequence``; imports numpy only when called.
-    """
-    import numpy as np
-
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    if seed is None:
-        raise must_be(field, "given", None)
-    try:
-        number = check_integer(field, seed, minimum=0)
-    except ConfigError:
-        raise must_be(field, "an integer >= 0 or a numpy.random.SeedSequence", seed) from None
-    return np.random.SeedSequence(number)
 
 
 def check_output_folder(field: str, path):

@@ -10,16 +10,17 @@ import errno
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
-from .errors import DatasetError
+from .errors import DatasetError, must_be
 
 __all__ = [
     "BOX_JSON", "BOX_KNN_JSON", "FEATURE_SCORES_CSV", "REGION_PAPER_JSON", "REGIONS_CSV", "INDEX_HTML", "KNN_JSON", "PRIM_RESAMPLE_CSV",
     "PRIM_TRAJECTORY_CSV", "RANKING_CSV", "REGION_OBLIQUE_JSON", "STAGES_JSON", "SUMMARY_JSON",
     "SUMMARY_MD", "TORNADO_CSV", "TORNADO_PNG", "VALIDATIONS_CSV", "INDICES_CSV", "FINDINGS_CSV",
-    "MODEL_JSON", "INDICES_JSON", "INDICES_PNG", "PRIM_TRAJECTORY_PNG", "json_safe", "write_failed", "write_json_atomic", "write_text_atomic",
+    "MODEL_JSON", "INDICES_JSON", "INDICES_PNG", "PRIM_TRAJECTORY_PNG", "factor_columns", "json_safe", "read_table", "write_atomic", "write_failed", "write_json_atomic",
+    "write_parquet_atomic", "write_text_atomic",
 ]
 
 # hfsim analyze
@@ -62,15 +63,16 @@ def write_failed(path: Path, exc: BaseException) -> DatasetError:
     )
 
 
-def write_text_atomic(text: str, path: str | Path) -> Path:
-    """Write `text` to `path` through a temporary file and a rename (never half a file)."""
+def write_atomic(path: str | Path, write: Callable[[Path], object], errors: tuple = (OSError,)) -> Path:
+    """Write `path` atomically: `write(tmp)` fills a temporary file beside it, then a rename puts
+    it in place, so a reader sees the old file or the new one, never half a file. One of `errors`
+    on the way is the one-line :func:`write_failed`; the temporary file is removed."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        write(tmp)
         os.replace(tmp, path)
-    except OSError as exc:
+    except errors as exc:
         try:
             tmp.unlink(missing_ok=True)
         except OSError:
@@ -79,9 +81,45 @@ def write_text_atomic(text: str, path: str | Path) -> Path:
     return path
 
 
+def write_text_atomic(text: str, path: str | Path) -> Path:
+    """Write `text` to `path` through a temporary file and a rename (never half a file)."""
+    return write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_parquet_atomic(frame, path: str | Path) -> Path:
+    """Write a pandas DataFrame to `path` as Parquet (no index), atomically."""
+    return write_atomic(path, lambda tmp: frame.to_parquet(tmp, index=False))
+
+
+def read_table(path: str | Path, field: str):
+    """The rows of a Parquet or CSV file as a pandas DataFrame: the one reader of a file of points
+    (design files, points to predict). No such file, another suffix or an unreadable file is a
+    one-line ConfigError naming `field`."""
+    from .errors import ConfigError
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{field} {str(path)!r} does not exist")
+    suffix = path.suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise ConfigError(f"{field} {str(path)!r} must be a .parquet or .csv file")
+    try:
+        if suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            return pq.read_table(path).to_pandas()
+        import pandas as pd
+
+        return pd.read_csv(path)
+    except Exception as exc:  # noqa: BLE001 - pyarrow/pandas parse errors of every kind, undecodable bytes
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"{field} {str(path)!r} cannot be read as {suffix[1:]}: {first}") from None
+
+
 def json_safe(value: object) -> object:
     """`value` with numpy scalars as Python numbers and non-finite floats as None (JSON's null),
-    through mappings (keys as strings), lists and tuples."""
+    through mappings (keys as strings), lists, tuples and numpy arrays (as lists): the one JSON
+    cleaner of hfsim."""
     import numpy as np
 
     if isinstance(value, (float, np.floating)):
@@ -93,6 +131,8 @@ def json_safe(value: object) -> object:
         return int(value)
     if isinstance(value, Mapping):
         return {str(k): json_safe(x) for k, x in value.items()}
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
     if isinstance(value, (list, tuple)):
         return [json_safe(x) for x in value]
     return value
@@ -101,3 +141,47 @@ def json_safe(value: object) -> object:
 def write_json_atomic(data: object, path: str | Path) -> Path:
     """Write `data` as indented JSON to `path`, atomically."""
     return write_text_atomic(json.dumps(data, indent=2) + "\n", path)
+
+
+def factor_columns(frame, where: str):
+    """The factor values (rows, 6) in ``FACTOR_NAMES`` order of a pandas DataFrame of points
+    (one column per factor by canonical name; other columns are ignored), checked: a missing
+    column (with a did-you-mean), no rows, a value that is not a finite number or is outside its
+    factor's domain is a one-line ConfigError naming `where`, the row and the column."""
+    import difflib
+
+    import numpy as np
+
+    from .errors import ConfigError
+    from .factors import FACTOR_NAMES, FACTORS, check_factor_value
+
+    columns = [str(c) for c in frame.columns]
+    missing = [n for n in FACTOR_NAMES if n not in frame.columns]
+    if missing:
+        close = difflib.get_close_matches(missing[0], columns, n=1)
+        hint = f" (is {close[0]!r} a misspelling?)" if close else ""
+        raise ConfigError(f"{where} must have a column {missing[0]!r}{hint}: one per factor, by canonical "
+                          f"name; got columns {columns[:8]}")
+    if len(frame) == 0:
+        raise ConfigError(f"{where} must have at least one row; got none")
+    out = np.empty((len(frame), len(FACTOR_NAMES)))
+    for j, name in enumerate(FACTOR_NAMES):
+        try:
+            column = frame[name].to_numpy(dtype=float)
+        except (TypeError, ValueError):
+            bad = next(i for i, v in enumerate(frame[name]) if not _is_number(v))
+            raise must_be(f"{where}, row {bad}, column {name}", "a number", frame[name].iloc[bad]) from None
+        for i in np.flatnonzero(~np.isfinite(column))[:1]:
+            raise must_be(f"{where}, row {int(i)}, column {name}", "a finite number", float(column[int(i)]))
+        for i, value in enumerate(column.tolist()):  # cheap: the checks are comparisons
+            check_factor_value(FACTORS[name], value, f"{where}, row {i}, column {name}")
+        out[:, j] = column
+    return out
+
+
+def _is_number(value) -> bool:
+    try:
+        float(value)
+    except (TypeError, ValueError):
+        return False
+    return True

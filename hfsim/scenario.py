@@ -31,7 +31,7 @@ __all__ = ["Scenario", "load_scenario", "FPI_FORMULAS"]
 _SHAPES = ("cosine", "ramp")
 
 
-_KEYS = {
+SCENARIO_KEYS = {
     "scenario": ("name", "description"),
     "trim": ("altitude_m", "airspeed_mps", "heading_deg"),
     "timeline": ("handover_time_s", "climb_duration_s", "level_duration_s"),
@@ -122,13 +122,13 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
     """Validate a scenario's TOML tables; an unknown section or key is an error with a
     did-you-mean, as a misspelt key would otherwise leave its default in place unnoticed."""
     for key in data:
-        if key not in _KEYS:
-            raise unknown_name("section in the scenario file", str(key), _KEYS)
-    tables = {name: _table(data, name) for name in _KEYS}
+        if key not in SCENARIO_KEYS:
+            raise unknown_name("section in the scenario file", str(key), SCENARIO_KEYS)
+    tables = {name: _table(data, name) for name in SCENARIO_KEYS}
     for name, table in tables.items():
         for key in table:
-            if key not in _KEYS[name]:
-                raise unknown_name(f"key in [{name}]", str(key), _KEYS[name])
+            if key not in SCENARIO_KEYS[name]:
+                raise unknown_name(f"key in [{name}]", str(key), SCENARIO_KEYS[name])
     head, trim, timeline = tables["scenario"], tables["trim"], tables["timeline"]
     ref, perf = tables["reference"], tables["performance"]
     shape = ref.get("shape", "cosine")

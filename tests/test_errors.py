@@ -1,4 +1,4 @@
-"""The one error template: check_number, check_integer and check_seed say what a field must be."""
+"""The one error template: check_number and check_integer say what a field must be."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hfsim.errors import ConfigError, check_integer, check_number, check_seed
+from hfsim.errors import ConfigError, check_integer, check_number
 
 
 @pytest.mark.parametrize(
@@ -39,13 +39,3 @@ def test_check_integer_takes_whole_floats_only():
     assert isinstance(check_integer("runs", np.int64(3), minimum=1), int)
     with pytest.raises(ConfigError, match=r"^runs must be an integer >= 1 and <= 10000000; got 2.5$"):
         check_integer("runs", 2.5, minimum=1, maximum=10_000_000)
-
-
-def test_check_seed_gives_a_seed_sequence_or_one_line():
-    sequence = np.random.SeedSequence(7)
-    assert check_seed("seed", sequence) is sequence
-    assert check_seed("seed", 7).entropy == 7
-    assert check_seed("seed", 7.0).entropy == 7
-    for bad in (-1, 1.5, "7", True):
-        with pytest.raises(ConfigError, match=r"^seed must be an integer >= 0 or a numpy.random.SeedSequence; got "):
-            check_seed("seed", bad)

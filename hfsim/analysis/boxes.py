@@ -60,7 +60,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import check_integer, check_seed, check_number, must_be, unknown_name
+from ..errors import check_integer, check_number, must_be, unknown_name
+from ..files import json_safe, write_json_atomic
+from ..seeds import check_seed
 from ..factors import FACTOR_NAMES
 
 if TYPE_CHECKING:  # pandas and the k-NN module are imported on use: `hfsim validate --help` reads Box
@@ -136,9 +138,7 @@ class Box:
         }
 
     def write(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=2, default=_json_default) + "\n")
-        return path
+        return write_json_atomic(json_safe(self.to_dict()), path)
 
     @classmethod
     def from_dict(cls, data: Mapping, where: str = "box") -> "Box":
@@ -188,14 +188,6 @@ def _object(field: str, value) -> dict:
     if not isinstance(value, Mapping):
         raise must_be(field, "an object", value)
     return dict(value)
-
-
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(type(obj).__name__)
 
 
 def read_box(path: str | Path) -> Box:
@@ -504,7 +496,7 @@ def _box_from_bounds(labels, factors, lower, upper, p_values, max_p_value, detai
     return Box(limits, "prim", labels.fpm_m, restricted, stats, details), table
 
 
-def _check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value) -> None:
+def check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value) -> None:
     for name, value, hi in (("alpha", alpha, 0.5), ("paste_alpha", paste_alpha, 0.5), ("min_mass", min_mass, 1)):
         check_number(name, value, low=0, high=hi, low_open=True, high_open=True)
     check_number("max_p_value", max_p_value, low=0, high=1, low_open=True)
@@ -532,10 +524,10 @@ def prim_box(
     ``hfsim paper``; 0 is no floor. `result.box` is None where PRIM finds no box (no structure):
     no error.
     """
-    from .knn_boundary import _check_factors, stratified_subsample
+    from .knn_boundary import check_factors, stratified_subsample
 
-    factors = _check_factors(factors or labels.factors, labels.factors)
-    _check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value)
+    factors = check_factors(factors or labels.factors, labels.factors)
+    check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value)
     threshold = DEFAULT_BOX_DENSITY if threshold is None else float(threshold)
     rng = np.random.default_rng(seed)
     good_all = labels.good

@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import files
-from ..errors import check_integer, check_number, check_seed, unknown_name
+from ..errors import check_integer, check_number, unknown_name
+from ..seeds import check_seed
 from .labels import Labels
 
 __all__ = ["FEATURE_SCORES_COLUMNS", "FEATURE_SCORES_CSV", "FeatureScores", "feature_scores"]

@@ -99,7 +99,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..errors import check_integer, check_seed, check_number, unknown_name
+from ..errors import check_integer, check_number, unknown_name
+from ..seeds import check_seed
 from .labels import Labels
 
 __all__ = [

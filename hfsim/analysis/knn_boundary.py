@@ -49,7 +49,7 @@ def stratified_subsample(good: np.ndarray, max_runs: int, rng: np.random.Generat
     return np.sort(np.concatenate(picks))
 
 
-def _check_factors(names, known) -> tuple[str, ...]:
+def check_factors(names, known) -> tuple[str, ...]:
     names = tuple(names)
     for name in names:
         if name not in known:
@@ -161,7 +161,7 @@ def fit_knn(
     """Fit k-NN (good vs poor) on standardized `factors`, k chosen by stratified CV."""
     from sklearn.neighbors import KNeighborsClassifier
 
-    factors = _check_factors(factors or labels.factors, labels.factors)
+    factors = check_factors(factors or labels.factors, labels.factors)
     cv_folds = check_integer("cv_folds", cv_folds, minimum=2)
     rng = np.random.default_rng(seed)
     good_all = labels.good
@@ -253,7 +253,7 @@ def knn_map(
     farther than the k-th neighbour distance of `near_quantile` of the runs are marked not near
     the data (`KnnMap.near_data`): there the vote is extrapolation and the figures mask it.
     """
-    factors = _check_factors(factors, labels.factors)
+    factors = check_factors(factors, labels.factors)
     if len(factors) != 2:
         raise must_be("factors", "a pair of factor names", factors)
     grid_points = check_integer("grid_points", grid_points, minimum=10)

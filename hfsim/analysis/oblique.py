@@ -39,8 +39,8 @@ import pandas as pd
 
 from ..errors import must_be, unknown_name
 from ..factors import FACTORS
-from .boxes import DEFAULT_BOX_DENSITY, DEFAULT_PRIM_MAX_RUNS, PrimFit, _check_prim_settings, prim_fit, select_step
-from .knn_boundary import _check_factors, stratified_subsample
+from .boxes import DEFAULT_BOX_DENSITY, DEFAULT_PRIM_MAX_RUNS, PrimFit, check_prim_settings, prim_fit, select_step
+from .knn_boundary import check_factors, stratified_subsample
 from .labels import Labels
 from .regions import HalfSpace, Region
 
@@ -214,8 +214,8 @@ def oblique_region(
     """
     if method not in OBLIQUE_METHODS:
         raise unknown_name("oblique method", str(method), OBLIQUE_METHODS)
-    factors = _check_factors(factors or labels.factors, labels.factors)
-    _check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value)
+    factors = check_factors(factors or labels.factors, labels.factors)
+    check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value)
     threshold = DEFAULT_BOX_DENSITY if threshold is None else float(threshold)
     if rotate is None:
         top = factors[:3]
@@ -225,7 +225,7 @@ def oblique_region(
     else:
         groups = [tuple(g) for g in rotate]
     for g in groups:
-        _check_factors(g, factors)
+        check_factors(g, factors)
         if len(g) < (2 if method == "pca-prim" else 1) or len(set(g)) != len(g):
             raise must_be("rotate", "groups of at least 2 distinct factors", g)
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)

@@ -59,7 +59,8 @@ import pandas as pd
 
 from ..errors import check_integer, check_number, must_be, unknown_name
 from ..factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution, table1_population
-from .boxes import BOX_FORMAT, Box, _json_default, subset_labels
+from ..files import json_safe, write_json_atomic
+from .boxes import BOX_FORMAT, Box, subset_labels
 from .intervals import wilson_interval
 from .labels import Labels
 
@@ -271,7 +272,7 @@ class Region:
     def contains(self, values: pd.DataFrame | np.ndarray) -> np.ndarray:
         """True for the rows inside: a frame with the factor columns, or an (n, 6) array in
         `FACTOR_NAMES` order."""
-        x = _as_array(values, self.factors)
+        x = as_array(values, self.factors)
         inside = np.ones(len(x), bool)
         for name, (low, high) in self.limits.items():
             v = x[:, FACTOR_NAMES.index(name)]
@@ -346,7 +347,7 @@ class Region:
             lo_r, hi_r = self.restricted.get(name, (True, True))
             limits[name] = {"low": float(low), "high": float(high), "low_restricted": bool(lo_r),
                             "high_restricted": bool(hi_r)}
-        return _json_ready({
+        return json_safe({
             "format": REGION_FORMAT,
             "name": self.name,
             "method": self.method,
@@ -374,15 +375,13 @@ class Region:
         """Write the region file; ``format=BOX_FORMAT`` writes a ``box.json`` that `read_box` reads
         too (a region without half-spaces), with ``name``, ``restrictions`` and ``held_out`` added."""
         if format == BOX_FORMAT:
-            data = _json_ready({**self.to_box().to_dict(), "name": self.name, "restrictions": self.restrictions(),
+            data = json_safe({**self.to_box().to_dict(), "name": self.name, "restrictions": self.restrictions(),
                                 "held_out": dict(self.held_out)})
         elif format == REGION_FORMAT:
             data = self.to_dict()
         else:
             raise unknown_name("region file format", str(format), (REGION_FORMAT, BOX_FORMAT))
-        path = Path(path)
-        path.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
-        return path
+        return write_json_atomic(data, path)
 
     @classmethod
     def from_dict(cls, data: Mapping, where: str = "region") -> "Region":
@@ -428,21 +427,6 @@ class Region:
                    None if surrogate is None else dict(surrogate))
 
 
-def _json_ready(obj):
-    """NaN and infinities as None, numpy scalars as Python ones (JSON-ready, NaN as null)."""
-    if isinstance(obj, Mapping):
-        return {str(k): _json_ready(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_ready(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [_json_ready(v) for v in obj.tolist()]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def _table(field: str, value) -> dict:
     """An optional object of a region file, as a dict (a one-line error when it is not one)."""
     if value is None:
@@ -457,7 +441,7 @@ def _from_json(obj) -> dict:
     return {k: (float("nan") if v is None else v) for k, v in dict(obj or {}).items()}
 
 
-def _as_array(values, needed: Sequence[str] = FACTOR_NAMES) -> np.ndarray:
+def as_array(values, needed: Sequence[str] = FACTOR_NAMES) -> np.ndarray:
     """An (n, 6) float array in FACTOR_NAMES order from a frame (factors not in it: NaN) or an array."""
     if isinstance(values, pd.DataFrame):
         missing = [n for n in needed if n not in values.columns]

@@ -26,7 +26,6 @@ Report folder::
 from __future__ import annotations
 
 import itertools
-import json
 import logging
 import time
 from dataclasses import dataclass, field, replace
@@ -39,7 +38,8 @@ from .. import files
 from ..dataset import Dataset, load_dataset
 from ..errors import DatasetError, HfsimError, check_integer, must_be
 from ..factors import FACTORS
-from .boxes import (DEFAULT_BOX_DENSITY, Box, KnnBoxResult, PrimResampleResult, PrimResult, _json_default, knn_box,
+from ..files import json_safe, write_json_atomic
+from .boxes import (DEFAULT_BOX_DENSITY, Box, KnnBoxResult, PrimResampleResult, PrimResult, knn_box,
                     prim_box, prim_resample, subset_labels)
 from .kde_ranking import DEFAULT_N_BOOTSTRAP, DEFAULT_N_PERMUTATIONS, METRIC_LABELS, RANKING_COLUMNS, SCORE_LABELS, RankingResult, format_p_value, rank_factors
 from .knn_boundary import KnnMap, KnnResult, fit_knn, knn_map, stratified_subsample
@@ -458,7 +458,7 @@ def write_report(result: AnalysisResult, out_dir: str | Path, *, figures: bool =
         written["feature_scores"] = f["feature_scores"]
     knn_info = {**result.knn.to_dict(), "maps": [m.knn.to_dict() for m in result.maps],
                 "k_for_every_map": result.knn.k}
-    f["knn"].write_text(json.dumps(knn_info, indent=2, default=_json_default) + "\n")
+    write_json_atomic(json_safe(knn_info), f["knn"])
     written["knn"] = f["knn"]
     regions = result.regions
     for key, name, fmt in (("box", "prim", BOX_FORMAT), ("oblique", "oblique", None), ("paper", "paper", None)):
@@ -515,9 +515,8 @@ def write_validation_report(result, out_dir: str | Path, *, title: str = "the bo
         lines.append(f"| {r.sample} | {r.n_runs} | {r.n_good} | {r.good_ratio:.3f} | [{r.ci_low:.3f}, {r.ci_high:.3f}] |")
     lines += ["", f"One-sided Fisher exact p (validation better than original): {result.p_value:.3g}"]
     written["summary"].write_text("\n".join(lines) + "\n")
-    written["json"].write_text(json.dumps(
-        {"fpm_m": result.fpm_m, "p_value": result.p_value, "rows": table.to_dict(orient="records")},
-        indent=2, default=_json_default) + "\n")
+    write_json_atomic(json_safe({"fpm_m": result.fpm_m, "p_value": result.p_value, "rows": table.to_dict(orient="records")}),
+                      written["json"])
     return written
 
 

@@ -14,35 +14,32 @@ dataset. The data (format ``"hfsim-gp-predictor"``) is::
 ``u`` are the training points in u-space (each random factor mapped to a standard normal through
 its own CDF, as :class:`hfsim.studies.transform.FactorSpace` does), ``y`` the FPI model's targets
 ``asinh((fpi_m - fpm_m) / fpm_m)`` of the ok flights, ``labels`` the classifier's (1 departed).
-The predictor rebuilds each Gaussian process with its hyperparameters fixed (a Cholesky factor;
-Laplace's mode for the classifier) exactly as :class:`hfsim.studies.boundary.surrogate.GpModel`
-does, so its P(good) and labels are bit for bit those of the study's surrogate (tested).
+The predictor rebuilds each Gaussian process with its hyperparameters fixed
+(:meth:`hfsim.gp.GaussianProcess.fixed`, as the boundary study does), so its P(good) and labels
+are bit for bit those of the study's surrogate, in any process and at any BLAS thread count
+(tested). ``jitter`` is :data:`hfsim.gp.JITTER` (files written before carry the same value).
 
-This module imports numpy, scipy, :mod:`hfsim.errors` and :mod:`hfsim.factors` only: no study,
+This module imports numpy, scipy, :mod:`hfsim.errors`, :mod:`hfsim.factors` and :mod:`hfsim.gp` only: no study,
 no dataset, no flight. So ``hfsim.analysis`` may take it over as it is (the region kind
 ``surrogate`` of :mod:`hfsim.analysis.regions` would call :class:`SurrogatePredictor`).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
 
 from ..errors import check_number, must_be, unknown_name
 from ..factors import FACTOR_NAMES, parse_distribution
+from ..gp import GaussianProcess
 
-__all__ = ["PREDICTOR_FORMAT", "PREDICTOR_FORMAT_VERSION", "SurrogatePredictor", "laplace_mode", "matern52", "probability_good"]
+__all__ = ["PREDICTOR_FORMAT", "PREDICTOR_FORMAT_VERSION", "SurrogatePredictor", "probability_good"]
 
 PREDICTOR_FORMAT = "hfsim-gp-predictor"
 PREDICTOR_FORMAT_VERSION = 1
 P_GOOD_FORM = "Phi(-mu_fpi / sd_fpi) * logistic(-mu_dep / sqrt(1 + pi sd_dep^2 / 8))"
 LABEL_FORM = "poor where either model's latent mean is > 0"
-PREDICT_CHUNK = 5_000
-LAPLACE_MAX_ITERATIONS = 100
-LAPLACE_TOLERANCE = 1e-10
-_SQRT5 = math.sqrt(5.0)
 _TINY = 1e-300
 
 
@@ -60,54 +57,6 @@ def probability_good(mu_fpi: np.ndarray, sd_fpi: np.ndarray, mu_dep: np.ndarray 
     return p
 
 
-def matern52(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Matern nu = 5/2 correlation of scaled points: (1 + s + s^2 / 3) exp(-s), s = sqrt(5) r.
-
-    The boundary study fits and predicts with this function and :func:`laplace_mode` too, so a
-    region file's predictor gives the study's own predictions bit for bit."""
-    from scipy.spatial.distance import cdist
-
-    s = cdist(a, b)
-    s *= _SQRT5
-    k = s * s
-    k /= 3.0
-    k += s
-    k += 1.0
-    np.negative(s, out=s)
-    np.exp(s, out=s)
-    k *= s
-    return k
-
-
-def laplace_mode(k: np.ndarray, labels: np.ndarray):
-    """Laplace's approximation of a logistic GP classifier (Rasmussen & Williams, Algorithm 3.1):
-    Newton steps to the posterior mode. Returns (labels - pi at the mode, sqrt(W), chol(B))."""
-    from scipy.linalg import cho_solve, cholesky
-    from scipy.special import expit, log_expit
-
-    n = len(labels)
-    f = np.zeros(n)
-    sign = 2.0 * labels - 1.0
-    objective = -np.inf
-    for _ in range(LAPLACE_MAX_ITERATIONS):
-        pi = expit(f)
-        w = pi * (1.0 - pi)
-        root_w = np.sqrt(w)
-        b_matrix = np.eye(n) + root_w[:, None] * k * root_w[None, :]
-        chol = cholesky(b_matrix, lower=True)
-        b = w * f + (labels - pi)
-        a = b - root_w * cho_solve((chol, True), root_w * (k @ b))
-        f = k @ a
-        new = -0.5 * a @ f + float(np.sum(log_expit(sign * f)))
-        if new - objective < LAPLACE_TOLERANCE:
-            break
-        objective = new
-    pi = expit(f)
-    root_w = np.sqrt(pi * (1.0 - pi))
-    chol = cholesky(np.eye(n) + root_w[:, None] * k * root_w[None, :], lower=True)
-    return labels - pi, root_w, chol
-
-
 def _matrix(where: str, value: object, columns: int) -> np.ndarray:
     try:
         x = np.asarray(value, dtype=float)
@@ -118,62 +67,27 @@ def _matrix(where: str, value: object, columns: int) -> np.ndarray:
     return x
 
 
-class _Gp:
-    """One Gaussian process with fixed hyperparameters (the arithmetic of ``GpModel``)."""
-
-    def __init__(self, data: Mapping, kind: str, dim: int, where: str):
-        if not isinstance(data, Mapping) or data.get("kind") != kind:
-            got = data.get("kind") if isinstance(data, Mapping) else type(data).__name__
-            raise must_be(f"{where}.kind", repr(kind), got)
-        self.constant = check_number(f"{where}.constant", data.get("constant"), low=0.0, low_open=True)
-        self.bias = check_number(f"{where}.bias", data.get("bias", 0.0))
-        length = np.asarray(data.get("length_scale"), dtype=float)
-        if length.shape != (dim,) or not np.isfinite(length).all() or (length <= 0).any():
-            raise must_be(f"{where}.length_scale", f"{dim} finite numbers > 0", data.get("length_scale"))
-        u = _matrix(f"{where}.u", data.get("u"), dim)
-        target = "y" if kind == "regression" else "labels"
-        y = np.asarray(data.get(target), dtype=float)
-        if y.shape != (len(u),) or not np.isfinite(y).all():
-            raise must_be(f"{where}.{target}", f"{len(u)} finite numbers (one per row of u)", np.shape(y))
-        self.length = length
-        self.scaled = u / length
-        k = matern52(self.scaled, self.scaled)
-        k *= self.constant
-        k += self.bias
-        self._build(kind, k, y, data, where)
-
-    def _build(self, kind: str, k: np.ndarray, y: np.ndarray, data: Mapping, where: str) -> None:
-        from scipy.linalg import cho_solve, cholesky, solve_triangular
-
-        if kind == "regression":
-            noise = check_number(f"{where}.noise", data.get("noise", 0.0))
-            jitter = check_number(f"{where}.jitter", data.get("jitter", 0.0))
-            scale = float(np.sqrt(np.mean(y * y)))
-            self.scale = scale if scale > 0 else 1.0
-            k[np.diag_indices_from(k)] += noise + jitter
-            chol = cholesky(k, lower=True)
-            self.alpha = cho_solve((chol, True), y / self.scale)
-            self.project = solve_triangular(chol, np.eye(len(y)), lower=True).T.copy()
-        else:
-            if not np.isin(y, (0.0, 1.0)).all():
-                raise must_be(f"{where}.labels", "0 (ok) or 1 (departed) for each row", sorted(set(y.tolist()))[:4])
-            self.scale = 1.0
-            self.alpha, root_w, chol = laplace_mode(k, y)
-            self.project = (solve_triangular(chol, np.eye(len(y)), lower=True) * root_w[None, :]).T.copy()
-
-    def latent(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        mu = np.empty(len(u))
-        var = np.empty(len(u))
-        for start in range(0, len(u), PREDICT_CHUNK):
-            part = slice(start, start + PREDICT_CHUNK)
-            k = matern52(u[part] / self.length, self.scaled)
-            k *= self.constant
-            k += self.bias
-            mu[part] = k @ self.alpha
-            v = k @ self.project
-            var[part] = self.constant + self.bias - np.einsum("ij,ij->i", v, v)
-        np.maximum(var, 0.0, out=var)
-        return mu * self.scale, np.sqrt(var) * self.scale
+def _process(data: Mapping, kind: str, dim: int, where: str) -> GaussianProcess:
+    """One Gaussian process of predictor data, checked, rebuilt with its hyperparameters fixed."""
+    if not isinstance(data, Mapping) or data.get("kind") != kind:
+        got = data.get("kind") if isinstance(data, Mapping) else type(data).__name__
+        raise must_be(f"{where}.kind", repr(kind), got)
+    constant = check_number(f"{where}.constant", data.get("constant"), low=0.0, low_open=True)
+    bias = check_number(f"{where}.bias", data.get("bias", 0.0))
+    length = np.asarray(data.get("length_scale"), dtype=float)
+    if length.shape != (dim,) or not np.isfinite(length).all() or (length <= 0).any():
+        raise must_be(f"{where}.length_scale", f"{dim} finite numbers > 0", data.get("length_scale"))
+    u = _matrix(f"{where}.u", data.get("u"), dim)
+    target = "y" if kind == "regression" else "labels"
+    y = np.asarray(data.get(target), dtype=float)
+    if y.shape != (len(u),) or not np.isfinite(y).all():
+        raise must_be(f"{where}.{target}", f"{len(u)} finite numbers (one per row of u)", np.shape(y))
+    if kind == "regression":
+        noise = check_number(f"{where}.noise", data.get("noise", 0.0), low=0.0)
+        return GaussianProcess.fixed(kind, u, y, constant, length, noise, bias)
+    if not np.isin(y, (0.0, 1.0)).all():
+        raise must_be(f"{where}.labels", "0 (ok) or 1 (departed) for each row", sorted(set(y.tolist()))[:4])
+    return GaussianProcess.fixed(kind, u, y, constant, length, 0.0, bias)
 
 
 class SurrogatePredictor:
@@ -212,9 +126,9 @@ class SurrogatePredictor:
         self.axes: tuple[str, ...] = tuple(str(a) for a in axes)
         """The random factors, the axes of u-space, in canonical order."""
         dim = len(self.axes)
-        self.fpi_model = _Gp(data.get("fpi_model"), "regression", dim, f"{where}.fpi_model")
+        self.fpi_model = _process(data.get("fpi_model"), "regression", dim, f"{where}.fpi_model")
         dep = data.get("departure_model")
-        self.departure_model = None if dep is None else _Gp(dep, "classification", dim, f"{where}.departure_model")
+        self.departure_model = None if dep is None else _process(dep, "classification", dim, f"{where}.departure_model")
 
     def to_normal(self, factors) -> np.ndarray:
         """u-space points (n, dim) of factor values (n, 6) in ``FACTOR_NAMES`` order. [1]"""

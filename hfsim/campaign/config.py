@@ -38,6 +38,7 @@ from pathlib import Path
 
 from ..design import DESIGNS
 from ..errors import ConfigError, check_integer, check_name, check_number, check_table, must_be, unknown_name
+from ..seeds import check_seed_value
 from ..factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution, table1_population
 from ..pilot import PilotSettings
 from ..resources import known_names, read_toml, resolve
@@ -132,7 +133,7 @@ class CampaignConfig:
         name = check_name(f"{ROOT}.name", head.get("name"))
         scenario = check_name(f"{ROOT}.scenario", head["scenario"])
         aircraft = check_name(f"{ROOT}.aircraft", head["aircraft"])
-        seed = check_integer(f"{ROOT}.seed", head.get("seed"), minimum=0, maximum=2**63 - 1)
+        seed = check_seed_value(f"{ROOT}.seed", head.get("seed"))
         design = head["design"]
         if not isinstance(design, str):
             raise must_be(f"{ROOT}.design", "one of " + ", ".join(DESIGNS), design)

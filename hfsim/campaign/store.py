@@ -418,11 +418,11 @@ class DatasetWriter:
                 shard.unlink()
 
     def _read_done(self) -> None:
-        from ..dataset import _read_shard
+        from ..dataset import read_shard
 
         columns = ["run_id", "status", "fpi_m", "seed_entropy", "seed_spawn_key", *FACTOR_NAMES]
         for shard in shards(self.folder, RUNS_DIR):
-            table = _read_shard(shard, columns, ("run_id",))
+            table = read_shard(shard, columns, ("run_id",))
             data = table.to_pydict()
             for i, run_id in enumerate(data["run_id"]):
                 if run_id in self.done_ids:

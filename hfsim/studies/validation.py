@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError, check_integer, must_be, unknown_name
+from ..seeds import check_seed_value
 
 __all__ = ["SAMPLING_MODES", "run_region_validation", "run_region_validations", "validation_spec",
            "validation_tasks", "register"]
@@ -76,7 +77,7 @@ def validation_tasks(original, region, *, runs: int = 300, seed: int | None = No
     if (region.fpm_m if fpm_m is None else fpm_m) is None:
         raise must_be("--fpm", f"given: region {region.name!r} carries no FPM", None)
     dataset, config = _original(original)
-    seed = config.seed + 1 if seed is None else check_integer("seed", seed, minimum=0, maximum=2**63 - 1)
+    seed = config.seed + 1 if seed is None else check_seed_value("seed", seed)
     spec = validation_spec(config, region, runs=runs, seed=seed, mode=mode,
                            original_hash=str(dataset.manifest.get("config_hash", "")))
     rng = np.random.default_rng(np.random.SeedSequence([seed, VALIDATION_STREAM]))

@@ -88,7 +88,7 @@ def test_same_seed_same_scores(planted_labels):
     ({"n_estimators": 5}, "n_estimators must be an integer >= 10; got 5"),
     ({"confidence": 1.0}, "confidence must be a finite number > 0 and < 1; got 1.0"),
     ({"factors": ["pitch_error_rad"]}, "unknown factor 'pitch_error_rad'; did you mean 'pitch_observation_error_rad'?"),
-    ({"seed": -3}, "seed must be an integer >= 0 or a numpy.random.SeedSequence; got -3"),
+    ({"seed": -3}, "seed must be an integer >= 0 and <= 9223372036854775807 or a numpy.random.SeedSequence; got -3"),
 ])
 def test_errors_are_one_named_line(planted_labels, kwargs, message):
     with pytest.raises(ConfigError) as info:

@@ -329,7 +329,13 @@ def _points(tmp_path, result, n: int = 200) -> tuple[Path, pd.DataFrame]:
     return path, frame
 
 
-def test_predict_through_the_cli_equals_the_python_function(tmp_path, small_study):
+def test_predict_through_the_cli_equals_the_python_function(tmp_path, small_study, monkeypatch):
+    """The CLI's predictions equal the Python function's bit for bit, from a process with
+    another BLAS thread count (a Dask LocalCluster leaves OPENBLAS_NUM_THREADS=1 in the
+    environment of the process that started it, so every later subprocess had one thread; with
+    BLAS in the GP, 5 % of P(good) then differed at 1e-9)."""
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
     result, folder = small_study
     path, frame = _points(tmp_path, result)
     points = read_points(path)

@@ -479,7 +479,7 @@ def test_morris_figure_axis_has_the_unit():
     (lambda: sobol_design(ISHIGAMI_SPECS, 32, seed=0), "n must be an integer >= 64; got 32"),
     (lambda: sobol_design(ISHIGAMI_SPECS, 64.5, seed=0), "n must be an integer >= 64; got 64.5"),
     (lambda: sobol_design(ISHIGAMI_SPECS, 64, seed=-1),
-     "seed must be an integer >= 0 or a numpy.random.SeedSequence; got -1"),
+     "seed must be an integer >= 0 and <= 9223372036854775807 or a numpy.random.SeedSequence; got -1"),
     (lambda: sobol_design({**ISHIGAMI_SPECS, "dwell_time": ISHIGAMI_SPECS[DWELL]}, 64, seed=0),
      "unknown factor 'dwell_time'; did you mean 'dwell_time_s'?"),
     (lambda: sobol_design(_uniform_specs(0, 1, names=()), 64, seed=0),

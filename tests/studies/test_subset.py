@@ -255,7 +255,7 @@ def test_summary_dict_is_json_with_the_issue_keys():
     ({"fpm": 0.0}, "fpm_m must be a finite number > 0 [m]; got 0.0"),
     ({"fpm": -1.0}, "fpm_m must be a finite number > 0 [m]; got -1.0"),
     ({"max_levels": 0}, "max_levels must be an integer >= 1 and <= 100; got 0"),
-    ({"seed": -1}, "seed must be an integer >= 0 or a numpy.random.SeedSequence; got -1"),
+    ({"seed": -1}, "seed must be an integer >= 0 and <= 9223372036854775807 or a numpy.random.SeedSequence; got -1"),
     ({"inside": 3}, "inside must be a callable(factors) -> bool array, or None; got 'int'"),
 ])
 def test_one_line_errors(kwargs, message):

@@ -50,7 +50,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ...errors import check_integer, check_seed, check_number, must_be, unknown_name
+from ...errors import check_integer, check_number, must_be, unknown_name
+from ...seeds import check_seed, child, child_state
 from ...schema import STATUS_DEPARTED, STATUS_FAILED
 from ..batch import Evaluator
 from ..transform import FactorSpace
@@ -336,15 +337,7 @@ def sample_good_region(
     return np.concatenate(kept)[:n]
 
 
-def _child(seed: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
-    return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, *key))
-
-
-def _state(seed: np.random.SeedSequence, *key: int) -> int:
-    return int(_child(seed, *key).generate_state(1)[0])
-
-
-def _check_arguments(space, fpm_m, budget, batch, initial, candidates, learning, stop_u, seed):
+def check_arguments(space, fpm_m, budget, batch, initial, candidates, learning, stop_u, seed):
     if not isinstance(space, FactorSpace):
         raise must_be("space", "a FactorSpace", type(space).__name__)
     if space.dim < 1:
@@ -444,11 +437,11 @@ def learn_boundary(
 
     from ...design import unit_design
 
-    fpm_m, budget, batch, initial, candidates, stop_u, seq = _check_arguments(
+    fpm_m, budget, batch, initial, candidates, stop_u, seq = check_arguments(
         space, fpm_m, budget, batch, initial, candidates, learning, stop_u, seed
     )
     d = space.dim
-    u_pool = np.random.default_rng(_child(seq, STREAM_CANDIDATES)).standard_normal((candidates, d))
+    u_pool = np.random.default_rng(child(seq, STREAM_CANDIDATES)).standard_normal((candidates, d))
     available = np.ones(candidates, dtype=bool)
 
     run_ids: list[np.ndarray] = []
@@ -465,7 +458,7 @@ def learn_boundary(
         fpi.append(np.asarray(out.fpi_m, float))
         status.append(np.asarray(out.status).astype(str))
 
-    u0 = norm.ppf(unit_design("lhs", initial, d, _state(seq, STREAM_DESIGN)))
+    u0 = norm.ppf(unit_design("lhs", initial, d, child_state(seq, STREAM_DESIGN)))
     fly(space.to_factors(u0), 0)
 
     history: list[RoundRecord] = []
@@ -480,7 +473,7 @@ def learn_boundary(
         t0 = time.perf_counter()
         surrogate = fit_surrogate(
             space, fpm_m, ids_all, x_all, fpi_all, status_all,
-            start=surrogate, random_state=_state(seq, STREAM_GP, rnd),
+            start=surrogate, random_state=child_state(seq, STREAM_GP, rnd),
             restarts=GP_RESTARTS if rnd % RESTART_EVERY == 0 else 0,
         )
         t1 = time.perf_counter()
@@ -503,7 +496,7 @@ def learn_boundary(
             stopped = ""
             picks = _select_batch(
                 u_pool, score, weight, available, min(batch, left, int(available.sum())),
-                _state(seq, STREAM_KMEANS, rnd),
+                child_state(seq, STREAM_KMEANS, rnd),
             )
             available[picks] = False
         t2 = time.perf_counter()

@@ -184,7 +184,8 @@ def _run(args: argparse.Namespace) -> int:
 
 def _predict(args: argparse.Namespace) -> int:
     from ...errors import check_output_folder, must_be
-    from .study import _write_parquet_atomic, load_boundary, predict_points, read_points
+    from ...files import write_parquet_atomic
+    from .study import load_boundary, predict_points, read_points
 
     out = Path(args.out)
     suffix = out.suffix.lower()
@@ -198,7 +199,7 @@ def _predict(args: argparse.Namespace) -> int:
     pred = predict_points(result, points, where=f"POINTS {Path(args.points).name!r}")
     out.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".parquet":
-        _write_parquet_atomic(pred, out)
+        write_parquet_atomic(pred, out)
     else:
         from ...files import write_text_atomic
 

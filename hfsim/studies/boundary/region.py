@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...analysis.regions import Region, _as_array, read_region
+from ...analysis.regions import Region, as_array, read_region
 from ...analysis.surrogate_predictor import (
     LABEL_FORM,
     P_GOOD_FORM,
@@ -55,7 +55,8 @@ def predictor_data(surrogate, runs, level: float = GOOD_LEVEL) -> dict:
     :mod:`hfsim.analysis.surrogate_predictor`), from its training rows in `runs` (a runs table with run_id, fpi_m and
     status, e.g. the study's dataset): JSON-ready data that :class:`SurrogatePredictor` reads."""
     from ...dataset import dataset_error
-    from .surrogate import JITTER, margin_target
+    from ...gp import JITTER
+    from .surrogate import margin_target
 
     level = check_number("level", level, low=0.0, high=1.0, low_open=True, high_open=True)
     ids = np.asarray(surrogate.run_ids, dtype=np.int64)
@@ -145,7 +146,7 @@ def good_region(
             extent[name] = (float(column.min()), float(column.max()))
     held_out: dict = {}
     if reference is not None:
-        inside_ref = predictor.contains(_as_array(reference.runs, tuple(space.names)))
+        inside_ref = predictor.contains(as_array(reference.runs, tuple(space.names)))
         good = reference.good
         n_r, k_r = int(inside_ref.sum()), int((inside_ref & good).sum())
         lo, hi = wilson_interval(k_r, n_r)

@@ -48,7 +48,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -56,8 +55,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import DatasetError, HfsimError, check_integer, must_be, unknown_name
+from ...errors import DatasetError, HfsimError, must_be, unknown_name
 from ...factors import FACTOR_NAMES
+from ...files import factor_columns, read_table, write_parquet_atomic
+from ...seeds import check_seed_value
 
 __all__ = [
     "BOUNDARY_KIND",
@@ -294,14 +295,14 @@ def boundary_study(
     """
     from ...campaign.config import as_campaign, check_names
     from ..transform import FactorSpace
-    from .active import _check_arguments
+    from .active import check_arguments
 
     config = as_campaign(config)
     if flyer_factory is None:
         check_names(config)
-    seed = config.seed if seed is None else check_integer("seed", seed, minimum=0, maximum=2**63 - 1)
+    seed = config.seed if seed is None else check_seed_value("seed", seed)
     space = FactorSpace(config.factors)
-    fpm_m, budget, batch, initial, candidates, stop_u, _ = _check_arguments(
+    fpm_m, budget, batch, initial, candidates, stop_u, _ = check_arguments(
         space, fpm_m, budget, batch, initial, candidates, learning, stop_u, seed
     )
     pair = _map_factors(space, map_factors)
@@ -424,18 +425,6 @@ def _boundary_figure(study: BoundaryStudy, result, out_dir: Path):
     return plot_boundary_map(result, study.map_factors, knn_map=kmap, boundary=bmap, knn_title=title), source
 
 
-def _write_parquet_atomic(frame, path: Path) -> None:
-    from ...files import write_failed
-
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        frame.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise write_failed(path, exc) from None
-
-
 def write_boundary(result, out_dir: str | Path, study: BoundaryStudy, *, timing: Mapping | None = None) -> dict[str, Path]:
     """Write ``model.json``, ``history.csv``, the figures, ``region_good.json``,
     ``good_design.parquet`` and, last, ``summary.json`` into ``out_dir/boundary/``; return
@@ -480,7 +469,7 @@ def write_boundary(result, out_dir: str | Path, study: BoundaryStudy, *, timing:
         x = sample_good_region(result, GOOD_DESIGN_RUNS, level=GOOD_LEVEL,
                                seed=np.random.SeedSequence(study.seed, spawn_key=_DESIGN_KEY))
         design = folder / GOOD_DESIGN_PARQUET
-        _write_parquet_atomic(pd.DataFrame(x, columns=list(FACTOR_NAMES)), design)
+        write_parquet_atomic(pd.DataFrame(x, columns=list(FACTOR_NAMES)), design)
         paths["good_design"] = design
     except HfsimError as exc:  # a good region of almost no population
         log.warning("no good_design.parquet: %s", exc)
@@ -584,57 +573,13 @@ def read_points(path: str | Path, *, field: str = "POINTS"):
     """The rows of a Parquet or CSV file of factor values, as a pandas DataFrame (one-line
     errors: no such file, another suffix, unreadable). Its columns are checked by
     :func:`predict_points`."""
-    from ...errors import ConfigError
-
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{field} {str(path)!r} does not exist")
-    suffix = path.suffix.lower()
-    if suffix not in (".parquet", ".csv"):
-        raise ConfigError(f"{field} {str(path)!r} must be a .parquet or .csv file")
-    try:
-        if suffix == ".parquet":
-            import pyarrow.parquet as pq
-
-            return pq.read_table(path).to_pandas()
-        import pandas as pd
-
-        return pd.read_csv(path)
-    except Exception as exc:  # noqa: BLE001 - pyarrow/pandas parse errors of every kind, undecodable bytes
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ConfigError(f"{field} {str(path)!r} cannot be read as {suffix[1:]}: {first}") from None
+    return read_table(path, field)
 
 
 def _points_array(points, space, where: str) -> np.ndarray:
     """Factor values (n, 6) of a frame of points, checked: every factor column, finite numbers in
     each factor's domain and inside the population's support on the random factors."""
-    import difflib
-
-    from ...errors import ConfigError
-    from ...factors import FACTORS, check_factor_value
-
-    columns = [str(c) for c in points.columns]
-    missing = [n for n in FACTOR_NAMES if n not in points.columns]
-    if missing:
-        close = difflib.get_close_matches(missing[0], columns, n=1)
-        hint = f" (is {close[0]!r} a misspelling?)" if close else ""
-        raise ConfigError(f"{where} must have a column {missing[0]!r}{hint}: one per factor, by canonical "
-                          f"name; got columns {columns[:8]}")
-    if len(points) == 0:
-        raise must_be(where, "a table with at least one row", "none")
-    x = np.empty((len(points), len(FACTOR_NAMES)))
-    for j, name in enumerate(FACTOR_NAMES):
-        values = points[name]
-        try:
-            column = values.to_numpy(dtype=float)
-        except (TypeError, ValueError):
-            bad = next(i for i, v in enumerate(values) if not _is_number(v))
-            raise must_be(f"{where}, row {bad}, column {name}", "a number", values.iloc[bad]) from None
-        for i in np.flatnonzero(~np.isfinite(column))[:1]:
-            raise must_be(f"{where}, row {int(i)}, column {name}", "a finite number", float(column[i]))
-        for i, value in enumerate(column):
-            check_factor_value(FACTORS[name], value, f"{where}, row {i}, column {name}")
-        x[:, j] = column
+    x = factor_columns(points, where)
     u = space.to_normal(x)
     for k, name in enumerate(space.names):
         for i in np.flatnonzero(~np.isfinite(u[:, k]))[:1]:
@@ -642,14 +587,6 @@ def _points_array(points, space, where: str) -> np.ndarray:
             raise must_be(f"{where}, row {int(i)}, column {name}",
                           f"inside the population's support [{low:g}, {high:g}]", float(x[i, FACTOR_NAMES.index(name)]))
     return x
-
-
-def _is_number(value) -> bool:
-    try:
-        float(value)
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 def predict_points(folder, points, *, where: str = "points"):

@@ -49,8 +49,9 @@ two biases, departures at u_RT > 1.85) P(poor) is within 0.005 of a 2e6-run refe
 interval is +-0.05 at 100-150 flights. Failed runs (program errors) are left out of both fits and
 counted by the caller.
 
-**Kernels.** ``constant * Matern(nu=2.5, one length scale per axis)``, hyperparameters by
-maximum likelihood (scikit-learn, L-BFGS-B, seeded restarts). The FPI model adds a white-noise
+**Kernels** (:class:`hfsim.gp.GaussianProcess`, whose bounds are those of every hfsim GP).
+``constant * Matern(nu=2.5, one length scale per axis)``, hyperparameters by maximum likelihood
+(scikit-learn, L-BFGS-B, seeded restarts). The FPI model adds a white-noise
 term (at most 1 % of the targets' mean square) that absorbs small roughness of real flights and
 keeps the Cholesky factor well conditioned, and works on targets divided by their root mean
 square with prior mean 0: the threshold, so that far from every flight the label is unknown
@@ -60,22 +61,22 @@ P is 4.5e-3; with 0 the interval is [0, 0.035]). The classifier adds a constant 
 offset of the latent). Predictions are latent: once the hyperparameters are fitted, the model is
 rebuilt with a fixed kernel and the white level as nugget, so sigma is the uncertainty of the
 limit state, not of a noise term. The same rebuild from :meth:`BoundarySurrogate.to_dict` and the
-training rows gives bit-identical predictions (no pickle).
+training rows gives bit-identical predictions (no pickle), in any process and at any BLAS
+thread count.
 """
 
 from __future__ import annotations
 
-import math
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...analysis.surrogate_predictor import PREDICT_CHUNK, laplace_mode, matern52, probability_good
+from ...analysis.surrogate_predictor import probability_good
 from ...dataset import dataset_error
 from ...errors import must_be
 from ...factors import FACTOR_NAMES, parse_distribution
+from ...gp import GaussianProcess
 from ...schema import STATUS_FAILED, STATUS_OK
 from ..transform import FactorSpace
 
@@ -83,7 +84,6 @@ __all__ = [
     "MODEL_FORMAT",
     "TARGET_TRANSFORM",
     "BoundarySurrogate",
-    "GpModel",
     "Posterior",
     "fit_surrogate",
     "margin_target",
@@ -98,29 +98,6 @@ KERNEL_FORM = (
     "likelihood (scikit-learn); the FPI model adds a WhiteKernel whose level is the nugget of its "
     "predictions, on targets divided by their root mean square, prior mean 0"
 )
-MATERN_NU = 2.5
-CONSTANT_BOUNDS = (1e-2, 1e2)
-"""Signal-variance bounds of the FPI model, relative to the targets' mean square."""
-CLASSIFIER_CONSTANT_BOUNDS = (1e-2, 1e1)
-"""Latent-variance bounds of the departure classifier. A departure region is separable from the
-ok flights, where the likelihood always asks for a larger latent scale; left free, the variance
-runs to any bound and with it the latent's uncertainty (measured on a half-space departure
-region in 6-D: 82-100 % of a pool with U < 1.96 at bounds of 1e2-1e3, 9-17 % at 10)."""
-CLASSIFIER_BIAS_BOUNDS = (1e-2, 1e1)
-"""Bounds of the variance of the classifier's constant offset (its prior: sd up to sqrt(10))."""
-LENGTH_SCALE_BOUNDS = (5e-2, 5e1)
-"""Length-scale bounds of the FPI model in u-space: 0.05 standard deviations to (practically) a
-constant axis."""
-CLASSIFIER_LENGTH_SCALE_BOUNDS = (0.25, 5e1)
-"""Length-scale bounds of the departure classifier. Departed and ok flights are separable, and
-the classifier's likelihood can then prefer a latent that spikes at each departed flight and
-says nothing between them: on the tests' departure problem a restart found length 0.05 on the
-reaction-time axis after 146 flights and P(poor) fell from 0.243 to 0.222 (interval to 0.99).
-A departure region thinner than a quarter of a standard deviation cannot be learned from a few
-hundred flights anyway."""
-NOISE_BOUNDS = (1e-8, 1e-2)
-"""White-noise variance bounds of the FPI model, relative to the targets' mean square."""
-JITTER = 1e-10
 _TINY = 1e-300
 
 
@@ -137,143 +114,6 @@ def _rows(fpi_m, status) -> tuple[np.ndarray, np.ndarray]:
     return status != STATUS_FAILED, (status == STATUS_OK) & np.isfinite(fpi)
 
 
-MODEL_KINDS = ("regression", "classification")
-
-
-@dataclass(frozen=True)
-class GpModel:
-    """One Gaussian process with fixed hyperparameters, predicting a latent mean and standard
-    deviation at u-space points.
-
-    * ``"regression"`` (the FPI model): Gaussian likelihood; the targets are scaled by their root
-      mean square and the prior mean is 0, the threshold, so that far from every flight the label
-      is unknown (P(good) -> 1/2) rather than that of the average flight;
-    * ``"classification"`` (the departure model): logistic likelihood on departed (1) / ok (0),
-      the posterior by Laplace's approximation (Rasmussen & Williams 2006, Algorithms 3.1-3.2);
-      the latent is > 0 where a departure is more likely than not.
-
-    The kernel is ``constant * Matern(nu=2.5, length_scale)`` (plus the nugget `noise` for the
-    regression), evaluated here, so that 1e5 candidates cost a fraction of scikit-learn's
-    ``predict``. Hyperparameters come from scikit-learn's maximum-likelihood fit (:meth:`fitted`).
-    """
-
-    kind: str
-    constant: float
-    """Signal variance of the latent (normalized targets for the regression). [1]"""
-    length_scale: tuple[float, ...]
-    """Matern length scale of each u-space axis. [1]"""
-    noise: float
-    """White-noise variance relative to the normalized targets (the nugget; 0 for a classifier). [1]"""
-    bias: float
-    """Variance of a constant added to the kernel (the classifier's: a learned offset, so that far
-    from every flight the latent returns to the level of the flights, mostly ok, not to 0;
-    0 for the regression). [1]"""
-    log_marginal_likelihood: float
-    """Of the fitted hyperparameters (NaN for a rebuilt model). [1]"""
-    _state: tuple = field(repr=False, compare=False)
-
-    @classmethod
-    def fixed(cls, kind: str, u, y, constant: float, length_scale, noise: float = 0.0, bias: float = 0.0,
-              lml: float = math.nan) -> GpModel:
-        """The model with these hyperparameters on (u, y): the one way a model is built. `y`: the
-        regression's targets, or the classifier's 0/1 labels."""
-        from scipy.linalg import cho_solve, cholesky, solve_triangular
-
-        length = np.asarray(length_scale, float)
-        y = np.asarray(y, float)
-        scaled = np.asarray(u, float) / length
-        k = matern52(scaled, scaled)
-        k *= constant
-        k += bias
-        if kind == "regression":
-            scale = float(np.sqrt(np.mean(y * y)))
-            scale = scale if scale > 0 else 1.0
-            k[np.diag_indices_from(k)] += noise + JITTER
-            chol = cholesky(k, lower=True)
-            alpha = cho_solve((chol, True), y / scale)
-            project = solve_triangular(chol, np.eye(len(y)), lower=True).T.copy()
-        else:
-            scale = 1.0
-            alpha, root_w, chol = laplace_mode(k, y)
-            project = (solve_triangular(chol, np.eye(len(y)), lower=True) * root_w[None, :]).T.copy()
-        state = (scaled, alpha, project, scale, length)
-        return cls(kind, float(constant), tuple(float(v) for v in length), float(noise), float(bias), float(lml),
-                   state)
-
-    @classmethod
-    def fitted(cls, kind: str, u, y, start: GpModel | None, random_state: int, restarts: int) -> GpModel:
-        """Hyperparameters by maximum likelihood (scikit-learn's GaussianProcessRegressor or
-        GaussianProcessClassifier, from `start`'s values or unit values, plus `restarts` random
-        starts drawn with `random_state`), then :meth:`fixed`."""
-        from sklearn.exceptions import ConvergenceWarning
-        from sklearn.gaussian_process import (
-            GaussianProcessClassifier,
-            GaussianProcessRegressor,
-        )
-        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
-
-        u = np.asarray(u, float)
-        y = np.asarray(y, float)
-        bounds = CONSTANT_BOUNDS if kind == "regression" else CLASSIFIER_CONSTANT_BOUNDS
-        length_bounds = LENGTH_SCALE_BOUNDS if kind == "regression" else CLASSIFIER_LENGTH_SCALE_BOUNDS
-        if start is None:
-            constant, length, noise, bias = 1.0, np.ones(u.shape[1]), 1e-6, 1.0
-        else:
-            constant = float(np.clip(start.constant, *bounds))
-            length = np.clip(np.asarray(start.length_scale, float), *length_bounds)
-            noise = float(np.clip(start.noise, *NOISE_BOUNDS))
-            bias = float(np.clip(start.bias, *CLASSIFIER_BIAS_BOUNDS))
-        kernel = ConstantKernel(constant, bounds) * Matern(length, length_bounds, nu=MATERN_NU)
-        with warnings.catch_warnings():
-            # a hyperparameter at its bound (a flat axis, no noise) is expected here, not a fault
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            if kind == "regression":
-                scale = float(np.sqrt(np.mean(y * y))) or 1.0
-                gp = GaussianProcessRegressor(
-                    kernel=kernel + WhiteKernel(noise, NOISE_BOUNDS), alpha=JITTER, normalize_y=False,
-                    n_restarts_optimizer=restarts, random_state=random_state,
-                ).fit(u, y / scale)
-                k = gp.kernel_
-                return cls.fixed(kind, u, y, float(k.k1.k1.constant_value), np.atleast_1d(k.k1.k2.length_scale),
-                                 float(k.k2.noise_level), 0.0, float(gp.log_marginal_likelihood_value_))
-            gp = GaussianProcessClassifier(
-                kernel=kernel + ConstantKernel(bias, CLASSIFIER_BIAS_BOUNDS), n_restarts_optimizer=restarts,
-                random_state=random_state,
-            ).fit(u, y.astype(int))
-            k = gp.kernel_
-            return cls.fixed(kind, u, y, float(k.k1.k1.constant_value), np.atleast_1d(k.k1.k2.length_scale), 0.0,
-                             float(k.k2.constant_value), float(gp.log_marginal_likelihood_value_))
-
-    def latent(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and standard deviation of the latent at u-space points (n, dim): the
-        regression's target [1], or the classifier's log-odds of a departure [1]."""
-        scaled, alpha, project, scale, length = self._state
-        u = np.asarray(u, float)
-        mu = np.empty(len(u))
-        var = np.empty(len(u))
-        for start in range(0, len(u), PREDICT_CHUNK):
-            part = slice(start, start + PREDICT_CHUNK)
-            k = matern52(u[part] / length, scaled)
-            k *= self.constant
-            k += self.bias
-            mu[part] = k @ alpha
-            v = k @ project
-            var[part] = self.constant + self.bias - np.einsum("ij,ij->i", v, v)
-        np.maximum(var, 0.0, out=var)
-        return mu * scale, np.sqrt(var) * scale
-
-    def to_dict(self) -> dict:
-        lml = self.log_marginal_likelihood
-        return {
-            "kind": self.kind,
-            "constant": self.constant,
-            "length_scale": list(self.length_scale),
-            "noise": self.noise,
-            "bias": self.bias,
-            "nu": MATERN_NU,
-            "jitter": JITTER if self.kind == "regression" else 0.0,
-            "log_marginal_likelihood": lml if math.isfinite(lml) else None,
-        }
 
 
 @dataclass(frozen=True)
@@ -343,9 +183,9 @@ class BoundarySurrogate:
     """True for each training row that departed."""
     u: np.ndarray = field(repr=False)
     """Training points in u-space, (n, dim). [1]"""
-    fpi_model: GpModel
+    fpi_model: GaussianProcess
     """GP regression of the margin target on the ok rows."""
-    departure_model: GpModel | None
+    departure_model: GaussianProcess | None
     """GP classifier of departed against ok rows; None when no training row departed."""
     poor: np.ndarray = field(repr=False)
     """True for each training row that was poor (departed, or FPI > FPM)."""
@@ -450,8 +290,8 @@ def _targets(fpi: np.ndarray, ok: np.ndarray, fpm_m: float) -> tuple[np.ndarray,
 def _build(space, fpm_m, ids, factors, fpi, ok, fpi_hyper, dep_hyper) -> BoundarySurrogate:
     u = space.to_normal(factors)  # from the factor values, exactly as a rebuild reads them back
     y_fpi, labels = _targets(fpi, ok, fpm_m)
-    fpi_model = GpModel.fixed("regression", u[ok], y_fpi, *fpi_hyper)
-    dep_model = None if dep_hyper is None else GpModel.fixed("classification", u, labels, *dep_hyper)
+    fpi_model = GaussianProcess.fixed("regression", u[ok], y_fpi, *fpi_hyper)
+    dep_model = None if dep_hyper is None else GaussianProcess.fixed("classification", u, labels, *dep_hyper)
     return _surrogate(space, fpm_m, ids, ok, u, y_fpi, fpi_model, dep_model)
 
 
@@ -488,11 +328,11 @@ def fit_surrogate(
         raise dataset_error("ok flights", "at least 2 to fit the boundary's FPI model", int(np.count_nonzero(ok)))
     u = space.to_normal(np.asarray(factors, float)[keep])
     y_fpi, labels = _targets(fpi, ok, fpm_m)
-    fpi_model = GpModel.fitted(
+    fpi_model = GaussianProcess.fitted(
         "regression", u[ok], y_fpi, None if start is None else start.fpi_model, random_state, restarts
     )
     dep_model = None
     if not ok.all():
         dep_start = None if start is None else start.departure_model
-        dep_model = GpModel.fitted("classification", u, labels, dep_start, random_state + 1, restarts)
+        dep_model = GaussianProcess.fitted("classification", u, labels, dep_start, random_state + 1, restarts)
     return _surrogate(space, fpm_m, ids, ok, u, y_fpi, fpi_model, dep_model)

@@ -56,9 +56,9 @@ def _checked(check, flag: str):
 
 
 def _sobol_n(value: int) -> int:
-    from .designs import _check_sobol_n
+    from .designs import check_sobol_n
 
-    return _check_sobol_n(value)
+    return check_sobol_n(value)
 
 
 def _trajectories(value: int) -> int:

@@ -49,7 +49,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import check_integer, check_seed, must_be, unknown_name
+from ...errors import check_integer, must_be, unknown_name
+from ...seeds import child
 from ...factors import FACTOR_NAMES, DistributionSpec, parse_distribution
 
 __all__ = [
@@ -79,10 +80,6 @@ FORMAT = "hfsim-gsa-design"
 FORMAT_VERSION = 1
 
 
-def _seed_sequence(seed) -> np.random.SeedSequence:
-    return check_seed("seed", seed)
-
-
 GSA_STREAM = 0x677361
 """First spawn-key word of the GSA streams (ASCII 'gsa'): a key of two words never equals a
 campaign run's one-word key ``(run_id,)``, so no GSA stream repeats a flight's noise."""
@@ -91,8 +88,7 @@ campaign run's one-word key ``(run_id,)``, so no GSA stream repeats a flight's n
 def child_seed(seed, stream: int) -> np.random.SeedSequence:
     """The child stream `stream` of `seed`, derived without spawning (the same SeedSequence
     object gives the same child every time): spawn key ``(*seed.spawn_key, GSA_STREAM, stream)``."""
-    ss = _seed_sequence(seed)
-    return np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, GSA_STREAM, int(stream)))
+    return child(seed, GSA_STREAM, stream)
 
 
 def _seed_to_data(seed) -> object:
@@ -245,7 +241,7 @@ def morris_runs(trajectories: int, dim: int) -> int:
     return int(trajectories) * (dim + 1)
 
 
-def _check_sobol_n(n: object) -> int:
+def check_sobol_n(n: object) -> int:
     n = check_integer("n", n, minimum=SOBOL_MIN_N)
     if n & (n - 1):
         lower = 1 << (n.bit_length() - 1)
@@ -267,7 +263,7 @@ def sobol_design(
     points are scrambled with a generator from `seed`.
     """
     names = _random_names(specs)
-    n = _check_sobol_n(n)
+    n = check_sobol_n(n)
     if not isinstance(second_order, bool):
         raise must_be("second_order", "true or false", second_order)
     from SALib.sample import sobol as salib_sobol  # imported on use: `hfsim --help` stays fast

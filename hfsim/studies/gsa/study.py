@@ -27,6 +27,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ...errors import ConfigError, must_be, unknown_name
+from ...seeds import check_seed_value
 
 __all__ = [
     "GSA_KIND",
@@ -67,9 +68,7 @@ def load_population(config):
 
 
 def _seed(config, seed) -> int:
-    from ...errors import check_integer
-
-    return config.seed if seed is None else check_integer("seed", seed, minimum=0, maximum=2**63 - 1)
+    return config.seed if seed is None else check_seed_value("seed", seed)
 
 
 def make_design(config, method: str, *, seed: int | None = None, **settings):

@@ -2,8 +2,9 @@
 
 The question is the one of :func:`~hfsim.studies.reliability.subset.subset_simulation`,
 ``P(FPI > fpm_m or departed)`` over a population (or a region of it), with far fewer flights.
-A Gaussian process of the flights seen (:mod:`._gp`: a latent GP of ``z = asinh((FPI - FPM) /
-FPM)`` in u-space, departed flights capped as the worst seen) stands in for the flights, and
+A Gaussian process of the flights seen (:class:`hfsim.gp.GaussianProcess`: a latent GP of ``z =
+asinh((FPI - FPM) / FPM)`` in u-space, prior mean the targets' mean, departed flights capped as
+the worst seen; see :func:`_targets`) stands in for the flights, and
 subset simulation runs on its mean with large samples per level (`per_level`, tens of
 thousands: the surrogate is cheap). Each round:
 
@@ -68,14 +69,13 @@ import numpy as np
 
 from ...errors import check_integer, check_number, must_be
 from ...files import json_safe
+from ...gp import GaussianProcess
+from ...seeds import check_seed, child
 from ..batch import Evaluator
 from ..transform import FactorSpace
-from ._gp import LatentGP, targets, unsquash
-from ._levels import (
-    CI_LEVEL,
+from .levels import (
     Estimate,
-    as_seed_sequence,
-    child_seed,
+    LevelTables,
     draw_population,
     estimate,
     interval,
@@ -110,25 +110,9 @@ INTERVAL_METHOD = "lognormal from the CoV (sampling and surrogate in quadrature)
 
 
 @dataclass(frozen=True)
-class AKSubsetResult:
+class AKSubsetResult(LevelTables):
     """The estimate of ``P(FPI > fpm_m or departed)`` by AK subset."""
 
-    p_failure: float
-    """Estimated failure probability (in the region, if one was given). [1]"""
-    cov: float
-    """Its CoV: sampling and surrogate in quadrature. [1]"""
-    ci_low: float
-    """Lower end of the 95 % interval. [1]"""
-    ci_high: float
-    """Upper end of the 95 % interval. [1]"""
-    flights: int
-    """Flights asked of the evaluator (initial design included)."""
-    levels: int
-    """Levels of the final surrogate run (level 0 included)."""
-    thresholds_m: tuple[float, ...]
-    """The intermediate FPI thresholds of the final surrogate run (the final one is `fpm_m`). [m]"""
-    fpm_m: float
-    """The flight performance margin. [m]"""
     cov_sampling: float
     """CoV of the subset simulation on the surrogate (levels fully correlated). [1]"""
     cov_surrogate: float
@@ -152,32 +136,10 @@ class AKSubsetResult:
     """The GP's fitted length scales, one per u axis. [1]"""
     method: str = "ak-subset"
 
-    def to_frame(self):
-        """One row per level of the final surrogate run (``flights``: points flown from it)."""
-        import pandas as pd
-
-        return pd.DataFrame(list(self.level_rows))
-
-    def convergence_frame(self):
-        """The estimate (and its interval) after each round, against the flights so far."""
-        import pandas as pd
-
-        return pd.DataFrame(list(self.convergence_rows))
-
     def to_dict(self) -> dict:
         """The summary (summary.json): NaN as null."""
         return json_safe({
-            "method": self.method,
-            "p_failure": self.p_failure,
-            "cov": self.cov,
-            "ci_low": self.ci_low,
-            "ci_high": self.ci_high,
-            "ci_level": CI_LEVEL,
-            "interval": INTERVAL_METHOD,
-            "flights": self.flights,
-            "levels": self.levels,
-            "thresholds": list(self.thresholds_m),
-            "fpm_m": self.fpm_m,
+            **self.summary_head(INTERVAL_METHOD),
             "cov_sampling": self.cov_sampling,
             "cov_surrogate": self.cov_surrogate,
             "converged": self.converged,
@@ -210,13 +172,34 @@ class _Training:
         return np.concatenate(self.u), np.concatenate(self.y), np.concatenate(self.level)
 
 
+DEPARTED_MIN_Z = math.asinh(1.0)
+
+
+def _targets(fpi_m: np.ndarray, fpm_m: float) -> np.ndarray:
+    """GP targets of flights (FPI [m], +inf departed; no failed rows): ``z = asinh((FPI - fpm_m) /
+    fpm_m)``, > 0 a failure. Any FPI threshold maps to a z threshold monotonically, z is nearly
+    linear near the margin and grows like a logarithm in FPI's right tail, so a few very poor
+    flights do not set the variance and length scales. A departed flight (the worst outcome) gets
+    ``max(asinh(1), the largest z of the ok flights)``: as poor as the worst flight seen and at
+    least FPI = 2 FPM, a failure against the margin and every lower threshold. [1]"""
+    z = np.arcsinh((np.asarray(fpi_m, dtype=float) - fpm_m) / fpm_m)
+    finite = np.isfinite(z)
+    cap = max(DEPARTED_MIN_Z, float(z[finite].max()) if finite.any() else DEPARTED_MIN_Z)
+    return np.where(finite, z, cap)
+
+
+def _unsquash(z, fpm_m: float):
+    """The FPI of a target value: ``fpm_m (1 + sinh z)``. [m]"""
+    return fpm_m * (1.0 + np.sinh(z))
+
+
 def _phi_tail(x: np.ndarray) -> np.ndarray:
     from scipy.special import ndtr
 
     return ndtr(-x)
 
 
-def _misclassification(gp: LatentGP, levels, prune_mass: float) -> tuple[dict, float]:
+def _misclassification(gp: GaussianProcess, levels, prune_mass: float) -> tuple[dict, float]:
     """Each sample's share ``w Phi(-|mu| / sigma)`` of the misclassified mass, with its origin,
     and the total mass.
 
@@ -242,12 +225,12 @@ def _misclassification(gp: LatentGP, levels, prune_mass: float) -> tuple[dict, f
         parts["false_failure"].append(mu[keep] > 0)
         prior *= lv.p
     cand = {k: np.concatenate(v) for k, v in parts.items()}
-    bound = cand["weight"] * _phi_tail(np.abs(cand["mu"]) / gp.prior_std)
+    bound = cand["weight"] * _phi_tail(np.abs(cand["mu"]) / gp.prior_sd)
     order = np.argsort(bound, kind="stable")
     pruned = order[: int(np.searchsorted(np.cumsum(bound[order]), prune_mass, side="right"))]
     live = np.ones(bound.size, bool)
     live[pruned] = False
-    _, sd = gp.mean_std(cand["u"][live])
+    _, sd = gp.latent(cand["u"][live])
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(sd > 0, np.abs(cand["mu"][live]) / sd, np.inf)
     share = cand["weight"][live] * _phi_tail(ratio)
@@ -258,7 +241,7 @@ def _misclassification(gp: LatentGP, levels, prune_mass: float) -> tuple[dict, f
     return out, total
 
 
-def _pick_batch(gp: LatentGP, cand: dict, size: int, train_u: np.ndarray) -> np.ndarray:
+def _pick_batch(gp: GaussianProcess, cand: dict, size: int, train_u: np.ndarray) -> np.ndarray:
     """Greedy batch: the largest shares, each pick conditioning the variance on the ones before."""
     share = cand["share"]
     order = np.argsort(-share, kind="stable")[: max(size * CANDIDATES_PER_PICK, size)]
@@ -273,7 +256,7 @@ def _pick_batch(gp: LatentGP, cand: dict, size: int, train_u: np.ndarray) -> np.
     if order.size == 0:
         return order
     v = gp.whitened(u)  # standardized units
-    base_var = np.maximum(gp.amplitude - np.einsum("ij,ij->j", v, v), 0.0)
+    base_var = np.maximum(gp.constant - np.einsum("ij,ij->j", v, v), 0.0)
     mu = cand["mu"][order]
     weight = cand["weight"][order]
     q = np.zeros((0, u.shape[0]))
@@ -288,7 +271,8 @@ def _pick_batch(gp: LatentGP, cand: dict, size: int, train_u: np.ndarray) -> np.
         if score[i] <= 0:
             break
         picks.append(i)
-        cov_i = gp.kernel(u, u[i:i + 1])[:, 0] - v.T @ v[:, i] - q.T @ q[:, i]
+        cov_i = (gp.covariance(u, u[i:i + 1])[:, 0] - np.einsum("ji,j->i", v, v[:, i])
+                 - np.einsum("ji,j->i", q, q[:, i]))
         denom = math.sqrt(max(var[i], 0.0) + gp.noise + 1e-12)
         q = np.vstack([q, cov_i / denom])
     return order[np.asarray(picks, dtype=int)]
@@ -350,10 +334,10 @@ def ak_subset(
 def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_flights, surrogate_cov,
          max_levels, spread, inside, seed) -> AKSubsetResult:
     dim = space.dim
-    ss = as_seed_sequence(seed)
+    ss = check_seed("seed", seed)
     inside_u = region_test(space, inside)
-    u0 = draw_population(per_level, dim, np.random.default_rng(child_seed(ss, 0)), inside_u)
-    chain_seed = child_seed(ss, 1)
+    u0 = draw_population(per_level, dim, np.random.default_rng(child(ss, 0)), inside_u)
+    chain_seed = child(ss, 1)
     train = _Training()
     counts = {"flights": 0, "departed": 0, "failed": 0}
 
@@ -380,11 +364,12 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
             raise must_be("evaluate", "able to fly at least 2 points of the initial design", int(ok.sum()))
         t0 = time.perf_counter()
         restarts = GP_RESTARTS if (round_ <= 2 or round_ % GP_FULL_EVERY == 0) else 0
-        gp = LatentGP(tu[ok], targets(ty[ok], fpm_m), previous=gp, restarts=restarts,
-                      random_state=GP_RANDOM_STATE)
+        z = _targets(ty[ok], fpm_m)
+        gp = GaussianProcess.fitted("regression", tu[ok], z, start=gp, random_state=GP_RANDOM_STATE,
+                                    restarts=restarts, mean=float(z.mean()))
         t1 = time.perf_counter()
         fit_time += t1 - t0
-        levels = run_levels(lambda u, *_, gp=gp: gp.mean(u), u0, limit=0.0, p0=p0, per_level=per_level,
+        levels = run_levels(lambda u, *_, gp=gp: gp.latent_mean(u), u0, limit=0.0, p0=p0, per_level=per_level,
                             max_levels=max_levels, chain_seed=chain_seed, inside_u=inside_u, spread=spread)
         sampling = estimate(levels)
         cand, mass = _misclassification(
@@ -414,7 +399,7 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
         fly(cand["u"][picks], round_, cand["level"][picks], cand["chain"][picks])
 
     _, _, flown_level = train.arrays()
-    table = level_rows(levels, to_m=lambda z: float(unsquash(z, fpm_m)))
+    table = level_rows(levels, to_m=lambda z: float(_unsquash(z, fpm_m)))
     for row in table:
         row["surrogate_samples"] = row.pop("flights")
         row["flights"] = int(np.count_nonzero(flown_level == row["level"]))
@@ -423,12 +408,12 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
     return AKSubsetResult(
         p_failure=est.p, cov=est.cov, ci_low=est.ci_low, ci_high=est.ci_high,
         flights=counts["flights"], levels=len(levels),
-        thresholds_m=tuple(float(unsquash(lv.threshold_out, fpm_m)) for lv in levels[:-1]),
+        thresholds_m=tuple(float(_unsquash(lv.threshold_out, fpm_m)) for lv in levels[:-1]),
         fpm_m=fpm_m, cov_sampling=sampling.cov, cov_surrogate=cov_sur, converged=converged,
         rounds=round_, p0=p0, per_level=per_level, reason=levels[-1].reason,
         departed=counts["departed"], failed=counts["failed"], fit_time_s=fit_time,
         select_time_s=select_time, level_rows=tuple(table), convergence_rows=tuple(rows),
-        length_scales=tuple(float(v) for v in gp.length_scales),
+        length_scales=gp.length_scale,
     )
 
 

@@ -66,8 +66,9 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import check_integer, check_number, must_be, unknown_name
+from ...seeds import check_seed_value
 from ...files import json_safe
-from ._levels import CI_LEVEL, interval
+from .levels import interval, summary_head
 
 __all__ = [
     "CONVERGENCE_CSV",
@@ -218,18 +219,8 @@ class ReliabilityResult:
         first = self.runs[0].to_dict()
         out = {
             "question": self.question,
-            "method": self.method,
-            "p_failure": self.p_failure,
-            "cov": self.cov,
-            "ci_low": self.ci_low,
-            "ci_high": self.ci_high,
-            "ci_level": CI_LEVEL,
-            "interval": first.get("interval") if self.repeats == 1 else
-            "lognormal from the CoV of the mean of the repeats, 95 %",
-            "flights": self.flights,
-            "levels": self.levels,
-            "thresholds": list(self.thresholds_m),
-            "fpm_m": self.fpm_m,
+            **summary_head(self, first.get("interval") if self.repeats == 1 else
+                           "lognormal from the CoV of the mean of the repeats, 95 %"),
             "departed_rule": DEPARTED_RULE,
             "departed": self.departed,
             "failed": self.failed,
@@ -523,7 +514,7 @@ def reliability_study(
     config = as_campaign(config)
     if flyer_factory is None:
         check_names(config)
-    seed = config.seed if seed is None else check_integer("seed", seed, minimum=0, maximum=2**63 - 1)
+    seed = config.seed if seed is None else check_seed_value("seed", seed)
     p0 = DEFAULT_P0 if p0 is None else p0
     if per_level is None:
         per_level = DEFAULT_PER_LEVEL if method == "subset" else DEFAULT_AK_PER_LEVEL

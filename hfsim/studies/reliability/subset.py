@@ -29,11 +29,11 @@ chain's index 0 .. Nc-1 within its level) and ``step`` (0 at level 0; else the M
 
 The estimate is the product of the levels' conditional probabilities, each counted from its
 samples (ties in FPI and runs of departed flights are handled as described in
-:mod:`._levels`). Its coefficient of variation is Au & Beck's, with each level's chain
+:mod:`.levels`). Its coefficient of variation is Au & Beck's, with each level's chain
 correlation factor ``gamma_i`` estimated from that level's chains (not assumed zero), and the
 levels taken as fully correlated, ``cov = sum_i sqrt((1 - p_i) / (p_i N) (1 + gamma_i))``:
 measured against the spread over many seeds this was the honest one, where the usual
-sum of squares (``cov_uncorrelated``) was about half the truth (see :mod:`._levels`). The
+sum of squares (``cov_uncorrelated``) was about half the truth (see :mod:`.levels`). The
 95 % interval is lognormal from it. With no failure at all in the last level the estimate is 0
 and the interval's upper end is the last level's probability times the 95 % Clopper-Pearson
 bound of 0 in N.
@@ -57,13 +57,12 @@ import numpy as np
 
 from ...errors import check_integer, check_number, must_be
 from ...files import json_safe
+from ...seeds import check_seed, child
 from ..batch import Evaluator
 from ..transform import FactorSpace
-from ._levels import (
-    CI_LEVEL,
+from .levels import (
     Level,
-    as_seed_sequence,
-    child_seed,
+    LevelTables,
     draw_population,
     estimate,
     run_levels,
@@ -84,25 +83,9 @@ INTERVAL_METHOD = "lognormal from the CoV (levels fully correlated), 95 %"
 
 
 @dataclass(frozen=True)
-class SubsetResult:
+class SubsetResult(LevelTables):
     """The estimate of ``P(FPI > fpm_m or departed)`` by subset simulation."""
 
-    p_failure: float
-    """Estimated failure probability (in the region, if one was given). [1]"""
-    cov: float
-    """Its coefficient of variation, with the chain correlation estimated (NaN if p is 0). [1]"""
-    ci_low: float
-    """Lower end of the 95 % interval. [1]"""
-    ci_high: float
-    """Upper end of the 95 % interval. [1]"""
-    flights: int
-    """Flights asked of the evaluator."""
-    levels: int
-    """Levels run (level 0 included)."""
-    thresholds_m: tuple[float, ...]
-    """The intermediate FPI thresholds, level 1 to the last (the final one is `fpm_m`). [m]"""
-    fpm_m: float
-    """The flight performance margin: failure is FPI above it. [m]"""
     p0: float
     per_level: int
     reason: str
@@ -121,32 +104,10 @@ class SubsetResult:
         """True when level 0 already held p0 N failures or more (then this is plain MC)."""
         return self.levels == 1
 
-    def to_frame(self):
-        """One row per level: thresholds, flights, conditional probability, gamma, ..."""
-        import pandas as pd
-
-        return pd.DataFrame(list(self.level_rows))
-
-    def convergence_frame(self):
-        """The estimate (and its interval) after each level, against the flights so far."""
-        import pandas as pd
-
-        return pd.DataFrame(list(self.convergence_rows))
-
     def to_dict(self) -> dict:
         """The summary (summary.json): NaN as null."""
         return json_safe({
-            "method": self.method,
-            "p_failure": self.p_failure,
-            "cov": self.cov,
-            "ci_low": self.ci_low,
-            "ci_high": self.ci_high,
-            "ci_level": CI_LEVEL,
-            "interval": INTERVAL_METHOD,
-            "flights": self.flights,
-            "levels": self.levels,
-            "thresholds": list(self.thresholds_m),
-            "fpm_m": self.fpm_m,
+            **self.summary_head(INTERVAL_METHOD),
             "p0": self.p0,
             "per_level": self.per_level,
             "reason": self.reason,
@@ -281,7 +242,7 @@ def subset_simulation(
         space, fpm_m, p0, per_level, max_levels, inside, proposal_std)
     if not callable(evaluate):
         raise must_be("evaluate", "an Evaluator (a callable)", type(evaluate).__name__)
-    ss = as_seed_sequence(seed)
+    ss = check_seed("seed", seed)
     inside_u = region_test(space, inside)
 
     def respond(u, level, chain, step):
@@ -294,9 +255,9 @@ def subset_simulation(
         log.info("subset level %d: %d samples, %d flights, threshold %.4g m, p = %.4g, gamma = %.2f",
                  lv.index, lv.n, lv.flights, lv.threshold_out, lv.p, lv.gamma)
 
-    u0 = draw_population(per_level, space.dim, np.random.default_rng(child_seed(ss, 0)), inside_u)
+    u0 = draw_population(per_level, space.dim, np.random.default_rng(child(ss, 0)), inside_u)
     levels = run_levels(respond, u0, limit=fpm_m, p0=p0, per_level=per_level, max_levels=max_levels,
-                        chain_seed=child_seed(ss, 1), inside_u=inside_u, spread=spread, on_level=on_level)
+                        chain_seed=child(ss, 1), inside_u=inside_u, spread=spread, on_level=on_level)
     est = estimate(levels)
     return SubsetResult(
         p_failure=est.p, cov=est.cov, ci_low=est.ci_low, ci_high=est.ci_high,

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ...errors import HfsimError, check_integer, check_output_folder
+from ...seeds import check_seed_value
 from ...files import (
     FINDINGS_CSV,
     REGION_OBLIQUE_JSON,
@@ -182,7 +183,7 @@ def run_robustness(
     runs = check_integer("--runs", runs, minimum=20, maximum=MAX_RUNS)
     validation_runs = check_integer("--validation-runs", validation_runs, minimum=20, maximum=MAX_RUNS)
     if seed is not None:
-        seed = check_integer("--seed", seed, minimum=0, maximum=2**63 - 1)
+        seed = check_seed_value("--seed", seed)
     options = dict(analysis_options or {})
     figures = bool(options.pop("figures", True))
     out = check_output_folder("--out", out_dir)

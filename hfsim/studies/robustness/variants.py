@@ -99,9 +99,9 @@ def _unknown(field: str, key: str, known) -> UnknownNameError:
 
 
 def _scenario_keys() -> dict[str, tuple[str, ...]]:
-    from ...scenario import _KEYS
+    from ...scenario import SCENARIO_KEYS
 
-    return _KEYS
+    return SCENARIO_KEYS
 
 
 def _pilot_keys() -> tuple[str, ...]:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ...errors import check_integer, check_name, check_number, must_be, unknown_name
+from ...seeds import check_seed_value
 from ...factors import FACTORS, table2_baseline, validate_factor_values
 from ...pilot import PilotSettings
 from ...resources import read_toml, resolve
@@ -86,7 +87,7 @@ class TornadoConfig:
             baseline=_baseline(data.get("baseline", {})),
             fraction=_fraction(head["fraction"]),
             replicates=check_integer(f"{ROOT}.replicates", head["replicates"], minimum=1, maximum=MAX_REPLICATES),
-            seed=check_integer(f"{ROOT}.seed", head["seed"], minimum=0, maximum=2**63 - 1),
+            seed=check_seed_value(f"{ROOT}.seed", head["seed"]),
             pilot=PilotSettings.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
         )
 

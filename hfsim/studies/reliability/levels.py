@@ -52,15 +52,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import check_seed, must_be
+from ...errors import must_be
+from ...seeds import child
 
 __all__ = [
     "CI_LEVEL",
     "Estimate",
     "Level",
-    "as_seed_sequence",
+    "LevelTables",
+    "summary_head",
     "chain_gamma",
-    "child_seed",
     "draw_population",
     "estimate",
     "next_threshold",
@@ -75,6 +76,64 @@ MAX_REJECTION_DRAWS = 1000
 
 Response = Callable[[np.ndarray, int, np.ndarray, int], np.ndarray]
 """``respond(u (n, d), level, chain (n,), step) -> y (n,)``: +inf departed, NaN failed."""
+
+
+@dataclass(frozen=True)
+class LevelTables:
+    """What the results of subset simulation and AK subset share: the estimate, its per-level
+    and convergence tables and the head of its summary."""
+
+    p_failure: float
+    """Estimated failure probability (in the region, if one was given). [1]"""
+    cov: float
+    """Its coefficient of variation (AK subset: sampling and surrogate in quadrature). [1]"""
+    ci_low: float
+    """Lower end of the 95 % interval. [1]"""
+    ci_high: float
+    """Upper end of the 95 % interval. [1]"""
+    flights: int
+    """Flights asked of the evaluator (AK subset: initial design included)."""
+    levels: int
+    """Levels run, level 0 included (AK subset: of its final surrogate run)."""
+    thresholds_m: tuple[float, ...]
+    """The intermediate FPI thresholds, level 1 to the last (the final one is `fpm_m`). [m]"""
+    fpm_m: float
+    """The flight performance margin: failure is FPI above it. [m]"""
+
+    def to_frame(self):
+        """One row per level (of the final surrogate run for AK subset; ``flights``: points flown
+        from it): thresholds, flights, conditional probability, ..."""
+        import pandas as pd
+
+        return pd.DataFrame(list(self.level_rows))
+
+    def convergence_frame(self):
+        """The estimate (and its interval) after each level or round, against the flights so far."""
+        import pandas as pd
+
+        return pd.DataFrame(list(self.convergence_rows))
+
+    def summary_head(self, interval: str) -> dict:
+        """The first keys of the summary (summary.json): the estimate and how it was made."""
+        return summary_head(self, interval)
+
+
+def summary_head(result, interval: str) -> dict:
+    """The keys that begin every reliability summary (summary.json), of a result with the
+    fields of :class:`LevelTables` and a ``method``: the estimate, its interval, the levels."""
+    return {
+        "method": result.method,
+        "p_failure": result.p_failure,
+        "cov": result.cov,
+        "ci_low": result.ci_low,
+        "ci_high": result.ci_high,
+        "ci_level": CI_LEVEL,
+        "interval": interval,
+        "flights": result.flights,
+        "levels": result.levels,
+        "thresholds": list(result.thresholds_m),
+        "fpm_m": result.fpm_m,
+    }
 
 
 @dataclass
@@ -205,15 +264,6 @@ def next_threshold(y: np.ndarray, n_seeds: int) -> tuple[float, int]:
     return float(v), int(np.count_nonzero(flat > v))
 
 
-def child_seed(ss: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
-    """Child `key` of `ss`, the same however often it is asked for (spawn() would count)."""
-    return np.random.SeedSequence(ss.entropy, spawn_key=(*ss.spawn_key, *key), pool_size=ss.pool_size)
-
-
-def as_seed_sequence(seed: object) -> np.random.SeedSequence:
-    return check_seed("seed", seed)
-
-
 def draw_population(
     n: int, dim: int, rng: np.random.Generator, inside_u: Callable[[np.ndarray], np.ndarray] | None
 ) -> np.ndarray:
@@ -299,7 +349,7 @@ def run_levels(
 
 def _next_level(respond, prev: Level, n_seeds, per_level, dim, chain_seed, inside_u, spread) -> Level:
     index = prev.index + 1
-    rng = np.random.default_rng(child_seed(chain_seed, index))
+    rng = np.random.default_rng(child(chain_seed, index))
     flat_u = prev.u.reshape(-1, dim)
     flat_y = prev.y.ravel()
     above = np.flatnonzero(flat_y > prev.threshold_out)
