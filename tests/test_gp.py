@@ -153,3 +153,20 @@ def test_no_gaussian_process_code_outside_hfsim_gp():
                     node.name in _GP_NAMES or "matern" in node.name.lower() or "laplace" in node.name.lower()):
                 offenders.append(f"{path.relative_to(HFSIM)}:{node.lineno}: defines {node.name}")
     assert offenders == []
+
+
+def test_a_region_file_written_before_hfsim_gp_still_loads_and_predicts(tmp_path):
+    """tests/golden/region_good_e67aba8.json: a region_good.json (with its surrogate) written by
+    commit e67aba8, whose GP summed with BLAS, and the P(good) that commit's predictor gave at 300
+    points (regenerate: run the tests' small boundary study at e67aba8 and evaluate its region's
+    predictor at FactorSpace(table1_population()).sample(300, default_rng(5))). Only the order
+    of the sums changed, so the values agree to rounding and every point keeps its side."""
+    from hfsim.analysis.regions import read_region
+
+    golden = json.loads((Path(__file__).parent / "golden" / "region_good_e67aba8.json").read_text())
+    (tmp_path / "region_good.json").write_text(json.dumps(golden["region"]))
+    region = read_region(tmp_path / "region_good.json")
+    x, before = np.asarray(golden["x"]), np.asarray(golden["p_good"])
+    p = region.predictor.probability_good(x)
+    np.testing.assert_allclose(p, before, rtol=1e-6, atol=1e-9)  # measured: 6e-8 relative, 2.5e-10 absolute
+    assert np.array_equal(region.contains(x), before >= region.predictor.level)
