@@ -120,12 +120,6 @@ class AKSubsetResult(LevelTables):
     converged: bool
     """True when `cov_surrogate` reached the tolerance before the flight budget ran out."""
     rounds: int
-    p0: float
-    per_level: int
-    reason: str
-    """Why the final surrogate run's last level is the last (see SubsetResult.reason)."""
-    departed: int
-    failed: int
     fit_time_s: float
     """Time spent fitting the GP. [s]"""
     select_time_s: float

@@ -99,6 +99,17 @@ class LevelTables:
     """The intermediate FPI thresholds, level 1 to the last (the final one is `fpm_m`). [m]"""
     fpm_m: float
     """The flight performance margin: failure is FPI above it. [m]"""
+    p0: float
+    """Conditional probability of each intermediate level. [1]"""
+    per_level: int
+    """Samples per level."""
+    reason: str
+    """Why the last level (AK subset: of its final surrogate run) is the last: ``failures`` (it
+    held >= p0 N failures), ``max_levels`` or ``stalled`` (all its samples shared one FPI)."""
+    departed: int
+    """Departed flights (the worst outcome: a failure)."""
+    failed: int
+    """Failed runs (program errors), left out."""
 
     def to_frame(self):
         """One row per level (of the final surrogate run for AK subset; ``flights``: points flown

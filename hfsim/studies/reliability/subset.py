@@ -86,14 +86,6 @@ INTERVAL_METHOD = "lognormal from the CoV (levels fully correlated), 95 %"
 class SubsetResult(LevelTables):
     """The estimate of ``P(FPI > fpm_m or departed)`` by subset simulation."""
 
-    p0: float
-    per_level: int
-    reason: str
-    """Why the last level is the last: ``failures`` (it held >= p0 N failures), ``max_levels``
-    or ``stalled`` (all its samples shared one FPI)."""
-    departed: int
-    failed: int
-    """Failed runs (program errors), left out."""
     level_rows: tuple[Mapping[str, object], ...] = field(repr=False)
     convergence_rows: tuple[Mapping[str, object], ...] = field(repr=False)
     cov_uncorrelated: float = math.nan
