@@ -624,7 +624,7 @@ class DatasetWriter:
 
     def _merged_holds(self, merged: str, sources: list[str]) -> bool:
         """True where every row of `sources` (runs and trajectories) is in the merged shard."""
-        from ..dataset import _read_shard
+        from ..dataset import read_shard
 
         for sub, keys in ((RUNS_DIR, ["run_id"]), (TRAJECTORIES_DIR, ["run_id", "time_s"])):
             paths = [self.folder / sub / n for n in sources if (self.folder / sub / n).exists()]
@@ -632,8 +632,8 @@ class DatasetWriter:
                 continue
             if not (self.folder / sub / merged).exists():
                 return False
-            theirs = [_read_shard(p, None, ("run_id",)).to_pandas() for p in paths]
-            mine = _read_shard(self.folder / sub / merged, None, ("run_id",)).to_pandas()
+            theirs = [read_shard(p, None, ("run_id",)).to_pandas() for p in paths]
+            mine = read_shard(self.folder / sub / merged, None, ("run_id",)).to_pandas()
             import pandas as pd
 
             theirs = pd.concat(theirs, ignore_index=True)
@@ -647,11 +647,11 @@ class DatasetWriter:
         return True
 
     def _read_done(self) -> None:
-        from ..dataset import _read_shard
+        from ..dataset import read_shard
 
         columns = ["run_id", "status", "fpi_m", "seed_entropy", "seed_spawn_key", *FACTOR_NAMES]
         for shard in shards(self.folder, RUNS_DIR):
-            table = _read_shard(shard, columns, ("run_id",))
+            table = read_shard(shard, columns, ("run_id",))
             data = table.to_pydict()
             for i, run_id in enumerate(data["run_id"]):
                 status = data["status"][i]
