@@ -169,7 +169,7 @@ def output_file(flag: str, path) -> None:
     import os
     from pathlib import Path
 
-    from .errors import ConfigError, _read_only
+    from .errors import ConfigError, is_read_only
 
     path = Path(path).expanduser()
     if path.is_dir():
@@ -181,7 +181,7 @@ def output_file(flag: str, path) -> None:
         raise ConfigError(f"{flag} must be a file hfsim can write, not under the file {str(existing)!r}; "
                           f"got {str(path)!r}")
     if not os.access(existing, os.W_OK | os.X_OK):
-        why = "a read-only file system" if _read_only(existing) else "no permission to write there"
+        why = "a read-only file system" if is_read_only(existing) else "no permission to write there"
         raise ConfigError(f"{flag} must be a file in a folder hfsim can write ({why}: {str(existing)!r}); "
                           f"got {str(path)!r}")
 

@@ -205,12 +205,12 @@ def check_output_folder(field: str, path):
     if existing.exists() and not existing.is_dir():
         raise must_be(field, f"a folder, not under the file {str(existing)!r}", str(path))
     if not os.access(existing, os.W_OK | os.X_OK):
-        why = "a read-only file system" if _read_only(existing) else "no permission to write there"
+        why = "a read-only file system" if is_read_only(existing) else "no permission to write there"
         raise must_be(field, f"a folder hfsim can write ({why}: {str(existing)!r})", str(path))
     return path
 
 
-def _read_only(path) -> bool:
+def is_read_only(path) -> bool:
     import os
 
     try:

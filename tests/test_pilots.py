@@ -11,7 +11,7 @@ from hfsim.campaign import load_campaign
 from hfsim.errors import ConfigError
 from hfsim.pilot import PilotSettings
 from hfsim.pilots import MODELS, checked_table, settings_from_mapping
-from hfsim.pilots._continuous import ContinuousSettings
+from hfsim.pilots.continuous import ContinuousSettings
 
 MEDIANS_NO_ERRORS = dict(dwell_time_s=0.05 + 0.2 * 1.1774100225154747, pitch_observation_error_rad=0.0,
                          altitude_observation_error_m=0.0, altitude_threshold_m=5.0 * 1.1774100225154747,

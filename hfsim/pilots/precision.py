@@ -10,7 +10,7 @@ pilots (all with T_RT >= 0.45 s) departed. Defaults and their sources: docs/pilo
 
 from __future__ import annotations
 
-from ._continuous import SHARED_SETTING_NAMES, ContinuousSettings, family
+from .continuous import SHARED_SETTING_NAMES, ContinuousSettings, family
 
 MODEL = "precision"
 SETTING_NAMES = (*SHARED_SETTING_NAMES, "lead_time_constant_s", "lag_time_constant_s")

@@ -23,7 +23,7 @@ import numpy as np
 from ...aircraft import AircraftSpec, load_aircraft
 from ...pilot import PilotAgent
 from ...pilots import is_continuous
-from ...pilots._continuous import ContinuousPilot
+from ...pilots.continuous import ContinuousPilot
 from ...scenario import load_scenario
 from ...sim import Sim
 from ...units import DEG_PER_RAD
