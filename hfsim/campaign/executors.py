@@ -17,8 +17,19 @@ same worker function (:func:`hfsim.campaign.worker.fly_task`) everywhere:
   submitted again once, then ``failed``. Needs the ``dask`` extra (``pip install "hfsim[dask]"``).
 * :class:`InlineExecutor`: this process, one run after another (tests, debugging).
 
-No executor changes a row: a run's outcome depends on its task only. Build the executor of a
-command line's ``--workers | --scheduler | --dask-local`` flags with :func:`make_executor`.
+**Runs in batches.** A task of a Local or Dask executor flies ``runs_per_task`` runs (K) one
+after another and returns their K rows, so that the scheduler's and the pipe's cost per task is
+paid once per K runs. By default K is chosen from the run cost this executor has seen (before
+any, :data:`DEFAULT_RUN_COST_S`) so that a task lasts about :data:`TARGET_TASK_S`, and never
+more than ``ceil(runs / (2 x workers))`` of the runs asked for at once, so that a round of an
+adaptive study still spreads over every worker. A worker that dies loses at most its batch: its
+runs that did not come back are flown again one per task (the one a local worker was flying,
+or every unfinished run of a Dask task, with ``attempt`` 2), and a run that kills its worker on
+both attempts is a ``failed`` row, alone.
+
+No executor changes a row: a run's outcome depends on its task only, whatever K. Build the
+executor of a command line's ``--workers | --scheduler | --dask-local`` and ``--runs-per-task``
+flags with :func:`make_executor`.
 
 On a SLURM or PBS machine, dask-jobqueue starts the workers as batch jobs and gives the address
 to pass as ``--scheduler`` (``DaskExecutor(address=cluster.scheduler_address)``); give the
@@ -29,10 +40,12 @@ workers one thread each (a flight holds the GIL), and start the scheduler with
 from __future__ import annotations
 
 import logging
+import math
 import multiprocessing
 import os
 import signal
 import threading
+import time
 import uuid
 from collections import deque
 from collections.abc import Iterable, Iterator
@@ -44,11 +57,15 @@ from .worker import FlightSpec, RunOutcome, RunTask, failed_outcome, fly_task, p
 
 __all__ = [
     "MAX_ATTEMPTS",
+    "DEFAULT_RUN_COST_S",
+    "TARGET_TASK_S",
     "DaskExecutor",
     "InlineExecutor",
     "LocalExecutor",
     "default_workers",
+    "fly_batch",
     "make_executor",
+    "runs_per_task",
 ]
 
 logger = logging.getLogger(__name__)
@@ -57,6 +74,51 @@ MAX_ATTEMPTS = 2
 """A run whose worker died is flown once more, then marked failed."""
 
 MAX_WORKERS = 4096
+CONNECT_TIMEOUT_S = 4
+"""How long a Dask client tries to reach a scheduler before the command fails. [s]"""
+MAX_RUNS_PER_TASK = 100_000
+
+TARGET_TASK_S = 2.0
+"""How long a task of the default size lasts: within the issue's 1-5 s, long beside the
+scheduler's few milliseconds per task, short beside the flying a dead worker loses. [s]"""
+
+DEFAULT_RUN_COST_S = 0.25
+"""The run cost assumed before an executor has seen a run: a paper flight's wall time on a
+2020s core, rounded down so that the first batches are the smaller. [s]"""
+
+
+def runs_per_task(runs: int, workers: int, run_cost_s: float | None, fixed: int | None = None) -> int:
+    """K for `runs` runs asked for at once on `workers` workers: `fixed` if given, else enough
+    runs of `run_cost_s` each to last :data:`TARGET_TASK_S`; never more than
+    ``ceil(runs / (2 * workers))`` (at least 1)."""
+    cap = max(1, math.ceil(runs / (2 * max(1, workers))))
+    if fixed is not None:
+        return fixed
+    cost = run_cost_s if run_cost_s and run_cost_s > 0 else DEFAULT_RUN_COST_S
+    return max(1, min(cap, round(TARGET_TASK_S / cost)))
+
+
+def fly_batch(tasks: tuple[RunTask, ...]) -> list[RunOutcome]:
+    """Fly the runs of one task, one after another: their K outcomes, in order."""
+    return [fly_task(task) for task in tasks]
+
+
+class _RunCost:
+    """The mean wall time of the runs an executor has seen fly (their ``wall_time_s``)."""
+
+    def __init__(self) -> None:
+        self.total_s = 0.0
+        self.count = 0
+
+    def add(self, outcome: RunOutcome) -> None:
+        wall = outcome.row.get("wall_time_s")
+        if isinstance(wall, float) and math.isfinite(wall) and wall > 0:
+            self.total_s += wall
+            self.count += 1
+
+    @property
+    def mean_s(self) -> float | None:
+        return self.total_s / self.count if self.count else None
 
 
 def default_workers() -> int:
@@ -106,7 +168,7 @@ class InlineExecutor:
 
 
 def _worker_main(conn) -> None:
-    """Body of a local worker process: fly tasks from `conn` until told to stop (None).
+    """Body of a local worker process: fly batches of tasks from `conn` until told to stop (None).
 
     A FlightSpec instead of a task asks the worker to build that flight's flyer (its JSBSim
     model) now, before the first task arrives.
@@ -122,11 +184,12 @@ def _worker_main(conn) -> None:
         if isinstance(task, FlightSpec):
             prepare_flyer(task)
             continue
-        outcome = fly_task(task)
-        try:
-            conn.send(outcome)
-        except (BrokenPipeError, OSError):
-            return
+        for one in task:  # a batch: each outcome goes back as soon as it is flown
+            outcome = fly_task(one)
+            try:
+                conn.send(outcome)
+            except (BrokenPipeError, OSError):
+                return
 
 
 PRELOAD = ("hfsim.campaign.worker", "hfsim.flight")
@@ -150,20 +213,25 @@ def _context(start_method: str | None):
 
 
 class _Slot:
-    """One worker process, its end of the pipe, and the run it is flying."""
+    """One worker process, its end of the pipe, and the runs of its batch still to come back
+    (the first is the one it is flying)."""
 
     def __init__(self, context) -> None:
         self.conn, child = context.Pipe(duplex=True)
         self.process = context.Process(target=_worker_main, args=(child,), daemon=True)
         self.process.start()
         child.close()
-        self.task: RunTask | None = None
+        self.batch: deque[RunTask] = deque()
 
-    def give(self, task: RunTask) -> None:
-        self.task = task
+    @property
+    def busy(self) -> bool:
+        return bool(self.batch)
+
+    def give(self, batch: tuple[RunTask, ...]) -> None:
+        self.batch = deque(batch)
         try:
-            self.conn.send(task)
-        except OSError:  # it just died; its sentinel tells, and the run is retried
+            self.conn.send(batch)
+        except OSError:  # it just died; its sentinel tells, and the runs are retried
             pass
 
     def give_spec(self, spec) -> None:
@@ -194,15 +262,20 @@ class LocalExecutor:
     ----------
     workers
         Number of processes (default: one per core).
+    runs_per_task
+        Runs per task (default: chosen by :func:`runs_per_task`).
     start_method
         ``forkserver`` (default where available) or ``spawn``.
     """
 
     name = "local"
 
-    def __init__(self, workers: int | None = None, *, start_method: str | None = None) -> None:
+    def __init__(self, workers: int | None = None, *, runs_per_task: int | None = None,
+                 start_method: str | None = None) -> None:
         self.workers = default_workers() if workers is None else check_integer(
             "workers", workers, minimum=1, maximum=MAX_WORKERS)
+        self.runs_per_task = _check_runs_per_task(runs_per_task)
+        self._cost = _RunCost()
         self._start_method = start_method
         self._context = None
         self._slots: list[_Slot] = []
@@ -272,69 +345,102 @@ class LocalExecutor:
 
     def map_unordered(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
         self._ready()
-        pending: deque[RunTask] = deque(tasks)
+        queue = _Queue(tasks, self.workers, self.runs_per_task, self._cost)
         slots = self._slots
         clean = False
         try:
             while True:
-                self._hand_out(pending)
-                busy = [s for s in slots if s.task is not None]
+                self._hand_out(queue)
+                busy = [s for s in slots if s.busy]
                 if not busy:
                     break
                 ready = set(wait([s.conn for s in busy] + [s.process.sentinel for s in busy]))
                 outcomes = []
                 for slot in busy:
                     if slot.conn in ready or slot.process.sentinel in ready:
-                        outcome = self._collect(slot, pending)
-                        if outcome is not None:
-                            outcomes.append(outcome)
+                        outcomes.extend(self._collect(slot, queue))
                 # hand out the next runs before the caller stores these outcomes, so that no
                 # worker waits while the parent writes Parquet or redraws the progress bar
-                self._hand_out(pending)
+                self._hand_out(queue)
                 yield from outcomes
             clean = True
         finally:
             if not clean:  # stopped early (Ctrl-C, an error, the caller closed us): no run is
                 for slot in slots:  # left half-flown in a worker that a later batch would reuse
-                    if slot.task is not None:
+                    if slot.busy:
                         slot.kill()
-                self._slots = [s for s in slots if s.task is None]
+                self._slots = [s for s in slots if not s.busy]
                 while len(self._slots) < self.workers:
                     fresh = _Slot(self._context)
                     for spec in self._prepared:
                         fresh.give_spec(spec)
                     self._slots.append(fresh)
 
-    def _hand_out(self, pending: deque) -> None:
+    def _hand_out(self, queue: _Queue) -> None:
         for slot in self._slots:
-            if slot.task is None and pending:
-                slot.give(pending.popleft())
+            if not slot.busy and queue:
+                slot.give(queue.next_batch())
 
-    def _collect(self, slot: _Slot, pending: deque) -> RunOutcome | None:
-        """Take `slot`'s finished outcome, or handle its death (a fresh process takes its place)."""
+    def _collect(self, slot: _Slot, queue: _Queue) -> list[RunOutcome]:
+        """Take `slot`'s finished outcomes, or handle its death (a fresh process takes its place)."""
+        outcomes = []
         try:
-            if slot.conn.poll():
+            while slot.batch and slot.conn.poll():
                 outcome = slot.conn.recv()
-                slot.task = None
+                slot.batch.popleft()
                 self._returned += 1
-                return outcome
+                self._cost.add(outcome)
+                outcomes.append(outcome)
         except (EOFError, OSError):  # the process is gone; its exit code follows
             slot.process.join(5.0)
-        if slot.process.is_alive():  # woken without a message: nothing to do yet
-            return None
-        task, slot.task = slot.task, None
+        if not slot.batch or slot.process.is_alive():  # done, or woken with nothing more yet
+            return outcomes
+        flying, *unflown = slot.batch
+        slot.batch = deque()
         slot.kill()
         fresh = _Slot(self._context)
         for spec in self._prepared:
             fresh.give_spec(spec)
         self._slots[self._slots.index(slot)] = fresh
+        queue.put_back(unflown)  # never started: they fly as if nothing happened
         why = f"worker process died (exit code {slot.process.exitcode})"
-        outcome = _death_outcome(task, why, pending.appendleft)
-        if outcome is not None and not self._returned:
-            raise HfsimError(
-                f"worker processes die before they return any run ({why}); nothing was recorded for them"
-            )
-        return outcome
+        outcome = _death_outcome(flying, why, queue.alone.appendleft)
+        if outcome is not None:
+            if not self._returned:
+                raise HfsimError(
+                    f"worker processes die before they return any run ({why}); nothing was recorded for them"
+                )
+            outcomes.append(outcome)
+        return outcomes
+
+
+class _Queue:
+    """The runs still to hand out: batches of K from the runs asked for, and the runs whose
+    worker died, one per task."""
+
+    def __init__(self, tasks: Iterable[RunTask], workers: int, fixed: int | None, cost: _RunCost) -> None:
+        self.pending: deque[RunTask] = deque(tasks)
+        self.alone: deque[RunTask] = deque()
+        self.total = len(self.pending)
+        self.workers = workers
+        self.fixed = fixed
+        self.cost = cost
+
+    def __bool__(self) -> bool:
+        return bool(self.pending or self.alone)
+
+    def next_batch(self) -> tuple[RunTask, ...]:
+        if self.alone:
+            return (self.alone.popleft(),)
+        k = runs_per_task(self.total, self.workers, self.cost.mean_s, self.fixed)
+        return tuple(self.pending.popleft() for _ in range(min(k, len(self.pending))))
+
+    def put_back(self, tasks) -> None:
+        self.pending.extendleft(reversed(list(tasks)))
+
+
+def _check_runs_per_task(value: int | None) -> int | None:
+    return None if value is None else check_integer("runs_per_task", value, minimum=1, maximum=MAX_RUNS_PER_TASK)
 
 
 # --- Dask ---------------------------------------------------------------------------------------------------
@@ -361,11 +467,14 @@ class DaskExecutor:
     local_workers
         Start a LocalCluster of this many single-threaded worker processes instead (no
         dashboard), and close it on exit.
+    runs_per_task
+        Runs per Dask task (default: chosen by :func:`runs_per_task`).
     """
 
     name = "dask"
 
-    def __init__(self, address: str | None = None, *, local_workers: int | None = None) -> None:
+    def __init__(self, address: str | None = None, *, local_workers: int | None = None,
+                 runs_per_task: int | None = None) -> None:
         if (address is None) == (local_workers is None):
             raise ConfigError("give a Dask scheduler address or a number of local Dask workers, not both")
         if local_workers is not None:
@@ -374,6 +483,8 @@ class DaskExecutor:
             raise ConfigError(f"scheduler must be an address like 'tcp://HOST:PORT'; got {address!r}")
         self.address = address
         self.local_workers = local_workers
+        self.runs_per_task = _check_runs_per_task(runs_per_task)
+        self._cost = _RunCost()
         self._cluster = None
         self._client = None
 
@@ -414,9 +525,12 @@ class DaskExecutor:
             self._client = distributed.Client(self._cluster)
         else:
             try:
-                self._client = distributed.Client(self.address, timeout="30s")
-            except (OSError, TimeoutError) as exc:
-                raise ConfigError(f"cannot reach the Dask scheduler at {self.address!r}: {exc}") from None
+                with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s"}):
+                    self._client = distributed.Client(self.address, timeout=f"{CONNECT_TIMEOUT_S}s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                why = " ".join(str(exc).split()) or type(exc).__name__
+                raise ConfigError(f"cannot reach the Dask scheduler at {self.address!r} "
+                                  f"within {CONNECT_TIMEOUT_S} s: {why}") from None
         return self
 
     def __exit__(self, *exc) -> None:
@@ -442,48 +556,107 @@ class DaskExecutor:
         # only "root-ish" task groups, larger than twice the threads, which a window never is:
         # a window of 2x the threads let a worker take two runs, and a worker that died then
         # took a healthy run down with it (seen in CI). At one per thread, every new run goes
-        # to the one idle thread.
+        # to the one idle thread. After a death, no more than the live workers have threads (until
+        # the dead are back), so that the survivor does not hold two and take both down with it.
         window = self.workers
         token = uuid.uuid4().hex[:8]
-        pending: deque[RunTask] = deque(tasks)
-        in_flight: dict[str, tuple[RunTask, object]] = {}
+        queue = _Queue(tasks, window, self.runs_per_task, self._cost)
+        in_flight: dict[str, tuple[tuple[RunTask, ...], object]] = {}
+        count = iter(range(1 << 62))
 
-        def submit(task: RunTask):
-            key = f"hfsim-run-{task.tag}-{task.run_id}-a{task.attempt}-{token}"
-            future = client.submit(fly_task, task, key=key, pure=False)
-            in_flight[key] = (task, future)
+        def submit(batch: tuple[RunTask, ...]):
+            first = batch[0]
+            key = f"hfsim-runs-{first.tag}-{first.run_id}-k{len(batch)}-a{first.attempt}-{next(count)}-{token}"
+            future = client.submit(fly_batch, batch, key=key, pure=False)
+            in_flight[key] = (batch, future)
             return future
 
-        done = as_completed([submit(pending.popleft()) for _ in range(min(window, len(pending)))])
+        degraded = False  # a worker died: hold no more tasks than the live workers have threads
+
+        def capacity() -> int:
+            nonlocal degraded
+            if not degraded:
+                return window
+            alive = sum(self._alive_threads().values())
+            degraded = alive < window
+            return min(alive, window)
+
+        done = as_completed()
+        idle_since = None
         try:
-            for future in done:
-                task, _ = in_flight.pop(future.key)
+            while True:
+                free = capacity() - len(in_flight)
+                while queue and free > 0:
+                    done.add(submit(queue.next_batch()))
+                    free -= 1
+                if not in_flight:
+                    if not queue:
+                        break
+                    idle_since = idle_since or time.monotonic()  # every worker is gone or restarting
+                    if time.monotonic() - idle_since > NO_WORKER_TIMEOUT_S:
+                        raise HfsimError(f"no Dask worker {self._where()} for {NO_WORKER_TIMEOUT_S} s; the runs "
+                                         f"that came back are kept: run the same command again to resume")
+                    time.sleep(0.1)
+                    continue
+                idle_since = None
+                future = next(done)
+                batch, _ = in_flight.pop(future.key)
                 try:
-                    outcome = future.result()
+                    outcomes = future.result()
                 except Exception as exc:  # the worker died or the task was lost
-                    outcome = _death_outcome(task, f"Dask lost the run ({type(exc).__name__}: {exc})",
-                                             lambda t: done.add(submit(t)))
+                    if client.status not in ("running", "connecting"):
+                        raise HfsimError(_lost_scheduler(self.address, exc)) from None
+                    degraded = True
+                    why = f"Dask lost the run ({type(exc).__name__}: {exc})"
+                    outcomes = []
+                    for task in batch:  # which of them killed the worker is not known: each alone
+                        outcome = _death_outcome(task, why, queue.alone.append)
+                        if outcome is not None:
+                            outcomes.append(outcome)
                 future.release()
-                if pending:
-                    done.add(submit(pending.popleft()))
-                if outcome is not None:
-                    yield outcome
+                for outcome in outcomes:
+                    self._cost.add(outcome)
+                yield from outcomes
         finally:
             if in_flight:  # stopped early (Ctrl-C, an error): drop the runs still queued
-                client.cancel([f for _, f in in_flight.values()])
+                try:
+                    client.cancel([f for _, f in in_flight.values()])
+                except Exception:  # the scheduler is gone: nothing to cancel
+                    pass
             done.clear()
+
+    def _where(self) -> str:
+        return f"at the scheduler {self.address!r}" if self.address else "in the local cluster"
+
+    def _alive_threads(self) -> dict[str, int]:
+        try:
+            return self._client.nthreads()
+        except Exception as exc:  # the scheduler is gone
+            raise HfsimError(_lost_scheduler(self.address, exc)) from None
+
+
+def _lost_scheduler(address: str | None, exc: BaseException) -> str:
+    where = f"at {address!r}" if address else "of the local cluster"
+    return (f"lost the Dask scheduler {where} mid-campaign ({type(exc).__name__}); the runs that came "
+            f"back are kept: run the same command again (on a new cluster) to resume")
+
+
+NO_WORKER_TIMEOUT_S = 120
+"""How long a Dask campaign waits for a worker when every one it had is gone. [s]"""
 
 
 def make_executor(
-    workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None
+    workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
+    runs_per_task: int | None = None,
 ) -> LocalExecutor | DaskExecutor:
     """The executor of one of ``workers``, ``scheduler`` or ``dask_local`` (default: local
-    processes, one per core): what a command line's executor flags ask for."""
+    processes, one per core), flying ``runs_per_task`` runs per task (default: chosen by
+    :func:`runs_per_task`): what a command line's executor flags ask for."""
     given = [n for n, v in (("workers", workers), ("scheduler", scheduler), ("dask_local", dask_local)) if v is not None]
     if len(given) > 1:
         raise ConfigError(f"give one of workers, scheduler and dask_local; got {' and '.join(given)}")
     if scheduler is not None:
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, runs_per_task=runs_per_task)
     if dask_local is not None:
-        return DaskExecutor(local_workers=dask_local)
-    return LocalExecutor(workers)
+        return DaskExecutor(local_workers=dask_local, runs_per_task=runs_per_task)
+    return LocalExecutor(workers, runs_per_task=runs_per_task)

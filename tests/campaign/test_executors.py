@@ -177,7 +177,10 @@ def test_raising_flights_fail_and_dead_workers_are_retried_once(config, referenc
 
 def test_a_dask_worker_that_dies_is_retried_once_then_failed(config, reference, tmp_path):
     factory = KillingFactory(inner=jsbsim_flyer, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
-    out = _run(config.replace(runs=8), tmp_path / "d", DaskExecutor(local_workers=2), flyer_factory=factory)
+    # one run per task, so that a death takes no other run with it (tests/campaign/test_batches.py
+    # has the batches)
+    executor = DaskExecutor(local_workers=2, runs_per_task=1)
+    out = _run(config.replace(runs=8), tmp_path / "d", executor, flyer_factory=factory)
     runs = _runs(out).set_index("run_id")
     expected = _runs(reference).set_index("run_id").loc[:7]
     assert runs.index.tolist() == list(range(8))
