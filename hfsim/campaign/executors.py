@@ -505,6 +505,8 @@ class DaskExecutor:
         for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.worker",
                      "distributed.core", "distributed.http.proxy"):
             logging.getLogger(name).setLevel(logging.WARNING)
+        # a lost scheduler is this executor's one line (HfsimError), not the client's log
+        logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
         if self.local_workers is not None:
             # One try per task inside Dask (this executor's own retry makes it two), and one run
             # per worker at a time: with the default saturation a 1-thread worker also holds the
@@ -603,9 +605,12 @@ class DaskExecutor:
                 batch, _ = in_flight.pop(future.key)
                 try:
                     outcomes = future.result()
-                except Exception as exc:  # the worker died or the task was lost
-                    if client.status not in ("running", "connecting"):
-                        raise HfsimError(_lost_scheduler(self.address, exc)) from None
+                except Exception as exc:  # the worker died, the task was lost, or the scheduler
+                    if future.cancelled() or client.status != "running":
+                        if not self._reconnected():
+                            raise HfsimError(_lost_scheduler(self.address, exc)) from None
+                        queue.put_back(batch)  # back within the connect timeout: not a death
+                        continue
                     degraded = True
                     why = f"Dask lost the run ({type(exc).__name__}: {exc})"
                     outcomes = []
@@ -624,6 +629,17 @@ class DaskExecutor:
                 except Exception:  # the scheduler is gone: nothing to cancel
                     pass
             done.clear()
+
+    def _reconnected(self) -> bool:
+        """Whether the client, which lost its scheduler, is back within the connect timeout."""
+        deadline = time.monotonic() + CONNECT_TIMEOUT_S + 2.0
+        while time.monotonic() < deadline:
+            if self._client.status == "running":
+                return True
+            if self._client.status in ("closing", "closed", "failed"):
+                return False
+            time.sleep(0.05)
+        return False
 
     def _where(self) -> str:
         return f"at the scheduler {self.address!r}" if self.address else "in the local cluster"
