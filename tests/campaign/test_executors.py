@@ -119,6 +119,10 @@ def test_sigkill_mid_way_resumes_to_exactly_n_unique_runs(config, reference, tmp
     out = tmp_path / "d"
     proc = _start(f"""
         from hfsim.campaign import LocalExecutor, load_campaign, run_campaign
+        from hfsim.campaign.store import DatasetWriter
+        # shards of 3 runs each, however slow the machine: a time-triggered flush would write a
+        # 1-run shard under load, and two shards would then hold fewer than 6 runs
+        DatasetWriter.__init__.__kwdefaults__["flush_interval_s"] = 1e9
         config = load_campaign("paper").replace(name="exec", runs={RUNS}, seed=11)
         with LocalExecutor(2) as executor:
             run_campaign(config, {str(out)!r}, executor, quiet=True, shard_runs=3)
