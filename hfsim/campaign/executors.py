@@ -39,6 +39,7 @@ workers one thread each (a flight holds the GIL), and start the scheduler with
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import multiprocessing
@@ -463,6 +464,21 @@ def _import_dask():
     return dask, distributed
 
 
+@contextlib.contextmanager
+def _environment_kept():
+    """Keep this process's environment as it was: a Nanny sets ``OPENBLAS_NUM_THREADS``,
+    ``OMP_NUM_THREADS`` and ``MKL_NUM_THREADS`` to 1 in the process that starts it (its
+    ``pre_spawn_environ``, meant for the workers) and never resets them, so every process this
+    one starts afterwards would run BLAS on one thread."""
+    before = dict(os.environ)
+    try:
+        yield
+    finally:
+        for name in set(os.environ) - set(before):
+            del os.environ[name]
+        os.environ.update(before)
+
+
 class DaskExecutor:
     """A Dask distributed cluster: an existing scheduler, or a LocalCluster of `local_workers`.
 
@@ -517,8 +533,13 @@ class DaskExecutor:
             # One try per task inside Dask (this executor's own retry makes it two), and one run
             # per worker at a time: with the default saturation a 1-thread worker also holds the
             # next run, which a worker that dies would take down with it.
+            # A Nanny writes its workers' pre-spawn environment into this process's own (BLAS on
+            # one thread for every process this one starts later): only the memory setting is
+            # asked of it, and the environment is put back once the workers are up.
             with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                                  "distributed.scheduler.worker-saturation": 1.0}):
+                                  "distributed.scheduler.worker-saturation": 1.0,
+                                  "distributed.nanny.pre-spawn-environ": {"MALLOC_TRIM_THRESHOLD_": 65536}}), \
+                    _environment_kept():
                 self._cluster = distributed.LocalCluster(
                     n_workers=self.local_workers,
                     threads_per_worker=1,

@@ -21,7 +21,7 @@ import pytest
 
 from hfsim.campaign import DaskExecutor, InlineExecutor, LocalExecutor
 from hfsim.campaign.config import load_campaign
-from hfsim.campaign.run import run_campaign
+from hfsim.campaign.run import flight_spec, run_campaign
 from hfsim.campaign.worker import jsbsim_flyer
 from hfsim.dataset import dataset_status, load_dataset, read_runs
 
@@ -323,3 +323,16 @@ def test_a_local_dask_cluster_is_quiet_and_opens_no_dashboard(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == "", proc.stderr
     assert free == [True]
+
+
+def test_a_local_dask_cluster_leaves_this_processs_environment_as_it_was(monkeypatch):
+    """A Nanny writes its workers' pre-spawn environment (OPENBLAS_NUM_THREADS=1, ...) into the
+    process that starts it: every process started afterwards (a `hfsim boundary predict`
+    subprocess of a test, a user's own tools) then ran BLAS on one thread. It is put back."""
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "PYTHONHASHSEED"):
+        monkeypatch.delenv(name, raising=False)
+    before = dict(os.environ)
+    with DaskExecutor(local_workers=1) as executor:
+        executor.prepare(flight_spec(load_campaign("paper").replace(runs=1)))
+        assert dict(os.environ) == before
+    assert dict(os.environ) == before
