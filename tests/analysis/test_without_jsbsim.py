@@ -4,7 +4,10 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
 
+
+@pytest.mark.slow  # tens of seconds (CI runs it; `-m "not slow"` skips it)
 def test_analysis_runs_with_jsbsim_unimportable(tmp_path):
     code = textwrap.dedent(
         f"""

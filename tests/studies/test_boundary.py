@@ -125,6 +125,7 @@ def four_branch_100():
     return learn_boundary(ev, space, FPM_M, budget=100, seed=1), ev, space
 
 
+@pytest.mark.slow  # tens of seconds (CI runs it; `-m "not slow"` skips it)
 def test_four_branch_within_100_flights(four_branch_100):
     result, ev, space = four_branch_100
     accuracy = reference_score(result, space, lambda u: four_branch(u) < 0)
@@ -138,6 +139,7 @@ def test_four_branch_within_100_flights(four_branch_100):
     assert all(r.ci_low <= FOUR_BRANCH_P <= r.ci_high for r in result.history)
 
 
+@pytest.mark.slow  # tens of seconds (CI runs it; `-m "not slow"` skips it)
 @pytest.mark.parametrize("p_exact", [0.2, 0.5])
 def test_linear_6d_within_100_flights(p_exact):
     beta = float(stats.norm.isf(p_exact))
@@ -149,6 +151,7 @@ def test_linear_6d_within_100_flights(p_exact):
     assert result.rounds == 1 + math.ceil((100 - 18) / 8)  # 18 = 3 x 6 initial flights, then batches of 8
 
 
+@pytest.mark.slow  # tens of seconds (CI runs it; `-m "not slow"` skips it)
 def test_departures_in_a_region_of_long_reaction_times():
     beta = float(stats.norm.isf(0.2))
     space = space_6d()

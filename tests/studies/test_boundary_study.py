@@ -176,6 +176,7 @@ def test_the_dataset_is_a_normal_dataset_with_its_rounds(linear_study):
     assert status.returncode == 0 and f"{result.flights}/" in status.stdout, status.stdout
 
 
+@pytest.mark.slow  # tens of seconds (CI runs it; `-m "not slow"` skips it)
 def test_four_branch_within_100_flights(tmp_path):
     """A rare, curved failure domain on two of six factors: P = 2.2228e-3. Measured: ~14 poor
     of 4000 reference points, so the balanced accuracy is on a larger independent sample."""

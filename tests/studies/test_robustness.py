@@ -241,6 +241,7 @@ def test_a_rerun_flies_nothing(study, tmp_path):
     pd.testing.assert_frame_equal(again.findings, result.findings)
 
 
+@pytest.mark.slow  # tens of seconds (CI runs it; `-m "not slow"` skips it)
 def test_interrupted_study_resumes_without_flying_twice(tmp_path):
     text = VARIANTS.split("[variants.climb_300m]")[0]  # default and weak_pitch
     FLOWN.update(count=0, stop_after=None)
