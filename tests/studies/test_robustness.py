@@ -57,7 +57,8 @@ class _LinearFlyer:
         z_theta = factors["pitch_observation_error_rad"] / 0.02
         z_de = factors["elevator_motor_error_deg"] / 2.0
         z_t = (factors["reaction_time_s"] - 0.05) / 0.137
-        departed = abs(z_de) > 2.5 or (self.a == 15.0 and factors["reaction_time_s"] == 0.3)  # "unstable"
+        departed = (abs(z_de) > 2.5 or (self.a == 15.0 and factors["reaction_time_s"] == 0.3)  # "unstable"
+                    or (self.a == 25.0 and abs(abs(z_theta) - 1.0) > 0.05))  # "departs": all but near the baseline
         fpi = math.nan if departed else 5.0 + self.a * abs(z_theta) + 6.0 * abs(z_de) + z_t + self.shift_m
         FLOWN["count"] += 1
         return SimpleNamespace(status="departed" if departed else "ok", fpi_m=fpi, reason="fake departure" if departed
@@ -200,6 +201,32 @@ def test_report_is_self_contained(study):
     assert "e_theta&#x27;s weight falls to a tenth" in page or "e_theta's weight falls to a tenth" in page
     summary = json.loads((result.out_dir / "summary.json").read_text())
     assert [r["variant"] for r in summary["findings"]] == list(result.findings["variant"])
+
+
+@pytest.mark.slow  # about 10 s: two small studies with their analyses
+def test_a_variant_departing_more_than_the_poor_fraction_is_not_judged(tmp_path):
+    """60 runs, as `hfsim robustness --runs 60`: the "departs" variant departs in about 70 % of its
+    campaign, more than the poor fraction 0.5, so its runs cannot be labelled. The study goes on:
+    that variant's labelled findings are n/a with the reason, the others are judged, and the
+    files and the report are written."""
+    text = VARIANTS.split("[variants.weak_pitch]")[0] + "[variants.departs]\npilot.pitch_kp_deg_per_deg = 5.0\n"
+    result = _study(tmp_path, text, runs=60, validation_runs=20)
+    rows = result.findings.set_index("variant")
+    departs, default = rows.loc["departs"], rows.loc["default"]
+    assert departs["departed_fraction"] > 0.5
+    assert re.fullmatch(r".*poor_fraction must be >= the departed fraction 0\.\d+; got 0\.5", departs["not_judged"])
+    for key in ("best_discriminator_kde", "alike_kde", "top_three", "validation_paper_box"):
+        assert departs[f"agrees_{key}"] == "n/a", key
+        assert default[f"agrees_{key}"] != "n/a", key
+    assert departs["kde_top3"] == "n/a" and math.isnan(departs["fpm_m"])
+    assert departs["agrees_most_influential_tornado"] in ("yes", "partly", "no")  # the tornado needs no labels
+    assert default["not_judged"] == ""
+    on_disk = pd.read_csv(result.out_dir / "findings.csv").set_index("variant")
+    assert on_disk.loc["departs", "not_judged"] == departs["not_judged"]
+    across = result.across.set_index("finding")
+    assert across.loc["top_three", "n/a"] == 1 and across.loc["top_three", "readings"] == 1
+    page = result.report.read_text()
+    assert "departs: " in page and "departed fraction" in page
 
 
 def test_findings_row_reads_the_folder(study):
@@ -361,6 +388,25 @@ def test_cli_bad_arguments(tmp_path):
 
 
 # --- with JSBSim: the default variant is hfsim paper's study ------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_robustness_with_60_runs_completes_with_the_noise_variant_not_judged(tmp_path):
+    """The issue's case, `hfsim robustness --runs 60`, on the variant that stopped it: with noise
+    errors 35 of the 60 flights of the campaign depart (0.583 > the poor fraction 0.5). The
+    tornado's replicates are cut to 2 to keep the test short; the campaign does not depend on them."""
+    path = tmp_path / "v.toml"
+    path.write_text('[variants.default]\n\n[variants.noise]\npilot.error_mode = "noise"\ntornado.replicates = 2\n')
+    proc = run_hfsim("robustness", "--variants", path, "--out", tmp_path / "r", "--runs", 60,
+                     "--validation-runs", 20, "--quiet", timeout=1200)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    findings = pd.read_csv(tmp_path / "r" / "findings.csv", keep_default_na=False).set_index("variant")
+    assert findings.loc["noise", "not_judged"].endswith("poor_fraction must be >= the departed fraction 0.583; got 0.5")
+    assert findings.loc["noise", "agrees_top_three"] == "n/a"
+    assert findings.loc["default", "not_judged"] == "" and findings.loc["default", "agrees_top_three"] != "n/a"
+    assert "noise: not labelled: " in proc.stdout
+    assert (tmp_path / "r" / "report" / "index.html").is_file()
 
 
 @pytest.mark.slow

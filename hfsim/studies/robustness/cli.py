@@ -65,7 +65,8 @@ def cmd_robustness(args) -> int:
                                 seed=args.seed, quiet=args.quiet, announce=announce)
     for r in result.findings.to_dict(orient="records"):
         print(f"{r['variant']}: departed {100 * r['departed_fraction']:.1f} %; KDE {r['kde_top3']}; "
-              f"tornado {r['tornado_order']}; from-data {r['gsa_top3']}")
+              f"tornado {r['tornado_order']}; from-data {r['gsa_top3']}"
+              + (f"; not labelled: {r['not_judged']}" if r["not_judged"] else ""))
     for a in result.across.to_dict(orient="records"):
         print(f"{a['title']}: {a['robustness']} (yes {a['yes']}, partly {a['partly']}, no {a['no']} "
               f"of {a['readings']})")

@@ -27,7 +27,13 @@ The columns (:data:`FINDINGS_COLUMNS`):
 * ``agrees_<finding>``: ``yes``, ``partly`` or ``no``, one per finding of the paper
   (:data:`FINDINGS`, each with its rule).
 * then ``runs``, ``fpm_m``, ``gsa_method``, ``good_ratio_population`` (the campaign's good ratio
-  at its FPM), ``good_ratio_paper_ci_low`` and ``_ci_high`` (its Wilson 95 % interval).
+  at its FPM), ``good_ratio_paper_ci_low`` and ``_ci_high`` (its Wilson 95 % interval);
+  ``not_judged``: why the runs could not be labelled good and poor (empty when they could).
+
+A campaign whose runs cannot be labelled (more of them departed than the poor fraction) has no
+analysis: its folder's ``analysis/not_judged.json`` holds the reason, and the findings that need
+good and poor runs (the KDE ones, the top three, the paper's box) are ``n/a``; its tornado and
+from-data findings are judged as usual.
 """
 
 from __future__ import annotations
@@ -77,6 +83,10 @@ VERDICTS = ("yes", "partly", "no", "n/a")
 """A finding's verdicts; ``n/a``: the study cannot judge it (the tornado's baseline flight
 departed, so no swing is measured)."""
 NO_TORNADO = "n/a (the tornado's baseline flight departed)"
+NOT_JUDGED_JSON = "not_judged.json"
+"""In a study folder's ``analysis/`` in place of the analysis: why its runs were not labelled."""
+LABELLED = ("best_discriminator_kde", "alike_kde", "top_three", "validation_paper_box")
+"""The findings that need the runs labelled good and poor: n/a when they cannot be."""
 PAPER_GOOD_RATIO = 494 / 500
 """The paper's validation: 494 of 500 runs good inside its box (section 4.3). [1]"""
 GSA_MIN_HDMR, GSA_MIN_ANY = 300, 100
@@ -122,7 +132,8 @@ FINDINGS = (
 FINDINGS_COLUMNS = (
     ["variant", "departed_fraction", "kde_top3", "tornado_order", "gsa_top3", "good_ratio_oblique",
      "good_ratio_paper"] + [f.column for f in FINDINGS]
-    + ["runs", "fpm_m", "gsa_method", "good_ratio_population", "good_ratio_paper_ci_low", "good_ratio_paper_ci_high"]
+    + ["runs", "fpm_m", "gsa_method", "good_ratio_population", "good_ratio_paper_ci_low", "good_ratio_paper_ci_high",
+       "not_judged"]
 )
 """The columns of ``findings.csv``, in order."""
 
@@ -236,7 +247,15 @@ class StudyFindings:
         return pd.DataFrame([self.row], columns=FINDINGS_COLUMNS)
 
 
+def _not_judged(analysis_dir: Path) -> str:
+    """Why the analysis of a study folder labelled no run ("" when it did)."""
+    path = analysis_dir / NOT_JUDGED_JSON
+    return str(json.loads(path.read_text())["reason"]) if path.is_file() else ""
+
+
 def _fpm_of(analysis_dir: Path) -> float:
+    if _not_judged(analysis_dir):
+        return math.nan
     for name in (REGION_PAPER_JSON, BOX_JSON, REGION_OBLIQUE_JSON):
         path = analysis_dir / name
         if path.is_file():
@@ -303,7 +322,9 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
     campaign_dir, analysis_dir = folder / "campaign", folder / "analysis"
     runs = read_runs(campaign_dir).to_pandas()
     tornado = _read_csv(folder / "tornado" / TORNADO_CSV, "tornado")
-    ranking = _read_csv(analysis_dir / RANKING_CSV, "analysis")
+    not_judged = _not_judged(analysis_dir)
+    ranking = (pd.DataFrame(columns=["factor", "rank", "score", "significant", "tie_group"]) if not_judged
+               else _read_csv(analysis_dir / RANKING_CSV, "analysis"))
     fpm_m = _fpm_of(analysis_dir)
     validation_csv = folder / "validation" / "report" / VALIDATIONS_CSV
     validations = pd.read_csv(validation_csv) if validation_csv.is_file() else pd.DataFrame(columns=["region"])
@@ -314,7 +335,7 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
     departed = int((status == "departed").sum())
     fpi = runs["fpi_m"].to_numpy(float)
     good = (status == "ok") & (np.nan_to_num(fpi, nan=np.inf) <= fpm_m)
-    population = float(good[usable].mean()) if n_usable else math.nan
+    population = float(good[usable].mean()) if n_usable and not not_judged else math.nan
 
     def region(name: str, column: str) -> float:
         hit = validations[validations["region"] == name]
@@ -329,21 +350,25 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
     paper = {"ratio": region("paper", "good_ratio"), "low": region("paper", "ci_low"),
              "high": region("paper", "ci_high"), "population": population}
     lost = {str(f): " (departed)" for f in tornado.loc[tornado["swing_m"].isna(), "factor"]}
+    agreements = _agreements(tgroups, kgroups, significant, paper)
+    if not_judged:
+        agreements.update({f"agrees_{k}": "n/a" for k in LABELLED})
     row = {
         "variant": variant,
         "departed_fraction": departed / n_usable if n_usable else math.nan,
-        "kde_top3": format_order(kgroups),
+        "kde_top3": format_order(kgroups) if not not_judged else "n/a",
         "tornado_order": format_order(tgroups, marks=lost) if tgroups is not None else NO_TORNADO,
         "gsa_top3": " > ".join(_symbol(f) for f in gsa_ranked[:3]) or "n/a",
         "good_ratio_oblique": region("oblique", "good_ratio"),
         "good_ratio_paper": paper["ratio"],
-        **_agreements(tgroups, kgroups, significant, paper),
+        **agreements,
         "runs": len(runs),
         "fpm_m": fpm_m,
         "gsa_method": method,
         "good_ratio_population": population,
         "good_ratio_paper_ci_low": paper["low"],
         "good_ratio_paper_ci_high": paper["high"],
+        "not_judged": not_judged,
     }
     ranks = []
     for position, group in enumerate(tgroups or []):

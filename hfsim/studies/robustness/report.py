@@ -68,8 +68,10 @@ def _table(head: list[str], rows: list[list[str]]) -> str:
 
 def _na(findings, key: str) -> str:
     """The variants whose verdict on a finding is n/a, and why."""
-    names = findings.loc[findings[f"agrees_{key}"] == "n/a", "variant"].tolist()
-    return ", ".join(names) + ": the tornado's baseline flight departed"
+    rows = findings[findings[f"agrees_{key}"] == "n/a"]
+    departed = "the tornado's baseline flight departed"
+    return "; ".join(f"{r.variant}: {r.not_judged if isinstance(r.not_judged, str) and r.not_judged else departed}"
+                     for r in rows.itertuples())
 
 
 def _fragile(findings, vf, key: str) -> str:
@@ -151,6 +153,11 @@ def write_robustness_report(result, report_dir: str | Path) -> Path:
                  "within the 95 % half-width of either swing) are joined by <code>=</code>; in the KDE ranking, "
                  "factors whose bootstrap rank intervals overlap. The KDE top three shows only the factors significant "
                  "after Holm's adjustment, and a factor tied with the third.</p>")
+    unjudged = [r for r in findings.to_dict(orient="records") if r["not_judged"]]
+    if unjudged:
+        parts.append("<p><b>Not labelled</b> (the KDE, top-three and paper's-box findings are n/a; the tornado and "
+                     "from-data ones are judged): " + "; ".join(f"{_e(r['variant'])}: {_e(r['not_judged'])}"
+                                                              for r in unjudged) + ".</p>")
     parts.append(_figure(HEATMAP_PNG, "Rank of each factor by variant, by the tornado, the KDE ranking and the "
                          "from-data indices (1 = most influential).", report))
     parts.append(_figure(SWINGS_PNG, "Tornado swing of each factor by variant.", report))

@@ -31,7 +31,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ...errors import HfsimError, check_integer, check_output_folder
+from ...errors import DatasetError, HfsimError, check_integer, check_output_folder
 from ...files import (
     FINDINGS_CSV,
     REGION_OBLIQUE_JSON,
@@ -39,6 +39,7 @@ from ...files import (
     SUMMARY_JSON,
     write_json_atomic,
 )
+from .findings import NOT_JUDGED_JSON
 from .variants import VariantConfigs, VariantsFile, load_variants, prepare_variant
 
 __all__ = [
@@ -280,8 +281,14 @@ def run_robustness(
             say(f"analysis of {name}")
             records[name].start("analysis", key)
             t1 = time.perf_counter()
-            result = analyze(folders[name] / "campaign", poor_fraction=POOR_FRACTION, **options)
-            write_report(result, folders[name] / "analysis", figures=figures)
+            reason = _unlabelled(folders[name] / "campaign")
+            if reason is None:
+                result = analyze(folders[name] / "campaign", poor_fraction=POOR_FRACTION, **options)
+                write_report(result, folders[name] / "analysis", figures=figures)
+            else:  # this variant's findings that need good and poor runs are n/a; the others go on
+                log.warning("variant %s: no analysis (%s); its labelled findings are n/a", name, reason)
+                (folders[name] / "analysis").mkdir(parents=True, exist_ok=True)
+                write_json_atomic({"reason": reason}, folders[name] / "analysis" / NOT_JUDGED_JSON)
             records[name].finish("analysis", time.perf_counter() - t1)
         seconds["analysis"] = time.perf_counter() - t0
 
@@ -355,6 +362,20 @@ def _write_tornado(result, folder: Path, write_tornado) -> None:
         return
     log.warning("tornado of %s: the baseline flight departed; no swing can be measured (tornado.csv only)", folder)
     write_text_atomic(result.to_frame().to_csv(index=False), folder / TORNADO_CSV)
+
+
+def _unlabelled(campaign_dir: Path) -> str | None:
+    """Why the campaign's runs cannot be labelled good and poor at :data:`POOR_FRACTION` (more
+    of them departed than that fraction, say), or None when they can."""
+    from ...analysis.labels import fpm_at_poor_fraction
+    from ...dataset import read_runs
+
+    runs = read_runs(campaign_dir, columns=["status", "fpi_m"]).to_pandas()
+    try:
+        fpm_at_poor_fraction(runs, POOR_FRACTION)
+    except DatasetError as exc:
+        return str(exc)
+    return None
 
 
 def _sensitivity(campaign_dir: Path):
