@@ -405,7 +405,7 @@ def test_robustness_with_60_runs_completes_with_the_noise_variant_not_judged(tmp
     assert findings.loc["noise", "not_judged"].endswith("poor_fraction must be >= the departed fraction 0.583; got 0.5")
     assert findings.loc["noise", "agrees_top_three"] == "n/a"
     assert findings.loc["default", "not_judged"] == "" and findings.loc["default", "agrees_top_three"] != "n/a"
-    assert "noise: not labelled: " in proc.stdout
+    assert re.search(r"^noise: departed 58.3 %; .*; not labelled: poor_fraction must be", proc.stdout, re.M)
     assert (tmp_path / "r" / "report" / "index.html").is_file()
 
 
