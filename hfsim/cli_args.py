@@ -44,7 +44,7 @@ class SizeLimit:
 SIZE_LIMITS: dict[str, SizeLimit] = {
     "runs": SizeLimit(10_000_000, "flights of one campaign (campaign.runs' own bound): its design is "
                       "0.5 GB (6 factors of 8 bytes a run) and its runs table about 3 GB in memory"),
-    "study-runs": SizeLimit(1_000_000, "flights of each campaign of a study (paper, robustness, validate): "
+    "study-runs": SizeLimit(1_000_000, "flights of each campaign of a study (paper, robustness, validate, identify): "
                             "about 0.3 GB of runs rows per campaign"),
     "budget": SizeLimit(10_000, "flights of a boundary study: its Gaussian process holds a budget x budget "
                         "kernel matrix, 0.8 GB at the bound"),
@@ -78,12 +78,11 @@ def size(name: str, minimum: int = 1):
     return parse
 
 
-MAX_SEED = 2**63 - 1
-"""The largest seed hfsim accepts (it is stored as the entropy of every run's SeedSequence)."""
+from .seeds import MAX_SEED  # noqa: E402 - re-exported for the CLIs
 
 
 def seed_type():
-    """An argparse type: a seed, an integer from 0 to 2**63 - 1."""
+    """An argparse type: a seed, an integer from 0 to MAX_SEED."""
     return integer(0, MAX_SEED)
 
 
@@ -170,7 +169,7 @@ def output_file(flag: str, path) -> None:
     import os
     from pathlib import Path
 
-    from .errors import ConfigError, _read_only
+    from .errors import ConfigError, is_read_only
 
     path = Path(path).expanduser()
     if path.is_dir():
@@ -182,7 +181,7 @@ def output_file(flag: str, path) -> None:
         raise ConfigError(f"{flag} must be a file hfsim can write, not under the file {str(existing)!r}; "
                           f"got {str(path)!r}")
     if not os.access(existing, os.W_OK | os.X_OK):
-        why = "a read-only file system" if _read_only(existing) else "no permission to write there"
+        why = "a read-only file system" if is_read_only(existing) else "no permission to write there"
         raise ConfigError(f"{flag} must be a file in a folder hfsim can write ({why}: {str(existing)!r}); "
                           f"got {str(path)!r}")
 

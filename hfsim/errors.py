@@ -27,8 +27,9 @@ __all__ = [
     "check_name",
     "check_integer",
     "check_number",
-    "check_seed",
     "check_output_folder",
+    "check_file_name",
+    "Terminated",
 ]
 
 
@@ -49,6 +50,11 @@ class UnknownNameError(ConfigError, KeyError):
 
 class TrimError(HfsimError):
     """JSBSim could not trim the aircraft at the requested point."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what a batch scheduler sends), raised where Ctrl-C's KeyboardInterrupt would be,
+    so that it is handled the same way: what finished is written, and the command resumes."""
 
 
 class DatasetError(HfsimError):
@@ -179,24 +185,6 @@ def check_number(
     return number
 
 
-def check_seed(field: str, seed: object):
-    """A master seed: an integer >= 0, or a ``numpy.random.SeedSequence`` (returned as is).
-
-    Returns a ``numpy.random.SeedSequence``; imports numpy only when called.
-    """
-    import numpy as np
-
-    if isinstance(seed, np.random.SeedSequence):
-        return seed
-    if seed is None:
-        raise must_be(field, "given", None)
-    try:
-        number = check_integer(field, seed, minimum=0)
-    except ConfigError:
-        raise must_be(field, "an integer >= 0 or a numpy.random.SeedSequence", seed) from None
-    return np.random.SeedSequence(number)
-
-
 def check_output_folder(field: str, path):
     """A folder hfsim can create or write into: not a file, not under a file, writable.
 
@@ -217,12 +205,12 @@ def check_output_folder(field: str, path):
     if existing.exists() and not existing.is_dir():
         raise must_be(field, f"a folder, not under the file {str(existing)!r}", str(path))
     if not os.access(existing, os.W_OK | os.X_OK):
-        why = "a read-only file system" if _read_only(existing) else "no permission to write there"
+        why = "a read-only file system" if is_read_only(existing) else "no permission to write there"
         raise must_be(field, f"a folder hfsim can write ({why}: {str(existing)!r})", str(path))
     return path
 
 
-def _read_only(path) -> bool:
+def is_read_only(path) -> bool:
     import os
 
     try:

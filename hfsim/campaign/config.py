@@ -38,8 +38,9 @@ from pathlib import Path
 
 from ..design import DESIGNS
 from ..errors import ConfigError, check_integer, check_name, check_number, check_table, must_be, unknown_name
+from ..seeds import check_seed_value
 from ..factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution, table1_population
-from ..pilot import PilotSettings
+from .. import pilots
 from ..resources import known_names, read_toml, resolve
 
 __all__ = [
@@ -96,7 +97,7 @@ class CampaignConfig:
     """One distribution per factor, in canonical order (all six are always present)."""
     output: OutputConfig = field(default_factory=OutputConfig)
     pilot: dict[str, object] | None = None
-    """The ``[pilot]`` table as written (validated by ``hfsim.pilot.PilotSettings``), or None."""
+    """The ``[pilot]`` table as written (validated by ``hfsim.pilots``: its ``model`` picks the family), or None."""
     design_file: str | None = None
     """With ``design = "file"``: the Parquet or CSV file of the runs' factor values (absolute path)."""
 
@@ -132,7 +133,7 @@ class CampaignConfig:
         name = check_name(f"{ROOT}.name", head.get("name"))
         scenario = check_name(f"{ROOT}.scenario", head["scenario"])
         aircraft = check_name(f"{ROOT}.aircraft", head["aircraft"])
-        seed = check_integer(f"{ROOT}.seed", head.get("seed"), minimum=0, maximum=2**63 - 1)
+        seed = check_seed_value(f"{ROOT}.seed", head.get("seed"))
         design = head["design"]
         if not isinstance(design, str):
             raise must_be(f"{ROOT}.design", "one of " + ", ".join(DESIGNS), design)
@@ -162,7 +163,7 @@ class CampaignConfig:
             design=design,
             factors=_factors(data.get("factors", {})),
             output=_output(data.get("output", {})),
-            pilot=PilotSettings.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
+            pilot=pilots.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
             design_file=design_file,
         )
 

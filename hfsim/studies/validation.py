@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError, check_integer, must_be, unknown_name
+from ..seeds import check_seed_value
 
 __all__ = ["SAMPLING_MODES", "run_region_validation", "run_region_validations", "validation_spec",
            "validation_tasks", "register"]
@@ -76,7 +77,7 @@ def validation_tasks(original, region, *, runs: int = 300, seed: int | None = No
     if (region.fpm_m if fpm_m is None else fpm_m) is None:
         raise must_be("--fpm", f"given: region {region.name!r} carries no FPM", None)
     dataset, config = _original(original)
-    seed = config.seed + 1 if seed is None else check_integer("seed", seed, minimum=0, maximum=2**63 - 1)
+    seed = config.seed + 1 if seed is None else check_seed_value("seed", seed)
     spec = validation_spec(config, region, runs=runs, seed=seed, mode=mode,
                            original_hash=str(dataset.manifest.get("config_hash", "")))
     rng = np.random.default_rng(np.random.SeedSequence([seed, VALIDATION_STREAM]))
@@ -160,6 +161,9 @@ def register(subparsers) -> None:
     v.add_argument("--report", metavar="DIR", type=output_folder("--report"),
                    help="where to write validations.csv and the figure (default: DIR/report of --out)")
     add_executor_arguments(v)
+    v.add_argument("--allow-nonrandom", action="store_true",
+                   help="validate against a dataset that is not a random sample of its population "
+                   "(its in-sample densities are then not the population's; the summary says so)")
     v.add_argument("--verbose", action="store_true", help="log each step")
     v.set_defaults(func=cmd_validate)
 
@@ -175,7 +179,10 @@ def cmd_validate(args) -> int:
     if region.fpm_m is None and args.fpm is None:
         raise ConfigError(f"--fpm must be given: region file {args.region!r} carries no FPM")
     out = Path(args.out)
-    _original(args.dataset)  # a bad original dataset is refused before any process starts
+    from ..dataset import check_random_sample
+
+    original, _ = _original(args.dataset)  # a bad original dataset is refused before any process starts
+    note = check_random_sample(original.manifest, args.dataset, "hfsim validate", allow_nonrandom=args.allow_nonrandom)
     if args.analyze_only:
         validation = validate_region(region, out, fpm_m=args.fpm)
     else:
@@ -183,7 +190,11 @@ def cmd_validate(args) -> int:
             validation = run_region_validation(args.dataset, region, out, executor, runs=args.runs, seed=args.seed,
                                                mode=args.mode, fpm_m=args.fpm, quiet=args.quiet)
     report = Path(args.report) if args.report else out / "report"
-    write_region_validations([validation], report)
+    files = write_region_validations([validation], report)
+    if note:
+        with open(files["summary"], "a", encoding="utf-8") as fh:
+            fh.write(f"\n**Not a random sample**: {note}.\n")
+        print(f"note: {note}")
     r = validation.row()
 
     def f(x, spec=".3f"):
