@@ -41,3 +41,16 @@ def test_the_installed_package_ships_its_data(tmp_path):
     assert {"paper", "tornado"} <= set(lines["campaign"].split(","))
     assert "hfsim_pitch_sas.xml" in lines["systems"]
     assert lines["baseline"] == "True"
+
+
+def test_every_package_of_the_source_tree_is_installed():
+    """pyproject.toml lists the packages by hand (the data folders are mapped into the package):
+    a new subpackage missing from the list is absent from a plain `pip install .`, and every verb
+    that imports it fails with a traceback there, although an editable install hides it."""
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(root).parts) for p in (root / "hfsim").rglob("__init__.py")}
+    assert found - listed == set(), "add these to [tool.setuptools] packages in pyproject.toml"
