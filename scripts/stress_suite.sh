@@ -21,7 +21,9 @@ python=python
 cores=$(nproc 2>/dev/null || echo 2)
 
 busy=()
+suite=
 stop_busy() {
+    [ -n "$suite" ] && kill "$suite" 2>/dev/null
     for pid in "${busy[@]}"; do kill "$pid" 2>/dev/null; done
     for pid in "${busy[@]}"; do wait "$pid" 2>/dev/null; done
     busy=()
@@ -40,10 +42,16 @@ passed=0
 failed=0
 for i in $(seq "$runs"); do
     start=$(date +%s)
-    if "$python" -m pytest -q -m "not slow" -p no:cacheprovider "$@"; then
+    # in the background and waited for, so that a signal to this script stops the run at once
+    "$python" -m pytest -q -m "not slow" -p no:cacheprovider "$@" &
+    suite=$!
+    wait "$suite"
+    code=$?
+    suite=
+    if [ "$code" -eq 0 ]; then
         passed=$((passed + 1)); verdict=passed
     else
-        failed=$((failed + 1)); verdict=FAILED
+        failed=$((failed + 1)); verdict="FAILED (exit $code)"
     fi
     echo "stress_suite.sh: run $i of $runs $verdict in $(( $(date +%s) - start )) s"
 done
