@@ -173,22 +173,19 @@ def refuse_unused(args: argparse.Namespace, dest: str, why: str) -> None:
 def output_file(flag: str, path) -> None:
     """Check, before any work, that hfsim can write the file `path` (replace it atomically: the
     first folder that exists above it is writable; it is not a folder, nor under a file)."""
-    import os
     from pathlib import Path
 
-    from .errors import ConfigError, is_read_only
+    from .errors import ConfigError, first_existing, why_unwritable
 
     path = Path(path).expanduser()
     if path.is_dir():
         raise ConfigError(f"{flag} must be a file, not a folder; got {str(path)!r}")
-    existing = path.parent
-    while not existing.exists() and existing.parent != existing:
-        existing = existing.parent
+    existing = first_existing(path.parent)
     if not existing.is_dir():
         raise ConfigError(f"{flag} must be a file hfsim can write, not under the file {str(existing)!r}; "
                           f"got {str(path)!r}")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        why = "a read-only file system" if is_read_only(existing) else "no permission to write there"
+    why = why_unwritable(existing)
+    if why:
         raise ConfigError(f"{flag} must be a file in a folder hfsim can write ({why}: {str(existing)!r}); "
                           f"got {str(path)!r}")
 

@@ -191,29 +191,36 @@ def check_output_folder(field: str, path):
     Checked before any work is done, so that a long campaign never fails at its last step.
     Returns the path (a ``pathlib.Path``).
     """
-    import os
     from pathlib import Path
 
     path = Path(path).expanduser()
     if path.exists() and not path.is_dir():
         raise must_be(field, "a folder, not a file", str(path))
-    existing = path
-    while not existing.exists():
-        if existing.parent == existing:
-            break
-        existing = existing.parent
+    existing = first_existing(path)
     if existing.exists() and not existing.is_dir():
         raise must_be(field, f"a folder, not under the file {str(existing)!r}", str(path))
-    if not os.access(existing, os.W_OK | os.X_OK):
-        why = "a read-only file system" if is_read_only(existing) else "no permission to write there"
+    why = why_unwritable(existing)
+    if why:
         raise must_be(field, f"a folder hfsim can write ({why}: {str(existing)!r})", str(path))
     return path
 
 
-def is_read_only(path) -> bool:
+def first_existing(path):
+    """`path` itself or the nearest of its parents that exists (the root at the latest)."""
+    while not path.exists() and path.parent != path:
+        path = path.parent
+    return path
+
+
+def why_unwritable(folder) -> str | None:
+    """Why hfsim cannot create files in the existing `folder` (a read-only file system, or no
+    permission), or None where it can."""
     import os
 
+    if os.access(folder, os.W_OK | os.X_OK):
+        return None
     try:
-        return bool(os.statvfs(path).f_flag & os.ST_RDONLY)
+        read_only = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
     except OSError:
-        return False
+        read_only = False
+    return "a read-only file system" if read_only else "no permission to write there"
