@@ -8,8 +8,7 @@ import math
 from dataclasses import dataclass
 
 __all__ = ["MAX_SEED", "SIZE_LIMITS", "SizeLimit", "fpm", "integer", "number", "real", "seed_type", "size",
-           "output_folder", "output_file", "refuse_inside", "refuse_unused", "given", "add_executor_arguments",
-           "executor_from_args"]
+           "output_folder", "output_file", "refuse_inside", "refuse_unused", "given"]
 
 
 def integer(minimum: int, maximum: int | None = None):
@@ -129,27 +128,6 @@ def output_folder(flag: str = "--out"):
         return text
 
     return parse
-
-
-def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--workers N | --scheduler ADDR | --dask-local N``, ``--runs-per-task K`` and ``--quiet``."""
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=size("workers"), metavar="N", help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", metavar="ADDR", help="address of a Dask scheduler, tcp://HOST:PORT")
-    where.add_argument("--dask-local", type=size("workers"), metavar="N", help="start a Dask LocalCluster of N workers")
-    parser.add_argument("--runs-per-task", type=size("runs-per-task"), metavar="K",
-                        help="runs flown by one task of a worker (default: about 2 s of flying, at most "
-                             "a half of the runs per worker of each batch)")
-    parser.add_argument("--quiet", action="store_true", help="no progress display")
-
-
-def executor_from_args(args: argparse.Namespace):
-    """The executor the ``--workers | --scheduler | --dask-local`` and ``--runs-per-task`` flags ask
-    for (not started)."""
-    from .campaign.executors import make_executor
-
-    return make_executor(workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local,
-                         runs_per_task=getattr(args, "runs_per_task", None))
 
 
 # --- flags that do nothing in the mode given -----------------------------------------------------

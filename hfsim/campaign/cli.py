@@ -6,7 +6,8 @@ import argparse
 import sys
 from collections import Counter
 
-from ..cli_args import add_executor_arguments, executor_from_args, output_folder, seed_type, size
+from ..cli_args import output_folder, seed_type, size
+from ..studies.core import add_executor_arguments, executor_from_args
 
 __all__ = ["register"]
 

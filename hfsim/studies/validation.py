@@ -136,7 +136,8 @@ def run_region_validation(original, region, out_dir: str | Path, executor=None, 
 
 
 def register(subparsers) -> None:
-    from ..cli_args import add_executor_arguments, fpm, output_folder, seed_type, size
+    from ..cli_args import fpm, output_folder, seed_type, size
+    from .core import add_executor_arguments
 
     v = subparsers.add_parser(
         "validate",
@@ -170,7 +171,8 @@ def register(subparsers) -> None:
 
 def cmd_validate(args) -> int:
     from ..analysis import read_region, validate_region, write_region_validations
-    from ..cli_args import executor_from_args, refuse_unused
+    from ..cli_args import refuse_unused
+    from .core import executor_from_args
 
     if args.analyze_only:
         for dest in ("runs", "seed", "mode", "workers", "scheduler", "dask_local"):

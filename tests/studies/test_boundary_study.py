@@ -472,14 +472,7 @@ def test_an_unfinished_study_is_named_as_such(tmp_path, monkeypatch):
 
 
 def test_help_states_the_library_defaults_and_loads_nothing_heavy():
-    from hfsim.studies.boundary import cli
-    from hfsim.studies.boundary.active import LEARNING_FUNCTIONS
-    from hfsim.studies.boundary.region import GOOD_LEVEL
-    from hfsim.studies.boundary.study import DEFAULT_LEARNING
-
-    assert cli._DEFAULT_BATCH == DEFAULT_BATCH and cli._DEFAULT_CANDIDATES == DEFAULT_CANDIDATES
-    assert cli._LEARNING == LEARNING_FUNCTIONS and cli._DEFAULT_LEARNING == DEFAULT_LEARNING
-    assert cli._GOOD_LEVEL == GOOD_LEVEL and cli._GOOD_DESIGN_RUNS == GOOD_DESIGN_RUNS
+    """The help's defaults are the settings' (one dataclass, hfsim.studies.core), which the library uses."""
     for verb in ((), ("run",), ("predict",)):
         proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "hfsim", "boundary", *verb, "--help"],
                               check=False, capture_output=True, text=True, timeout=60)

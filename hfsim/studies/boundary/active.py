@@ -55,6 +55,7 @@ from ...seeds import check_seed, child, child_state
 from ...schema import STATUS_DEPARTED, STATUS_FAILED
 from ..batch import Evaluator
 from ..transform import FactorSpace
+from .settings import LEARNING_FUNCTIONS
 from .surrogate import BoundarySurrogate, Posterior, fit_surrogate
 
 __all__ = [
@@ -73,7 +74,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-LEARNING_FUNCTIONS = ("U", "EFF")
 Z95 = 1.959963984540054
 """Two-sided 95 % standard normal quantile, for the surrogate bounds and the Wilson interval."""
 SHORTLIST_PER_POINT = 20

@@ -17,32 +17,13 @@ import json
 import math
 from pathlib import Path
 
-from ...cli_args import (
-    add_executor_arguments,
-    executor_from_args,
-    fpm,
-    output_folder,
-    seed_type,
-    size,
-)
+from dataclasses import asdict
+
+from ...cli_args import output_folder
+from ..core import ExecutorSettings, add_settings, from_args
+from .settings import GOOD_DESIGN_RUNS, GOOD_LEVEL, BoundarySettings
 
 __all__ = ["register", "summary_lines"]
-
-# Shown in the help without importing the library (tests check that they match it).
-_DEFAULT_BATCH = 8
-_DEFAULT_CANDIDATES = 100_000
-_LEARNING = ("U", "EFF")
-_DEFAULT_LEARNING = "U"
-_GOOD_LEVEL = 0.9
-_GOOD_DESIGN_RUNS = 300
-
-
-
-def _pair(text: str) -> tuple[str, str]:
-    parts = tuple(p.strip() for p in text.split(","))
-    if len(parts) != 2 or not all(parts):
-        raise argparse.ArgumentTypeError(f"must be two factor names separated by a comma; got {text!r}")
-    return parts  # type: ignore[return-value]
 
 
 def register(subparsers) -> None:
@@ -70,37 +51,13 @@ def register(subparsers) -> None:
         "DIR/boundary/summary.json (P(poor) from the surrogate on the pool, its 95 % interval with the "
         "surrogate's uncertainty, flights, rounds), model.json (the surrogate: training run ids, kernel, "
         "hyperparameters), history.csv, convergence.png, boundary_map.png (beside a k-NN map), "
-        f"region_good.json (the good region P(good) >= {_GOOD_LEVEL:g}) and good_design.parquet "
-        f"({_GOOD_DESIGN_RUNS} pilots drawn inside it, a design file to validate it).",
+        f"region_good.json (the good region P(good) >= {GOOD_LEVEL:g}) and good_design.parquet "
+        f"({GOOD_DESIGN_RUNS} pilots drawn inside it, a design file to validate it).",
     )
-    run.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
-                     help="campaign TOML file or a shipped name: its population, scenario, aircraft and pilot "
-                     "(default: paper, the Table 1 population)")
-    run.add_argument("--fpm", required=True, type=fpm, metavar="M",
-                     help="flight performance margin in metres: a flight is good when ok and FPI <= M")
-    run.add_argument("--budget", required=True, type=size("budget"), metavar="N",
-                     help="most flights, the initial design included (>= the initial design: 18 for Table 1)")
+    add_settings(run, BoundarySettings)
     run.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
                      help="dataset folder of the study's flights, with the results in DIR/boundary/")
-    run.add_argument("--batch", type=size("batch"), default=_DEFAULT_BATCH, metavar="B",
-                     help=f"flights per round after the initial design (default {_DEFAULT_BATCH}; a multiple of "
-                     "the workers keeps them busy)")
-    run.add_argument("--seed", type=seed_type(), default=None, metavar="S",
-                     help="seed of the study and of every run (default: the campaign's)")
-    run.add_argument("--learning", default=_DEFAULT_LEARNING, metavar="F",
-                     help=f"learning function: {' or '.join(_LEARNING)} (default {_DEFAULT_LEARNING})")
-    run.add_argument("--initial", type=size("budget", 2), default=None, metavar="N",
-                     help="flights of the initial Latin hypercube (default 3 per random factor, at least 10)")
-    run.add_argument("--candidates", type=size("candidates", 100), default=_DEFAULT_CANDIDATES, metavar="N",
-                     help=f"size of the candidate pool of the population (default {_DEFAULT_CANDIDATES})")
-    run.add_argument("--reference", metavar="DIR", default=None,
-                     help="a Monte Carlo campaign dataset of the same population: its k-NN map beside the "
-                     "learned one, and its P(poor) and the surrogate's balanced accuracy on it in summary.json "
-                     "(default: none; the map shows the k-NN map of the study's own flights)")
-    run.add_argument("--map-factors", type=_pair, default=None, metavar="A,B",
-                     help="the two factors of the boundary map (default: pitch_observation_error_rad,"
-                     "elevator_motor_error_deg)")
-    add_executor_arguments(run)
+    add_settings(run, ExecutorSettings)
     run.add_argument("--verbose", action="store_true", help="log what the study does, round by round")
     run.set_defaults(func=_run)
 
@@ -118,10 +75,6 @@ def register(subparsers) -> None:
                          help="file to write: .parquet or .csv, the rows of POINTS with p_good and label")
     predict.add_argument("--verbose", action="store_true", help="log what is read")
     predict.set_defaults(func=_predict)
-
-
-_FLAGS = {"fpm_m": "--fpm", "budget": "--budget", "batch": "--batch", "initial": "--initial",
-          "candidates": "--candidates", "seed": "--seed", "map_factors": "--map-factors"}
 
 
 def _fmt(p) -> str:
@@ -156,25 +109,11 @@ def summary_lines(summary: dict) -> list[str]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ...errors import ConfigError
     from ...files import SUMMARY_JSON
     from .study import RESULTS_DIR, boundary_study
 
-    try:
-        study = boundary_study(args.config, fpm_m=args.fpm, budget=args.budget, batch=args.batch,
-                               initial=args.initial, candidates=args.candidates, learning=args.learning,
-                               seed=args.seed, reference=args.reference, map_factors=args.map_factors)
-    except ConfigError as exc:  # the library names its arguments; say the flags
-        text = str(exc)
-        for name, flag in _FLAGS.items():
-            if text.startswith(f"{name} must be "):
-                raise type(exc)(flag + text[len(name):]) from None
-        if text.startswith("reference "):
-            raise type(exc)("--" + text) from None
-        if "map_factors" in text:
-            raise type(exc)(text.replace("map_factors", "--map-factors")) from None
-        raise
-    with executor_from_args(args) as executor:
+    study = boundary_study(**asdict(from_args(BoundarySettings, args)))
+    with from_args(ExecutorSettings, args).executor() as executor:
         study.run(args.out, executor, quiet=args.quiet)
     folder = Path(args.out) / RESULTS_DIR
     summary = json.loads((folder / SUMMARY_JSON).read_text())

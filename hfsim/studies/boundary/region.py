@@ -39,11 +39,10 @@ from ...analysis.surrogate_predictor import (
 )
 from ...errors import check_integer, check_number
 from ...factors import FACTOR_NAMES
+from .settings import GOOD_LEVEL
 
 __all__ = ["GOOD_LEVEL", "REGION_METHOD", "REGION_NAME", "good_region", "predictor_data", "read_good_region"]
 
-GOOD_LEVEL = 0.9
-"""The good region is {P(good) >= GOOD_LEVEL}. [1]"""
 REGION_NAME = "boundary-good"
 REGION_METHOD = "boundary-surrogate"
 REGION_DRAWS = 100_000

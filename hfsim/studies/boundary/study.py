@@ -58,7 +58,15 @@ import numpy as np
 from ...errors import DatasetError, HfsimError, must_be, unknown_name
 from ...factors import FACTOR_NAMES
 from ...files import factor_columns, read_table, write_parquet_atomic
-from ...seeds import check_seed_value
+from .settings import (
+    DEFAULT_BATCH,
+    DEFAULT_CANDIDATES,
+    DEFAULT_LEARNING,
+    DEFAULT_STOP_U,
+    GOOD_DESIGN_RUNS,
+    BoundarySettings,
+)
+from ..core import flag_of
 
 __all__ = [
     "BOUNDARY_KIND",
@@ -93,11 +101,6 @@ REGION_GOOD_JSON = "region_good.json"
 GOOD_DESIGN_PARQUET = "good_design.parquet"
 STUDY_COLUMNS = {"round": "int64"}
 METHOD = "AK-MCS in batches"
-DEFAULT_BATCH = 8
-DEFAULT_CANDIDATES = 100_000
-DEFAULT_LEARNING = "U"
-DEFAULT_STOP_U = 2.0
-GOOD_DESIGN_RUNS = 300
 """Pilots in ``good_design.parquet`` (a validation campaign's default size)."""
 MAP_FACTORS = ("pitch_observation_error_rad", "elevator_motor_error_deg")
 """The default pair of the boundary map: the two biases whose diagonal band is the paper's good
@@ -124,7 +127,7 @@ def _reference_labels(reference, config, fpm_m: float):
     from ...factors import parse_distribution
 
     ds = reference if isinstance(reference, Dataset) else load_dataset(reference)
-    where = f"reference {str(ds.path)!r}"
+    where = f"{flag_of(BoundarySettings, 'reference')} {str(ds.path)!r}"
     kind = ds.manifest.get("kind")
     design = (ds.config.get("campaign") or {}).get("design")
     if kind != "campaign" or design not in MONTE_CARLO_DESIGNS:
@@ -151,12 +154,13 @@ def _map_factors(space, map_factors) -> tuple[str, str] | None:
         return tuple(space.names[:2]) if space.dim >= 2 else None
     pair = tuple(map_factors)
     if len(pair) != 2 or not all(isinstance(n, str) for n in pair):
-        raise must_be("map_factors", "a pair of factor names", pair)
+        raise must_be(flag_of(BoundarySettings, "map_factors"), "a pair of factor names", pair)
     for name in pair:
         if name not in space.names:
-            raise unknown_name("random factor of the population for map_factors", name, space.names)
+            raise unknown_name(f"random factor of the population for {flag_of(BoundarySettings, 'map_factors')}",
+                               name, space.names)
     if pair[0] == pair[1]:
-        raise must_be("map_factors", "two different factors", pair)
+        raise must_be(flag_of(BoundarySettings, "map_factors"), "two different factors", pair)
     return pair  # type: ignore[return-value]
 
 
@@ -295,20 +299,28 @@ def boundary_study(
     """
     from ...campaign.config import as_campaign, check_names
     from ..transform import FactorSpace
-    from .active import check_arguments
+    from .active import check_arguments, default_initial
 
+    settings = BoundarySettings(config=config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial,
+                                candidates=candidates, learning=learning, stop_u=stop_u, seed=seed,
+                                reference=reference, map_factors=map_factors)
     config = as_campaign(config)
     if flyer_factory is None:
         check_names(config)
-    seed = config.seed if seed is None else check_seed_value("seed", seed)
+    seed = config.seed if settings.seed is None else settings.seed
     space = FactorSpace(config.factors)
+    initial = default_initial(space.dim) if settings.initial is None else settings.initial
+    if settings.budget < initial:
+        raise must_be(flag_of(BoundarySettings, "budget"), f">= the initial design ({initial} flights)",
+                      settings.budget)
     fpm_m, budget, batch, initial, candidates, stop_u, _ = check_arguments(
-        space, fpm_m, budget, batch, initial, candidates, learning, stop_u, seed
+        space, settings.fpm_m, settings.budget, settings.batch, initial, settings.candidates, settings.learning,
+        settings.stop_u, seed
     )
-    pair = _map_factors(space, map_factors)
-    labels = _reference_labels(reference, config, fpm_m)
+    pair = _map_factors(space, settings.map_factors)
+    labels = _reference_labels(settings.reference, config, fpm_m)
     return BoundaryStudy(config=config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial,
-                         candidates=candidates, learning=learning, stop_u=stop_u, seed=seed, space=space,
+                         candidates=candidates, learning=settings.learning, stop_u=stop_u, seed=seed, space=space,
                          map_factors=pair, reference=labels, flyer_factory=flyer_factory)
 
 

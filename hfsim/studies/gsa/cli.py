@@ -17,15 +17,8 @@ from __future__ import annotations
 
 import argparse
 
-from ...cli_args import (
-    SIZE_LIMITS,
-    add_executor_arguments,
-    executor_from_args,
-    output_folder,
-    refuse_inside,
-    seed_type,
-    size,
-)
+from ...cli_args import SIZE_LIMITS, output_folder, refuse_inside, seed_type, size
+from ..core import add_executor_arguments, executor_from_args
 
 __all__ = ["register"]
 

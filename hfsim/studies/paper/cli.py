@@ -6,7 +6,9 @@ import argparse
 import sys
 import time
 
-from ...cli_args import add_executor_arguments, executor_from_args, fpm, number, output_folder, size
+from ...cli_args import output_folder
+from ..core import ExecutorSettings, add_settings, from_args
+from .settings import PaperSettings
 
 __all__ = ["register"]
 
@@ -21,18 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="out/paper", metavar="DIR", type=output_folder("--out"),
                    help="output folder (default out/paper)")
-    p.add_argument("--runs", type=size("study-runs", 20), default=500, metavar="N", help="Monte Carlo runs (default 500)")
-    p.add_argument("--validation-runs", type=size("study-runs", 20), default=300, metavar="N",
-                   help="runs of each region's validation campaign (default 300; three regions)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--fpm", type=fpm,
-                   default=None, metavar="M", help="flight performance margin [m] (default: the median FPI)")
-    g.add_argument("--poor-fraction", type=number("a number in (0, 1)", lambda v: 0 < v < 1), default=0.5,
-                   metavar="P", help="FPM at this quantile of FPI, counted from the top (default 0.5)")
-    p.add_argument("--box-density", type=number("a number in [0, 1]", lambda v: 0 <= v <= 1), default=None,
-                   metavar="D", help="PRIM's density floor: the box of best coverage x density among those with "
-                   "density >= D (default 0.9, as hfsim analyze; 0: no floor)")
-    add_executor_arguments(p)
+    add_settings(p, PaperSettings)
+    add_settings(p, ExecutorSettings)
     p.add_argument("--verbose", action="store_true", help="log each step")
     p.set_defaults(func=cmd_paper)
 
@@ -42,15 +34,8 @@ def cmd_paper(args) -> int:
 
     from .pipeline import run_paper
     from .stages import STAGE_TITLES, STAGES
-    from .settings import PaperSettings
 
-    settings = PaperSettings(
-        runs=args.runs,
-        validation_runs=args.validation_runs,
-        fpm_m=args.fpm,
-        poor_fraction=args.poor_fraction,
-        box_density=args.box_density,
-    )
+    settings = from_args(PaperSettings, args)
     started = time.perf_counter()
 
     def announce(number: int, name: str, what: str) -> None:
@@ -58,7 +43,7 @@ def cmd_paper(args) -> int:
             verb = "reusing" if what == "reused" else "running"
             tqdm.write(f"[{number}/{len(STAGES)}] {verb} {STAGE_TITLES[name]}", file=sys.stderr)
 
-    with executor_from_args(args) as executor:
+    with from_args(ExecutorSettings, args).executor() as executor:
         index = run_paper(args.out, settings, executor, quiet=args.quiet, announce=announce)
     print(f"report: {index}  ({time.perf_counter() - started:.0f} s)")
     return 0

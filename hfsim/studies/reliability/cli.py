@@ -13,16 +13,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from ...cli_args import (
-    add_executor_arguments,
-    executor_from_args,
-    fpm,
-    number,
-    output_folder,
-    refuse_unused,
-    seed_type,
-    size,
-)
+from ...cli_args import fpm, number, output_folder, refuse_unused, seed_type, size
+from ..core import add_executor_arguments, executor_from_args
 
 __all__ = ["register"]
 

@@ -6,17 +6,11 @@ import argparse
 import sys
 import time
 
-from ...cli_args import (
-    add_executor_arguments,
-    executor_from_args,
-    output_folder,
-    seed_type,
-    size,
-)
+from ...cli_args import output_folder
+from ..core import ExecutorSettings, add_settings, from_args
+from .settings import RobustnessSettings
 
 __all__ = ["register"]
-
-_RUNS, _VALIDATION_RUNS = 500, 120  # study.DEFAULT_RUNS, DEFAULT_VALIDATION_RUNS (not imported: --help stays light)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,13 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="variants TOML file, or a shipped name (default: the shipped 'default', data/variants/default.toml)")
     p.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
                    help="output folder: DIR/variants/<name>/ per variant, findings.csv, report/ (resumable)")
-    p.add_argument("--runs", type=size("study-runs", 20), default=_RUNS, metavar="N",
-                   help=f"Monte Carlo runs of each variant's campaign (default {_RUNS}; HDMR indices need 300)")
-    p.add_argument("--validation-runs", type=size("study-runs", 20), default=_VALIDATION_RUNS, metavar="N",
-                   help=f"runs of each validation campaign, one per region and variant (default {_VALIDATION_RUNS})")
-    p.add_argument("--seed", type=seed_type(), default=None, metavar="S",
-                   help="seed of every campaign and tornado (default: the shipped files', 2014, as hfsim paper)")
-    add_executor_arguments(p)
+    add_settings(p, RobustnessSettings)
+    add_settings(p, ExecutorSettings)
     p.add_argument("--verbose", action="store_true", help="log each step")
     p.set_defaults(func=cmd_robustness)
 
@@ -60,9 +49,11 @@ def cmd_robustness(args) -> int:
         if not args.quiet:
             tqdm.write(f"robustness: {text}", file=sys.stderr)
 
-    with executor_from_args(args) as executor:
-        result = run_robustness(variants, args.out, executor, runs=args.runs, validation_runs=args.validation_runs,
-                                seed=args.seed, quiet=args.quiet, announce=announce)
+    settings = from_args(RobustnessSettings, args)
+    with from_args(ExecutorSettings, args).executor() as executor:
+        result = run_robustness(variants, args.out, executor, runs=settings.runs,
+                                validation_runs=settings.validation_runs, seed=settings.seed, quiet=args.quiet,
+                                announce=announce)
     for r in result.findings.to_dict(orient="records"):
         print(f"{r['variant']}: departed {100 * r['departed_fraction']:.1f} %; KDE {r['kde_top3']}; "
               f"tornado {r['tornado_order']}; from-data {r['gsa_top3']}"

@@ -31,8 +31,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ...errors import DatasetError, HfsimError, check_integer, check_output_folder
-from ...seeds import check_seed_value
+from ...errors import DatasetError, HfsimError, check_output_folder
+from .settings import RobustnessSettings
 from ...files import (
     FINDINGS_CSV,
     REGION_OBLIQUE_JSON,
@@ -58,9 +58,9 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-DEFAULT_RUNS = 500
+DEFAULT_RUNS = RobustnessSettings.runs
 """Monte Carlo runs of each variant's campaign (the paper's 500)."""
-DEFAULT_VALIDATION_RUNS = 120
+DEFAULT_VALIDATION_RUNS = RobustnessSettings.validation_runs
 """Runs of each validation campaign (one per region and variant)."""
 VALIDATED_REGIONS = {"paper": REGION_PAPER_JSON, "oblique": REGION_OBLIQUE_JSON}
 """The regions each variant validates, and the analysis's files that hold them."""
@@ -70,7 +70,6 @@ RANKS_CSV = "ranks.csv"
 ACROSS_CSV = "across.csv"
 CHECKS_CSV = "numerical_checks.csv"
 POOR_FRACTION = 0.5
-MAX_RUNS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -181,10 +180,8 @@ def run_robustness(
     from .report import write_robustness_report
 
     vf = variants if isinstance(variants, VariantsFile) else load_variants(variants)
-    runs = check_integer("--runs", runs, minimum=20, maximum=MAX_RUNS)
-    validation_runs = check_integer("--validation-runs", validation_runs, minimum=20, maximum=MAX_RUNS)
-    if seed is not None:
-        seed = check_seed_value("--seed", seed)
+    checked = RobustnessSettings(runs=runs, validation_runs=validation_runs, seed=seed)
+    runs, validation_runs, seed = checked.runs, checked.validation_runs, checked.seed
     options = dict(analysis_options or {})
     figures = bool(options.pop("figures", True))
     out = check_output_folder("--out", out_dir)

@@ -17,20 +17,14 @@ import shlex
 import sys
 from pathlib import Path
 
-from ...cli_args import add_executor_arguments, executor_from_args, number, output_file, output_folder, refuse_unused
+from ...cli_args import output_file, refuse_unused
+from ..core import ExecutorSettings, add_settings, from_args
+from .settings import SHIPPED, TornadoSettings
 
 __all__ = ["register"]
 
 
-_rtol = number("a number >= 0 and <= 1", lambda v: 0 <= v <= 1)
-_atol = number("a number >= 0 and <= 100 [m]", lambda v: 0 <= v <= 100)
-SHIPPED = "shipped"
-"""`--check` with no file: the baseline that ships with hfsim."""
-
-
 def register(subparsers) -> None:
-    from .config import ATOL_M, RTOL
-
     parser = subparsers.add_parser(
         "tornado",
         help="one-at-a-time sensitivity (Fig 3) and its regression check",
@@ -38,20 +32,8 @@ def register(subparsers) -> None:
         "and high value. Write tornado.csv and tornado.png (--out), and/or check the result "
         "against a stored baseline (--check), or rewrite that baseline (--check FILE --update).",
     )
-    parser.add_argument("config", nargs="?", default="tornado", metavar="CONFIG",
-                        help="tornado (or campaign) TOML file, or a shipped name (default: tornado)")
-    parser.add_argument("--out", metavar="DIR", type=output_folder("--out"),
-                        help="dataset folder of the tornado's flights, with tornado.csv and tornado.png")
-    parser.add_argument("--check", metavar="BASELINE", nargs="?", const=SHIPPED,
-                        help="baseline JSON to check against (default: the one that ships with hfsim); "
-                        "exit 1 when the tornado moved")
-    parser.add_argument("--update", action="store_true", help="with --check: write this tornado "
-                        "as the new baseline instead of checking")
-    parser.add_argument("--rtol", type=_rtol, default=RTOL, metavar="R",
-                        help=f"relative tolerance of each FPI (default {RTOL:g})")
-    parser.add_argument("--atol-m", type=_atol, default=ATOL_M, metavar="M",
-                        help=f"absolute tolerance of each FPI in metres (default {ATOL_M:g})")
-    add_executor_arguments(parser)
+    add_settings(parser, TornadoSettings)
+    add_settings(parser, ExecutorSettings)
     parser.add_argument("--verbose", action="store_true", help="log what the tornado does")
     parser.set_defaults(func=_tornado)
 
@@ -94,7 +76,7 @@ def _tornado(args: argparse.Namespace) -> int:
             stored = read_baseline(args.check)
         except ConfigError as exc:  # --update replaces it anyway
             print(f"the old baseline cannot be read and will be replaced: {exc}", file=sys.stderr)
-    with executor_from_args(args) as executor:
+    with from_args(ExecutorSettings, args).executor() as executor:
         result = run_tornado(config, args.out, executor, quiet=args.quiet)
     print(_table(result))
     if result.departed:

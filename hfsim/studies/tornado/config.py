@@ -15,13 +15,10 @@ from ...seeds import check_seed_value
 from ...factors import FACTORS, table2_baseline, validate_factor_values
 from ... import pilots
 from ...resources import read_toml, resolve
+from .settings import ATOL_M, RTOL
 
 __all__ = ["ATOL_M", "RTOL", "LEVELS", "TornadoConfig", "load_tornado", "tidy"]
 
-RTOL = 5e-3
-"""Default relative tolerance of the baseline check (0.5 % of the reference FPI)."""
-ATOL_M = 0.05
-"""Default absolute tolerance of the baseline check. [m]"""
 
 ROOT = "tornado"
 """Prefix of field names in errors about the tornado file."""

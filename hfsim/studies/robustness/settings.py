@@ -1,0 +1,32 @@
+"""What `hfsim robustness` can be told: one field per setting (:mod:`hfsim.studies.core`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...cli_args import seed_type, size
+from ...seeds import check_seed_value
+from ..core import check_settings, setting
+from ..paper.settings import _runs
+
+__all__ = ["RobustnessSettings"]
+
+
+@dataclass(frozen=True)
+class RobustnessSettings:
+    """The sizes and seed of a robustness study (the variants file and output folder are the
+    study's arguments)."""
+
+    runs: int = setting(500, metavar="N", type=size("study-runs", 20), check=_runs,
+                        help="Monte Carlo runs of each variant's campaign (default {default}; HDMR indices need 300)")
+    """Monte Carlo runs of each variant's campaign (the paper's 500)."""
+    validation_runs: int = setting(120, metavar="N", type=size("study-runs", 20), check=_runs,
+                                   help="runs of each validation campaign, one per region and variant "
+                                   "(default {default})")
+    """Runs of each validation campaign (one per region and variant)."""
+    seed: int | None = setting(None, metavar="S", type=seed_type(), check=check_seed_value,
+                               help="seed of every campaign and tornado (default: the shipped files', 2014, "
+                               "as hfsim paper)")
+
+    def __post_init__(self):
+        check_settings(self)
