@@ -10,6 +10,8 @@ DataFrame), :func:`load_campaign`, :func:`run_campaign`, :func:`load_dataset` an
 
 import importlib
 import logging
+import platform
+from importlib import metadata
 
 __version__ = "0.1.0"
 __all__ = ["Flyer", "experiments", "load_campaign", "load_dataset", "package_versions", "run_campaign"]
@@ -35,9 +37,6 @@ def __getattr__(name: str):  # the one lazy boundary of the package's top level
 def package_versions(*distributions: str, python: bool = False) -> dict[str, str]:
     """hfsim's version, optionally Python's, and those of the given installed distributions,
     for the record a dataset or a baseline keeps of what made it."""
-    import platform
-    from importlib import metadata
-
     out = {"hfsim": __version__}
     if python:
         out["python"] = platform.python_version()

@@ -23,6 +23,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from .config_keys import key_names, section_names
 from .errors import check_file_name, check_number, must_be, unknown_name
 from .resources import read_toml, resolve
 
@@ -40,13 +41,10 @@ _REQUIRED_COMMANDS = (
     "autothrottle_engaged", "autothrottle_speed_target_mps", "autothrottle_throttle_trim_norm",
     "altitude_hold_elevator_command_deg", "nz_min_g", "nz_max_g",
 )
-_ENVELOPE_KEYS = (
-    "alpha_min_deg", "alpha_max_deg", "max_abs_pitch_deg", "max_abs_roll_deg", "min_altitude_m",
-    "nz_min_g", "nz_max_g",
-)
-_SECTIONS = ("aircraft", "signals", "commands", "tunables", "envelope")
-_AIRCRAFT_KEYS = ("name", "description", "jsbsim_model", "systems", "remove_from_stock", "dt_s", "properties")
-_SIGNAL_KEYS = ("property", "scale")
+_ENVELOPE_KEYS = key_names("aircraft", "envelope")
+_SECTIONS = section_names("aircraft")
+_AIRCRAFT_KEYS = key_names("aircraft", "aircraft")
+_SIGNAL_KEYS = key_names("aircraft", "signals")
 
 
 @dataclass(frozen=True)

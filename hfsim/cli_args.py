@@ -6,6 +6,11 @@ from __future__ import annotations
 import argparse
 import math
 from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import ConfigError, check_output_folder, first_existing, why_unwritable
+from .schema import MANIFEST_NAME
+from .seeds import MAX_SEED  # re-exported for the CLIs
 
 __all__ = ["MAX_SEED", "SIZE_LIMITS", "SizeLimit", "fpm", "integer", "number", "real", "seed_type", "size",
            "output_folder", "output_file", "refuse_inside", "refuse_unused", "given"]
@@ -79,7 +84,6 @@ def size(name: str, minimum: int = 1):
     return parse
 
 
-from .seeds import MAX_SEED  # noqa: E402 - re-exported for the CLIs
 
 
 def seed_type():
@@ -118,8 +122,6 @@ def output_folder(flag: str = "--out"):
     """An argparse type: a folder hfsim can write (checked before any work is done)."""
 
     def parse(text: str) -> str:
-        from .errors import ConfigError, check_output_folder
-
         try:
             check_output_folder(flag, text)
         except ConfigError as exc:
@@ -142,8 +144,6 @@ def refuse_unused(args: argparse.Namespace, dest: str, why: str) -> None:
     """Refuse a flag written in a mode where it does nothing, in one line:
     ``--max-flights does nothing without --target-cov (...); drop it``."""
     if given(args, dest):
-        from .errors import ConfigError
-
         flag = args.given[dest]
         raise ConfigError(f"{flag} does nothing {why}; drop it")
 
@@ -151,9 +151,6 @@ def refuse_unused(args: argparse.Namespace, dest: str, why: str) -> None:
 def output_file(flag: str, path) -> None:
     """Check, before any work, that hfsim can write the file `path` (replace it atomically: the
     first folder that exists above it is writable; it is not a folder, nor under a file)."""
-    from pathlib import Path
-
-    from .errors import ConfigError, first_existing, why_unwritable
 
     path = Path(path).expanduser()
     if path.is_dir():
@@ -172,10 +169,6 @@ def refuse_inside(flag: str, out, dataset) -> None:
     """Refuse an output folder that is the dataset folder `dataset` or inside it (a report
     written into a dataset it reads): one line naming `flag`. A folder that is no dataset is left
     to the dataset reader's own error."""
-    from pathlib import Path
-
-    from .errors import ConfigError
-    from .schema import MANIFEST_NAME
 
     if not (Path(dataset).expanduser() / MANIFEST_NAME).is_file():
         return

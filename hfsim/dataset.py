@@ -11,31 +11,36 @@ pyarrow and pandas are imported on use.
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import logging
+import os
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 
 from .errors import DatasetError, HfsimError, check_file_name, check_integer, must_be
-from .factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution
+from .factors import DistributionSpec, FACTORS, FACTOR_NAMES, parse_distribution
 from .schema import (
     LOCK_NAME,
     MANIFEST_FORMAT,
     MANIFEST_NAME,
-    MERGE_JOURNAL_NAME,
     MERGED_FROM_KEY,
-    RUN_COLUMNS,
+    MERGE_JOURNAL_NAME,
     RUNS_DIR,
+    RUN_COLUMNS,
     SHARD_GLOB,
+    STATUSES,
     STATUS_DEPARTED,
     STATUS_FAILED,
     STATUS_OK,
-    STATUSES,
     TRAJECTORIES_DIR,
 )
 
@@ -263,9 +268,6 @@ def _bad_shard(path: Path, why: str) -> DatasetError:
 
 def read_schema(path: Path):
     """The Arrow schema of a shard (DatasetError naming it when it is not a Parquet file)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     try:
         return pq.read_schema(path)
     except (pa.ArrowException, OSError, ValueError) as exc:
@@ -273,9 +275,6 @@ def read_schema(path: Path):
 
 
 def read_shard(path: Path, columns: list[str] | None, required: tuple[str, ...]):
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     schema = read_schema(path)
     missing = [c for c in (*required, *(columns or ())) if c not in schema.names]
     if missing:
@@ -287,8 +286,6 @@ def read_shard(path: Path, columns: list[str] | None, required: tuple[str, ...])
 
 
 def _concat(tables: list, folder: Path):
-    import pyarrow as pa
-
     try:
         return pa.concat_tables(tables, promote_options="default")
     except (pa.ArrowException, ValueError) as exc:
@@ -302,8 +299,6 @@ def read_runs(folder: str | Path, columns: list[str] | None = None):
     empty table of the schema's columns. A dataset it cannot trust is refused in one line naming
     the shards: a run in two shards, a null run_id, a status that is not one of :data:`STATUSES`.
     """
-    import pyarrow as pa
-
     folder = Path(folder)
     read_manifest(folder)
     parts = shards(folder, RUNS_DIR)
@@ -342,17 +337,12 @@ def _check_runs(tables: list, parts: list[Path], folder: Path) -> None:
 
 
 def _arrow_type(column: str):
-    import pyarrow as pa
-
     typ = RUN_COLUMNS.get(column, ("float64",))[0]
     return getattr(pa, typ)()
 
 
 def read_trajectories(folder: str | Path, run_ids=None, columns: list[str] | None = None):
     """The trajectories of a dataset (all runs, or those of `run_ids`), sorted by run and time."""
-    import pyarrow as pa
-    import pyarrow.compute as pc
-
     folder = Path(folder)
     read_manifest(folder)
     parts = shards(folder, TRAJECTORIES_DIR)
@@ -374,8 +364,6 @@ def load_run(folder: str | Path, run_id: int) -> tuple[dict, dict[str, object]]:
 
     The row has every column of the runs table; its seed is :func:`row_seed`.
     """
-    import pyarrow.compute as pc
-
     run_id = check_integer("run_id", run_id, minimum=0)
     manifest = read_manifest(folder)
     table = read_runs(folder)
@@ -395,9 +383,6 @@ def row_seed(row: Mapping[str, object]) -> np.random.SeedSequence:
 
 def _is_locked(folder: Path) -> bool:
     """True while a writer holds the dataset's lock."""
-    import fcntl
-    import os
-
     path = folder / LOCK_NAME
     if not path.exists():
         return False

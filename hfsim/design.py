@@ -24,11 +24,13 @@ from __future__ import annotations
 import logging
 import warnings
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 
 from .errors import check_integer, unknown_name
-from .factors import FACTOR_NAMES, DistributionSpec
+from .factors import DistributionSpec, FACTOR_NAMES
+from .files import factor_columns, read_table
 
 __all__ = [
     "DESIGNS", "DESIGN_STREAM", "unit_design", "factor_matrix", "run_seed", "design_rng", "read_design_file",
@@ -77,6 +79,7 @@ def unit_design(design: str, runs: int, d: int, seed: int) -> np.ndarray:
 
         u = _qmc_engine(qmc.LatinHypercube, d, rng).random(runs)
     else:
+        # on use: scipy.stats takes a second to import
         from scipy.stats import qmc
 
         engine = _qmc_engine(qmc.Sobol, d, rng, scramble=True)
@@ -118,9 +121,6 @@ def read_design_file(path, *, field: str = "design_file") -> np.ndarray:
     run per row. A missing column, an empty file, a non-finite value or a value outside its
     factor's domain is one ConfigError naming the column and the row.
     """
-    from pathlib import Path
-
-    from .files import factor_columns, read_table
 
     path = Path(path)
     frame = read_table(path, field)

@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
+import os
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 
 __all__ = [
     "HfsimError",
@@ -102,9 +105,6 @@ def check_file_name(field: str, value: object, folder=None) -> str:
     Every name read from data (a shard's metadata, a manifest, a config) passes here before it
     is joined to a folder, so that data never names a file outside the folder it names into.
     """
-    import os
-    from pathlib import Path
-
     if not isinstance(value, str) or not value:
         raise must_be(field, "a file name (a non-empty string)", value)
     seps = {"/", "\\", os.sep, os.altsep or "/"}
@@ -158,8 +158,6 @@ def check_number(
     and what it must be, e.g. ``campaign.runs must be an integer >= 1 and <= 1e+07; got 0``.
     `unit` is added to the requirement (``[m]``). Returns a float, or an int for `integer`.
     """
-    import numbers
-
     bound = _bound(low, high, low_open, high_open)
     what = ("an integer" if integer else ("a finite number" if finite else "a number"))
     requirement = f"{what} {bound}".strip() + (f" [{unit}]" if unit else "")
@@ -191,8 +189,6 @@ def check_output_folder(field: str, path):
     Checked before any work is done, so that a long campaign never fails at its last step.
     Returns the path (a ``pathlib.Path``).
     """
-    from pathlib import Path
-
     path = Path(path).expanduser()
     if path.exists() and not path.is_dir():
         raise must_be(field, "a folder, not a file", str(path))
@@ -215,8 +211,6 @@ def first_existing(path):
 def why_unwritable(folder) -> str | None:
     """Why hfsim cannot create files in the existing `folder` (a read-only file system, or no
     permission), or None where it can."""
-    import os
-
     if os.access(folder, os.W_OK | os.X_OK):
         return None
     try:

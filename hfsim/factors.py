@@ -139,6 +139,8 @@ _DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], dict[str, float]]] = {
     "truncnormal": (("sigma", "low", "high"), {"mean": 0.0}),
     "constant": (("value",), {}),
 }
+DISTRIBUTIONS = _DISTRIBUTIONS
+"""{distribution: (required keys, {optional key: default})} of a ``[factors.NAME]`` table."""
 
 
 @dataclass(frozen=True)
@@ -170,6 +172,7 @@ class DistributionSpec:
 
     def _base_cdf(self, x, upper: bool = False):
         """cdf (or, with `upper`, sf) of the untruncated distribution."""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         import numpy as np
         from scipy import special as sc
 
@@ -186,6 +189,7 @@ class DistributionSpec:
 
     def _base_ppf(self, u, upper: bool = False):
         """ppf (or, with `upper`, isf) of the untruncated distribution."""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         import numpy as np
         from scipy import special as sc
 
@@ -220,6 +224,7 @@ class DistributionSpec:
 
     def frozen(self):
         """The scipy.stats frozen distribution, untruncated (None for ``constant``)."""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         from scipy import stats
 
         p = dict(self.params)
@@ -237,6 +242,7 @@ class DistributionSpec:
 
     def ppf(self, u):
         """Inverse CDF: maps uniforms in (0, 1) to factor values."""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         import numpy as np
 
         u = np.asarray(u, dtype=float)
@@ -254,6 +260,7 @@ class DistributionSpec:
     def isf(self, q):
         """Inverse survival function (precise in the upper tail): the value exceeded with
         probability `q`."""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         import numpy as np
 
         q = np.asarray(q, dtype=float)
@@ -270,6 +277,7 @@ class DistributionSpec:
 
     def cdf(self, x):
         """Cumulative distribution function at factor values `x` (a step for ``constant``)."""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         import numpy as np
 
         x = np.asarray(x, dtype=float)
@@ -284,6 +292,7 @@ class DistributionSpec:
 
     def sf(self, x):
         """Survival function 1 - cdf, precise in the upper tail."""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         import numpy as np
 
         x = np.asarray(x, dtype=float)
@@ -300,6 +309,7 @@ class DistributionSpec:
         """The standard-normal coordinate of factor values, ``Phi^-1(F(x))``, through the survival
         function in the upper half, so that the upper tail stays exact (u-space of the rare-event
         and boundary studies). [1]"""
+        # on use: reading a config loads no scipy (tests/test_architecture.py)
         import numpy as np
         from scipy.stats import norm
 

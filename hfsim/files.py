@@ -6,14 +6,18 @@ A dataset's own layout (manifest.json, runs/, trajectories/) is :mod:`hfsim.sche
 
 from __future__ import annotations
 
+import csv
+import difflib
 import errno
 import json
 import math
 import os
+import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from .errors import ConfigError, DatasetError, must_be
+from .factors import FACTORS, FACTOR_NAMES, check_factor_value
 
 __all__ = [
     "BOX_JSON", "BOX_KNN_JSON", "FEATURE_SCORES_CSV", "REGION_PAPER_JSON", "REGIONS_CSV", "INDEX_HTML", "KNN_JSON", "PRIM_RESAMPLE_CSV",
@@ -95,8 +99,6 @@ def read_table(path: str | Path, field: str):
     """The rows of a Parquet or CSV file as a pandas DataFrame: the one reader of a file of points
     (design files, points to predict). No such file, another suffix or an unreadable file is a
     one-line ConfigError naming `field`."""
-    from .errors import ConfigError
-
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{field} {str(path)!r} does not exist")
@@ -106,9 +108,11 @@ def read_table(path: str | Path, field: str):
     try:
         _check_column_names(f"{field} {path.name!r}", _column_names(path, suffix))
         if suffix == ".parquet":
+            # on use: --help and reading a config load no pandas or pyarrow
             import pyarrow.parquet as pq
 
             return pq.read_table(path).to_pandas()
+        # on use: --help and reading a config load no pandas or pyarrow
         import pandas as pd
 
         return pd.read_csv(path)
@@ -129,10 +133,9 @@ def _check_column_names(where: str, columns: list[str]) -> None:
 def _column_names(path: Path, suffix: str) -> list[str]:
     """The file's own column names, duplicates kept (pandas renames a CSV's second 'x' 'x.1')."""
     if suffix == ".csv":
-        import csv
-
         with open(path, newline="", encoding="utf-8", errors="replace") as fh:
             return [name.strip() for name in next(csv.reader(fh), [])]
+    # on use: --help and reading a config load no pandas or pyarrow
     import pyarrow.parquet as pq
 
     return [str(name) for name in pq.read_schema(path).names]
@@ -142,6 +145,7 @@ def json_safe(value: object) -> object:
     """`value` with numpy scalars as Python numbers and non-finite floats as None (JSON's null),
     through mappings (keys as strings), lists, tuples and numpy arrays (as lists): the one JSON
     cleaner of hfsim."""
+    # on use: --help and reading a config load no pandas or pyarrow
     import numpy as np
 
     if isinstance(value, (float, np.floating)):
@@ -195,8 +199,6 @@ def read_json(path: str | Path, what: str) -> object:
 def read_toml(path: str | Path, kind: str) -> dict:
     """Parse a TOML file; a syntax error, bytes that are not UTF-8, a nesting too deep for the
     parser (20 000 ``[``) or an unreadable file is one ConfigError naming the `kind` and file."""
-    import tomllib
-
     where = f"{kind} file {str(path)!r}"
     text = _read_text(Path(path), where, "TOML")
     try:
@@ -212,12 +214,9 @@ def factor_columns(frame, where: str):
     (one column per factor by canonical name; other columns are ignored), checked: a missing
     column (with a did-you-mean), no rows, a value that is not a finite number or is outside its
     factor's domain is a one-line ConfigError naming `where`, the row and the column."""
-    import difflib
-
+    # on use: --help and reading a config load no pandas or pyarrow
     import numpy as np
 
-    from .errors import ConfigError
-    from .factors import FACTOR_NAMES, FACTORS, check_factor_value
 
     columns = [str(c) for c in frame.columns]
     missing = [n for n in FACTOR_NAMES if n not in frame.columns]
@@ -228,6 +227,7 @@ def factor_columns(frame, where: str):
                           f"name; got columns {columns[:8]}")
     if len(frame) == 0:
         raise ConfigError(f"{where} must have at least one row; got none")
+    # on use: --help and reading a config load no pandas or pyarrow
     import pandas as pd
 
     out = np.empty((len(frame), len(FACTOR_NAMES)))

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 
+from .cli import build_parser
 from .cli_args import SIZE_LIMITS
 
 __all__ = ["FLAG_MODES", "verb_parsers", "flags_markdown"]
@@ -43,8 +44,6 @@ A flag given in a mode where it does nothing is refused in one line (``cli_args.
 def verb_parsers(parser: argparse.ArgumentParser | None = None) -> dict[str, argparse.ArgumentParser]:
     """{``hfsim campaign run``: its parser, ...} of every verb, in the order ``hfsim --help`` lists them."""
     if parser is None:
-        from .cli import build_parser
-
         parser = build_parser()
     out: dict[str, argparse.ArgumentParser] = {}
 

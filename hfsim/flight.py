@@ -15,6 +15,8 @@ records them as ``nz_min_g`` and ``nz_max_g``.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import time
 from collections.abc import Mapping
@@ -22,13 +24,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
-from .aircraft import AircraftSpec, ComposedModel, compose, load_aircraft
+from . import package_versions
+from .aircraft import AircraftSpec, ComposedModel, compose, input_files, load_aircraft
 from .errors import check_number, unknown_name
 from .factors import validate_factor_values
 from .performance import flight_performance_index
 from .pilot import PilotEvent, PilotSettings
 from .pilots import is_continuous, make_agent, settings_from_mapping
+from .resources import resolve
 from .scenario import Scenario, load_scenario
 from .schema import STATUS_DEPARTED, STATUS_OK
 from .sim import Sim, TrimPoint
@@ -72,13 +77,9 @@ class FlightResult:
     wall_time_s: float = 0.0
 
     def trajectory_frame(self):
-        import pandas as pd
-
         return pd.DataFrame(dict(self.trajectory))
 
     def events_frame(self):
-        import pandas as pd
-
         return pd.DataFrame(list(self.events), columns=list(PilotEvent._fields))
 
 
@@ -311,12 +312,6 @@ def flight_inputs(
 
     A dataset's manifest keeps this; resuming it with any entry changed is refused.
     """
-    import hashlib
-    import json
-
-    from . import package_versions
-    from .aircraft import input_files
-    from .resources import resolve
 
     def digest(path: Path) -> str:
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()

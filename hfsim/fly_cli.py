@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .cli_args import integer, output_folder, real, refuse_unused, seed_type
 from .errors import must_be
-from .factors import FACTORS, table2_baseline, validate_factor_values
+from .factors import FACTORS, FACTOR_NAMES, table2_baseline, validate_factor_values
 
 __all__ = ["register", "write_flight"]
 
@@ -49,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
     """Write trajectory.parquet, events.parquet, flight.png and flight.json; return the summary."""
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .plots import plot_flight, save
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -79,6 +80,7 @@ def _factor_values(args) -> dict[str, float]:
 
 
 def run(args) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .flight import Flyer
     from .pilots import settings_from_mapping
 
@@ -115,9 +117,9 @@ def _report(summary: dict, out: Path) -> None:
 def _replay(args) -> int:
     if args.from_dir is None or args.run_id is None:
         raise must_be("--from and --run-id", "given together", "only one of them")
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .campaign.worker import jsbsim_flyer
     from .dataset import load_run, row_seed
-    from .factors import FACTOR_NAMES
 
     manifest, row = load_run(Path(args.from_dir), args.run_id)
     flight = manifest.get("flight") or (manifest.get("config") or {}).get("campaign", {})  # format 1: the campaign

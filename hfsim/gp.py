@@ -47,6 +47,11 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.optimize import minimize
+from scipy.special import expit, log_expit
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessClassifier, GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
 __all__ = [
     "CLASSIFIER_BIAS_BOUNDS",
@@ -163,8 +168,6 @@ def laplace_mode(k: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndar
     """Laplace's approximation of a logistic GP classifier (Rasmussen & Williams, Algorithm 3.1):
     Newton steps to the posterior mode of the latent, prior covariance `k`, 0/1 `labels`.
     Returns (labels - pi at the mode, sqrt(W), the lower Cholesky factor of B)."""
-    from scipy.special import expit, log_expit
-
     n = len(labels)
     f = np.zeros(n)
     sign = 2.0 * labels - 1.0
@@ -188,8 +191,6 @@ def laplace_mode(k: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 def _optimizer(obj_func, initial_theta, bounds):
     """scikit-learn's optimizer hook: L-BFGS-B with at most FIT_MAX_ITERATIONS iterations."""
-    from scipy.optimize import minimize
-
     result = minimize(obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds,
                       options={"maxiter": FIT_MAX_ITERATIONS})
     return result.x, result.fun
@@ -257,9 +258,6 @@ class GaussianProcess:
         :meth:`fixed`. `mean`: a regression's prior mean."""
         # scikit-learn is imported here, not at the top: the analysis imports this module to
         # rebuild a stored model (:meth:`fixed`) and must not load scikit-learn for it
-        from sklearn.exceptions import ConvergenceWarning
-        from sklearn.gaussian_process import GaussianProcessClassifier, GaussianProcessRegressor
-        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
         u = np.asarray(u, float)
         y = np.asarray(y, float)

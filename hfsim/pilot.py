@@ -38,7 +38,9 @@ from __future__ import annotations
 import copy
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
-from typing import TYPE_CHECKING, NamedTuple, Protocol
+from typing import NamedTuple, Protocol, TYPE_CHECKING
+
+import numpy as np
 
 if TYPE_CHECKING:
     import numpy as np
@@ -229,7 +231,6 @@ class PilotAgent:
         self._altitude_error_m = float(factors["altitude_observation_error_m"])
         self._motor_error_deg = float(factors["elevator_motor_error_deg"])
         self._noise = settings.error_mode == "noise"
-        import numpy as np  # on use: the CLI reads pilot settings before any flight
 
         self._rng = np.random.default_rng(seed)
 

@@ -11,6 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 __all__ = ["plot_flight", "plot_trajectories", "save"]
 
@@ -39,8 +40,6 @@ def plot_flight(
     """Altitude against the reference, the altitude error, and the elevator with the pilot's
     actions. `trajectory` has time_s, altitude_m, reference_altitude_m, elevator_deg and
     pilot_elevator_command_deg; `events` are (time_s, kind, indicator, value) tuples."""
-    from matplotlib.figure import Figure
-
     t = np.asarray(trajectory["time_s"])
     h = np.asarray(trajectory["altitude_m"])
     ref = np.asarray(trajectory["reference_altitude_m"])
@@ -83,8 +82,6 @@ def plot_trajectories(
     phases_s: Mapping[str, float] | None = None,
 ):
     """Several flights' altitude against the common reference (the paper's Fig 2)."""
-    from matplotlib.figure import Figure
-
     if ax is None:
         ax = Figure(figsize=(9, 4.5), layout="constrained").add_subplot()
     fig = ax.figure

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .config_keys import key as config_key
+from .config_keys import key_names, section_names
 from .errors import check_number, must_be, unknown_name
 from .performance import FPI_FORMULAS
 from .resources import read_toml, resolve
@@ -31,19 +33,15 @@ __all__ = ["Scenario", "load_scenario", "FPI_FORMULAS"]
 _SHAPES = ("cosine", "ramp")
 
 
-SCENARIO_KEYS = {
-    "scenario": ("name", "description"),
-    "trim": ("altitude_m", "airspeed_mps", "heading_deg"),
-    "timeline": ("handover_time_s", "climb_duration_s", "level_duration_s"),
-    "reference": ("shape", "climb_m"),
-    "performance": ("fpi_sample_rate_hz", "fpi_formula"),
-}
+SCENARIO_KEYS = {name: key_names("scenario", name) for name in section_names("scenario")}
+"""The keys of each section of a scenario file (hfsim.config_keys: docs/reference/config.md)."""
 MAX_PHASE_S = 3600.0
 """The longest a phase (A to B, B to C, C to D) may last: an hour of flight. [s]"""
 
 
-def _number(table: Mapping, key: str, field: str, default: float, **bounds) -> float:
-    return float(check_number(f"{field}.{key}", table.get(key, default), **bounds))
+def _number(table: Mapping, key: str, field: str, **bounds) -> float:
+    """The number `key` of the section `field`, its default the key table's."""
+    return float(check_number(f"{field}.{key}", table.get(key, config_key("scenario", field, key).default), **bounds))
 
 
 @dataclass(frozen=True)
@@ -131,25 +129,25 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
                 raise unknown_name(f"key in [{name}]", str(key), SCENARIO_KEYS[name])
     head, trim, timeline = tables["scenario"], tables["trim"], tables["timeline"]
     ref, perf = tables["reference"], tables["performance"]
-    shape = ref.get("shape", "cosine")
+    shape = ref.get("shape", config_key("scenario", "reference", "shape").default)
     if shape not in _SHAPES:
         raise unknown_name("shape in reference.shape", str(shape), _SHAPES)
-    formula = perf.get("fpi_formula", "rmse")
+    formula = perf.get("fpi_formula", config_key("scenario", "performance", "fpi_formula").default)
     if formula not in FPI_FORMULAS:
         raise unknown_name("formula in performance.fpi_formula", str(formula), FPI_FORMULAS)
     phase = dict(high=MAX_PHASE_S, unit="s")
     return Scenario(
         name=str(head.get("name", default_name)),
         description=str(head.get("description", "")),
-        altitude_m=_number(trim, "altitude_m", "trim", 3000.0, low=0, low_open=True, high=20_000, unit="m"),
-        airspeed_mps=_number(trim, "airspeed_mps", "trim", 263.0, low=0, low_open=True, high=700, unit="m/s"),
-        heading_deg=_number(trim, "heading_deg", "trim", 0.0, low=-360, high=360, unit="deg"),
-        handover_time_s=_number(timeline, "handover_time_s", "timeline", 10.0, low=0, **phase),
-        climb_duration_s=_number(timeline, "climb_duration_s", "timeline", 30.0, low=0, low_open=True, **phase),
-        level_duration_s=_number(timeline, "level_duration_s", "timeline", 30.0, low=0, **phase),
-        climb_m=_number(ref, "climb_m", "reference", 100.0, low=-10_000, high=10_000, unit="m"),
+        altitude_m=_number(trim, "altitude_m", "trim", low=0, low_open=True, high=20_000, unit="m"),
+        airspeed_mps=_number(trim, "airspeed_mps", "trim", low=0, low_open=True, high=700, unit="m/s"),
+        heading_deg=_number(trim, "heading_deg", "trim", low=-360, high=360, unit="deg"),
+        handover_time_s=_number(timeline, "handover_time_s", "timeline", low=0, **phase),
+        climb_duration_s=_number(timeline, "climb_duration_s", "timeline", low=0, low_open=True, **phase),
+        level_duration_s=_number(timeline, "level_duration_s", "timeline", low=0, **phase),
+        climb_m=_number(ref, "climb_m", "reference", low=-10_000, high=10_000, unit="m"),
         shape=str(shape),
-        fpi_sample_rate_hz=_number(perf, "fpi_sample_rate_hz", "performance", 10.0, low=0, low_open=True,
+        fpi_sample_rate_hz=_number(perf, "fpi_sample_rate_hz", "performance", low=0, low_open=True,
                                    high=120, unit="Hz"),
         fpi_formula=str(formula),
     )

@@ -28,6 +28,7 @@ def check_seed_value(field: str, value: object) -> int:
 def check_seed(field: str, seed: object):
     """A master seed: an integer from 0 to :data:`MAX_SEED`, or a ``numpy.random.SeedSequence``
     (returned as is). Returns a ``numpy.random.SeedSequence``."""
+    # on use: `hfsim --help` loads no numpy
     import numpy as np
 
     if isinstance(seed, np.random.SeedSequence):
@@ -44,6 +45,7 @@ def check_seed(field: str, seed: object):
 def child(seed, *key: int):
     """The stream `key` of `seed` (a SeedSequence or a seed integer): the same however often it
     is asked for."""
+    # on use: `hfsim --help` loads no numpy
     import numpy as np
 
     seq = check_seed("seed", seed)

@@ -33,6 +33,7 @@ class TrimPoint:
 
 
 def _new_exec(root_dir: str, verbose: bool):
+    # on use: JSBSim loads only where a flight is built
     import jsbsim
 
     # JSBSim prints its banner while the executive is built unless JSBSIM_DEBUG is 0; set it for

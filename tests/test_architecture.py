@@ -18,7 +18,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent / "hfsim"
 HEAVY = ("scipy", "pandas", "pyarrow", "matplotlib", "sklearn", "jsbsim", "dask", "distributed")
-VERBS = ("fly", "campaign", "tornado", "analyze", "validate", "paper", "gsa", "boundary", "reliability", "robustness")
+VERBS = ("fly", "campaign", "tornado", "analyze", "validate", "paper", "study", "gsa", "boundary", "reliability", "robustness")
 
 
 def _modules() -> dict[str, tuple[Path, bool]]:

@@ -55,16 +55,17 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
+from scipy.stats import binom
 
 from ..errors import ConfigError, check_integer, check_number, must_be, unknown_name
-from ..files import json_safe, write_json_atomic
-from ..seeds import check_seed
 from ..factors import FACTOR_NAMES
-from ..files import read_json
+from ..files import json_safe, read_json, write_json_atomic
+from ..seeds import check_seed
+from .knn_boundary import check_factors, stratified_subsample
 
 if TYPE_CHECKING:  # pandas and the k-NN module are imported on use: `hfsim validate --help` reads Box
     import pandas as pd
@@ -171,8 +172,6 @@ class Box:
         )
 
     def to_frame(self) -> pd.DataFrame:
-        import pandas as pd
-
         rows = [
             {"factor": n, "low": lo, "high": hi,
              "low_restricted": self.restricted.get(n, (True, True))[0],
@@ -300,8 +299,6 @@ def _paste(x, y, lower, upper, paste_alpha, max_steps=10_000):
 
 def _quasi_p_values(x, y, lower, upper) -> np.ndarray:
     """One-sided binomial quasi-p-value of each restricted dimension (NaN where free)."""
-    from scipy.stats import binom
-
     inside = _inside(x, lower, upper)
     n_in, k_in = int(inside.sum()), int(y[inside].sum())
     out = np.full(x.shape[1], np.nan)
@@ -375,8 +372,6 @@ def prim_fit(
     names: tuple[str, ...] | None = None,
 ) -> PrimFit:
     """Peel, select, paste and release (see the module doc) on inputs `x` (n, d) and labels `y`."""
-    import pandas as pd
-
     names = names or tuple(f"x{j}" for j in range(x.shape[1]))
     n_good = int(y.sum())
     trajectory = _peel(x, y, alpha, min_mass)
@@ -473,8 +468,6 @@ class PrimResult:
 
 def _box_from_bounds(labels, factors, lower, upper, p_values, max_p_value, details) -> tuple[Box | None, pd.DataFrame]:
     """The Box (free sides at the sample's extremes) and its restrictions table; None if no side is set."""
-    import pandas as pd
-
     values_all = labels.values(factors)
     data_min, data_max = values_all.min(axis=0), values_all.max(axis=0)
     limits, restricted, rows = {}, {}, []
@@ -524,8 +517,6 @@ def prim_box(
     ``hfsim paper``; 0 is no floor. `result.box` is None where PRIM finds no box (no structure):
     no error.
     """
-    from .knn_boundary import check_factors, stratified_subsample
-
     factors = check_factors(factors or labels.factors, labels.factors)
     check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value)
     threshold = DEFAULT_BOX_DENSITY if threshold is None else float(threshold)
@@ -599,8 +590,6 @@ def prim_resample(
     `prim` defaults to ``prim_box(labels, **settings)``; with no box found, the reference is the
     whole space (coverage 1). `settings` are `prim_box`'s (factors, alpha, threshold, ...).
     """
-    import pandas as pd
-
     n = check_integer("n", n, minimum=1)
     fraction = check_number("fraction", fraction, low=0.0, high=1.0, low_open=True, high_open=True)
     seeds = check_seed("seed", seed).spawn(n + 1)

@@ -56,6 +56,7 @@ def register(subparsers) -> None:
 
 
 def cmd_analyze(args) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .report import analyze, write_report
 
     from ..dataset import check_random_sample, read_manifest
@@ -82,6 +83,7 @@ def cmd_analyze(args) -> int:
     print(f"FPM {lab.fpm_m:.4g} m: {lab.n_good} good, {lab.n_poor} poor, {lab.n_failed} failed (left out)")
     if significant is not None and not significant.any():
         print("no factor is significant")
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .kde_ranking import format_p_value
 
     held = ranking[ranking["significant"].astype(bool)] if significant is not None else ranking.iloc[:0]

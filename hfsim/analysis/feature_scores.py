@@ -25,10 +25,13 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
+from sklearn.ensemble import ExtraTreesClassifier
 
 from .. import files
 from ..errors import check_integer, check_number, unknown_name
 from ..seeds import check_seed
+from .knn_boundary import stratified_subsample
 from .labels import Labels
 
 __all__ = ["FEATURE_SCORES_COLUMNS", "FEATURE_SCORES_CSV", "FeatureScores", "feature_scores"]
@@ -78,8 +81,6 @@ class FeatureScores:
 
     def to_frame(self):
         """One row per factor, highest score first: factor, score, score_low, score_high, rank."""
-        import pandas as pd
-
         ranked = self.ranked_factors
         index = {f: i for i, f in enumerate(self.factors)}
         rows = [
@@ -134,13 +135,10 @@ def feature_scores(
     for name in factors:
         if name not in labels.factors:
             raise unknown_name("factor", str(name), labels.factors)
-    from sklearn.ensemble import ExtraTreesClassifier
 
     x = labels.values(factors)
     y = labels.good.astype(int)
     if len(y) > max_runs:
-        from .knn_boundary import stratified_subsample
-
         keep = stratified_subsample(labels.good, max_runs, np.random.default_rng(_seed_sequence(seed).spawn(1)[0]))
         x, y = x[keep], y[keep]
     n = len(y)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 
+from scipy.stats import binomtest
+
 __all__ = ["binomial_p_value", "wilson_interval"]
 
 
 def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion k/n (NaN, NaN for n = 0)."""
-    from scipy.stats import binomtest
-
     if n == 0:
         return (float("nan"), float("nan"))
     ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
@@ -22,8 +22,6 @@ def binomial_p_value(k: int, n: int, p: float | None) -> float:
 
     Under the null (the true proportion is p) it rejects at level a at most a of the time.
     """
-    from scipy.stats import binomtest
-
     if n == 0 or p is None or not math.isfinite(p) or not 0 <= p <= 1:
         return float("nan")
     return float(binomtest(int(k), int(n), float(p), alternative="two-sided").pvalue)

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+from sklearn.model_selection import StratifiedKFold
+from sklearn.neighbors import KNeighborsClassifier, NearestNeighbors
 
 from ..errors import check_integer, check_number, must_be, unknown_name
 from .labels import Labels
@@ -69,9 +71,6 @@ def _balanced_share(share_good: np.ndarray, prior_good: float) -> np.ndarray:
 def _cv_balanced_accuracy(
     x: np.ndarray, y: np.ndarray, k_values: tuple[int, ...], folds: int, seed: int
 ) -> pd.DataFrame:
-    from sklearn.model_selection import StratifiedKFold
-    from sklearn.neighbors import NearestNeighbors
-
     splitter = StratifiedKFold(n_splits=folds, shuffle=True, random_state=seed)
     k_max = max(k_values)
     per_fold = []
@@ -159,8 +158,6 @@ def fit_knn(
     seed: int | np.random.SeedSequence = 0,
 ) -> KnnResult:
     """Fit k-NN (good vs poor) on standardized `factors`, k chosen by stratified CV."""
-    from sklearn.neighbors import KNeighborsClassifier
-
     factors = check_factors(factors or labels.factors, labels.factors)
     cv_folds = check_integer("cv_folds", cv_folds, minimum=2)
     rng = np.random.default_rng(seed)

@@ -36,10 +36,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+from sklearn.linear_model import LogisticRegression
 
 from ..errors import must_be, unknown_name
 from ..factors import FACTORS
-from .boxes import DEFAULT_BOX_DENSITY, DEFAULT_PRIM_MAX_RUNS, PrimFit, check_prim_settings, prim_fit, select_step
+from .boxes import (
+    DEFAULT_BOX_DENSITY,
+    DEFAULT_PRIM_MAX_RUNS,
+    PrimFit,
+    check_prim_settings,
+    prim_fit,
+    select_step,
+)
 from .knn_boundary import check_factors, stratified_subsample
 from .labels import Labels
 from .regions import HalfSpace, Region
@@ -144,8 +152,6 @@ def _pca_prim_group(labels, factors, group, x_all, y_all, idx, settings, name) -
 
 
 def _logistic_group(labels, factors, group, x_all, y_all, idx, threshold, min_mass, seed, name):
-    from sklearn.linear_model import LogisticRegression
-
     cols = [factors.index(f) for f in group]
     mean, scale = _standardize(x_all[:, cols])
     z = (x_all[idx][:, cols] - mean) / scale

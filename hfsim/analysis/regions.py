@@ -56,14 +56,15 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from sklearn.model_selection import StratifiedKFold
 
 from ..errors import ConfigError, check_integer, check_number, must_be, unknown_name
-from ..files import read_json
-from ..factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution, table1_population
-from ..files import json_safe, write_json_atomic
+from ..factors import DistributionSpec, FACTORS, FACTOR_NAMES, parse_distribution, table1_population
+from ..files import json_safe, read_json, write_json_atomic
 from .boxes import BOX_FORMAT, Box, subset_labels
 from .intervals import wilson_interval
 from .labels import Labels
+from .surrogate_predictor import SurrogatePredictor
 
 __all__ = [
     "HalfSpace", "PAPER_BOX", "REGION_FORMAT", "Region", "SAMPLE_MODES", "as_region", "held_out_stats",
@@ -243,7 +244,6 @@ class Region:
         (built once), or None."""
         if self.surrogate is None:
             return None
-        from .surrogate_predictor import SurrogatePredictor
 
         return SurrogatePredictor(self.surrogate, where=f"region {self.name!r}.surrogate")
 
@@ -527,8 +527,6 @@ def held_out_stats(
     hold-out split: with 500 runs a 30 % hold-out has ~50 runs in a box, 5-fold CV uses every
     run once (~160) and the region itself is fit on all the runs.
     """
-    from sklearn.model_selection import StratifiedKFold
-
     folds = check_integer("folds", folds, minimum=2)
     y = labels.good
     smallest = int(min(y.sum(), (~y).sum()))

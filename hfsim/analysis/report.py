@@ -34,19 +34,40 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .feature_scores import feature_scores
 from .. import files
-from ..dataset import NONRANDOM_NOTE, Dataset, is_random_sample, load_dataset, sample_kind
+from ..dataset import Dataset, NONRANDOM_NOTE, is_random_sample, load_dataset, sample_kind
 from ..errors import DatasetError, HfsimError, check_integer, must_be
 from ..factors import FACTORS
 from ..files import json_safe, write_json_atomic
-from .boxes import (DEFAULT_BOX_DENSITY, Box, KnnBoxResult, PrimResampleResult, PrimResult, knn_box,
-                    prim_box, prim_resample, subset_labels)
-from .kde_ranking import DEFAULT_N_BOOTSTRAP, DEFAULT_N_PERMUTATIONS, METRIC_LABELS, RANKING_COLUMNS, SCORE_LABELS, RankingResult, format_p_value, rank_factors
+from . import plots
+from .boxes import (
+    Box,
+    DEFAULT_BOX_DENSITY,
+    KnnBoxResult,
+    PrimResampleResult,
+    PrimResult,
+    knn_box,
+    prim_box,
+    prim_resample,
+    subset_labels,
+)
+from .intervals import wilson_interval
+from .kde_ranking import (
+    DEFAULT_N_BOOTSTRAP,
+    DEFAULT_N_PERMUTATIONS,
+    METRIC_LABELS,
+    RANKING_COLUMNS,
+    RankingResult,
+    SCORE_LABELS,
+    format_p_value,
+    rank_factors,
+)
 from .knn_boundary import KnnMap, KnnResult, fit_knn, knn_map, stratified_subsample
 from .labels import Labels, label_runs
 from .oblique import ObliqueResult, oblique_region
 from .regions import BOX_FORMAT, Region, as_region, held_out_stats, paper_region
-from .intervals import wilson_interval
+from .validation import validation_table, write_validations
 
 __all__ = [
     "AnalysisResult", "REPORT_FILES", "analyze", "regions_table", "write_region_validations", "write_report",
@@ -101,14 +122,7 @@ class AnalysisResult:
 
 
 def _feature_scores(labels: Labels, seed, repeats: int):
-    """Extra-trees feature scores, from hfsim.analysis.feature_scores (None where it is absent)."""
-    try:
-        from .feature_scores import feature_scores
-    except ModuleNotFoundError as exc:  # the module is not written yet: the report goes without
-        if exc.name != f"{__package__}.feature_scores":
-            raise
-        log.info("feature scores: hfsim.analysis.feature_scores is not available")
-        return None
+    """Extra-trees feature scores (hfsim.analysis.feature_scores)."""
     return feature_scores(labels, seed=seed, repeats=repeats)
 
 
@@ -482,8 +496,6 @@ def write_report(result: AnalysisResult, out_dir: str | Path, *, figures: bool =
         written["prim_resample"] = f["prim_resample"]
     names = []
     if figures:
-        from . import plots
-
         shown = [regions[n] for n in ("prim", "oblique", "paper") if n in regions]
         figs = {"fig4_kde.png": plots.plot_kde(result.ranking),
                 "fig5_top3.png": plots.plot_top3(result.labels, result.ranking, result.box)}
@@ -502,8 +514,6 @@ def write_validation_report(result, out_dir: str | Path, *, title: str = "the bo
     """Write validation.csv, validation.json, fig8_validation.png and summary.md of a
     :class:`~hfsim.analysis.validation.ValidationResult` (the first version's comparison,
     `validate_dataset`) to `out_dir`. For regions, see `write_region_validations`."""
-    from . import plots
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     table = result.to_frame()
@@ -525,9 +535,6 @@ def write_validation_report(result, out_dir: str | Path, *, title: str = "the bo
 def write_region_validations(validations, out_dir: str | Path) -> dict[str, Path]:
     """Write validations.csv (one row per region), fig8_validation.png and summary.md of a list of
     :class:`~hfsim.analysis.validation.RegionValidation` to `out_dir`."""
-    from . import plots
-    from .validation import validation_table, write_validations
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = {"validations": write_validations(validations, out / files.VALIDATIONS_CSV),

@@ -29,6 +29,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+from scipy.special import expit
+from scipy.stats import norm
 
 from ..errors import check_number, must_be, unknown_name
 from ..factors import FACTOR_NAMES, parse_distribution
@@ -48,9 +50,6 @@ def probability_good(mu_fpi: np.ndarray, sd_fpi: np.ndarray, mu_dep: np.ndarray 
     """P(good) from both models' latents (:data:`P_GOOD_FORM`): P(FPI target <= 0) times P(no
     departure), the models taken independent; P(no departure) is the classifier's predictive
     probability, the probit approximation of the logistic averaged over the latent. [1]"""
-    from scipy.special import expit
-    from scipy.stats import norm
-
     p = norm.cdf(-mu_fpi / np.maximum(sd_fpi, _TINY))
     if mu_dep is not None:
         p = p * expit(-mu_dep / np.sqrt(1.0 + np.pi * sd_dep**2 / 8.0))

@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 from ..dataset import canonical_hash
 from ..factors import FACTOR_NAMES, table1_population
@@ -156,9 +158,6 @@ def write_synthetic_dataset(
     `runs` is a number of runs (drawn by `synthetic_runs` with `seed` and `kwargs`) or a runs
     table to write as it is.
     """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     path = Path(path)
     frame = runs if isinstance(runs, pd.DataFrame) else synthetic_runs(runs, seed=seed, **kwargs)
     specs = kwargs.get("factors") or table1_population()

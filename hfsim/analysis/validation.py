@@ -34,9 +34,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import fisher_exact
 
-from ..errors import check_number, must_be, unknown_name
 from ..dataset import Dataset, load_dataset
+from ..errors import check_number, must_be, unknown_name
 from ..files import VALIDATIONS_CSV
 from .boxes import Box
 from .intervals import binomial_p_value, wilson_interval
@@ -203,8 +204,6 @@ def validate_dataset(
 
     `fpm_m` [m] defaults to the box's (the FPM it was found with).
     """
-    from scipy.stats import fisher_exact
-
     fpm = box.fpm_m if fpm_m is None else fpm_m
     if fpm is None:
         raise must_be("fpm_m", "given (the box carries no FPM)", None)

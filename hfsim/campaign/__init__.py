@@ -22,6 +22,8 @@ Typical use::
 
 from __future__ import annotations
 
+import importlib
+
 __all__ = [
     "CampaignConfig", "DaskExecutor", "DatasetSpec", "DatasetWriter", "InlineExecutor", "LocalExecutor",
     "OutputConfig", "RunTask", "fly_batches", "fly_tasks", "load_campaign", "make_executor", "run_campaign",
@@ -37,7 +39,5 @@ _LAZY = {
 
 def __getattr__(name: str):  # import on use: `hfsim --help` must not wait for numpy or pyarrow
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

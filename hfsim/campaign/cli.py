@@ -43,6 +43,7 @@ def register(subparsers) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .config import load_campaign
     from .run import run_campaign
     from ..dataset import dataset_status
@@ -60,6 +61,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _status(args: argparse.Namespace) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..dataset import dataset_status
 
     info = dataset_status(args.dir)

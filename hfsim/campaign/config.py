@@ -36,12 +36,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..design import DESIGNS
-from ..errors import ConfigError, check_integer, check_name, check_number, check_table, must_be, unknown_name
-from ..seeds import check_seed_value
-from ..factors import FACTOR_NAMES, FACTORS, DistributionSpec, parse_distribution, table1_population
 from .. import pilots
+from ..design import DESIGNS, read_design_file
+from ..config_keys import key_names, section_names
+from ..errors import ConfigError, check_integer, check_name, check_number, check_table, must_be, unknown_name
+from ..factors import DistributionSpec, FACTORS, FACTOR_NAMES, parse_distribution, table1_population
 from ..resources import known_names, read_toml, resolve
+from ..seeds import check_seed_value
 
 __all__ = [
     "DESIGNS",
@@ -58,10 +59,10 @@ ROOT = "campaign"
 """Prefix of every field name in errors: the file is the ``campaign``."""
 
 _CAMPAIGN_DEFAULTS = {"scenario": "paper", "aircraft": "f16", "design": "mc"}
-_CAMPAIGN_KEYS = ("name", "scenario", "aircraft", "runs", "seed", "design", "design_file")
+_CAMPAIGN_KEYS = key_names("campaign", "campaign")
 MAX_RUNS = 10_000_000
 """The most runs a campaign may ask for (a design is held in memory: 10^7 runs is 480 MB)."""
-_SECTIONS = ("campaign", "output", "factors", "pilot")
+_SECTIONS = section_names("campaign")
 
 
 @dataclass(frozen=True)
@@ -141,8 +142,6 @@ class CampaignConfig:
             raise unknown_name(f"design in {ROOT}.design", design, DESIGNS)
         design_file = None
         if design == "file":
-            from ..design import read_design_file
-
             path = Path(check_name(f"{ROOT}.design_file", head.get("design_file"))).expanduser()
             if not path.is_absolute():
                 path = Path(base_dir or ".") / path
@@ -245,7 +244,7 @@ def _factors(value: object) -> dict[str, DistributionSpec]:
 
 def _output(value: object) -> OutputConfig:
     table = check_table(f"{ROOT}.output", value)
-    keys = ("trajectories", "trajectory_rate_hz", "trajectory_signals")
+    keys = key_names("campaign", "output")
     for key in table:
         if key not in keys:
             raise unknown_name(f"key in [{ROOT}.output]", str(key), keys)
@@ -272,6 +271,7 @@ def check_names(config: CampaignConfig) -> None:
     neither the scenario files nor JSBSim; :func:`hfsim.campaign.run.run_campaign` calls it
     before it writes anything.
     """
+    # on use: reading a dataset's config needs neither the scenario files nor JSBSim
     from ..aircraft import load_aircraft
     from ..scenario import load_scenario
 

@@ -455,6 +455,7 @@ def _check_runs_per_task(value: int | None) -> int | None:
 
 def _import_dask():
     try:
+        # on use: dask is optional (the dask extra)
         import dask
         import distributed
     except ImportError:
@@ -576,6 +577,7 @@ class DaskExecutor:
         self._client = self._cluster = None
 
     def map_unordered(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
+        # on use: dask is optional (the dask extra)
         from distributed import as_completed
 
         if self._client is None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -55,8 +56,6 @@ def fly_batches(
     """Fly several datasets' runs at once, interleaved on one executor (the variants of a study,
     the validation campaigns of several regions): no worker waits while one dataset finishes
     its last runs. Returns ``(status, fpi_m)`` per batch, as :func:`fly_tasks` does."""
-    from dataclasses import replace
-
     todo: list[RunTask] = []
     for tag, (tasks, store) in enumerate(batches):
         tasks = list(tasks)

@@ -17,6 +17,9 @@ import sys
 import time
 from collections import Counter
 
+from tqdm import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
+
 from ..schema import STATUS_DEPARTED, STATUS_FAILED
 from .worker import RunOutcome
 
@@ -27,8 +30,6 @@ class CampaignProgress:
     """A tqdm bar over a study's runs. Use as a context manager."""
 
     def __init__(self, name: str, total: int | None, *, quiet: bool) -> None:
-        from tqdm import tqdm
-
         self._counts: Counter[str] = Counter()
         self._quiet = quiet
         self._name = name
@@ -72,8 +73,6 @@ class CampaignProgress:
 
     def write(self, text: str) -> None:
         """A line above the bar (or on stderr when quiet)."""
-        from tqdm import tqdm
-
         tqdm.write(text)
 
     def close(self, *, summary: bool = True) -> None:
@@ -91,8 +90,6 @@ class CampaignProgress:
 
     def __enter__(self) -> CampaignProgress:
         if not self._bar.disable:
-            from tqdm.contrib.logging import logging_redirect_tqdm
-
             self._redirect.enter_context(logging_redirect_tqdm())
         return self
 

@@ -53,22 +53,26 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 from .. import package_versions
-from ..dataset import canonical_hash, read_manifest, shards
+from ..dataset import canonical_hash, merged_from, read_manifest, read_shard, shards
 from ..errors import ConfigError, DatasetError, HfsimError, Terminated, check_file_name, must_be
-from ..files import write_failed
 from ..factors import FACTOR_NAMES
+from ..files import write_failed
+from ..flight import flight_inputs
 from ..schema import (
     LOCK_NAME,
     MANIFEST_FORMAT,
-    MERGE_JOURNAL_KEY,
-    MERGE_JOURNAL_NAME,
     MANIFEST_FORMAT_VERSION,
     MANIFEST_NAME,
     MERGED_FROM_KEY,
-    RUN_COLUMNS,
+    MERGE_JOURNAL_KEY,
+    MERGE_JOURNAL_NAME,
     RUNS_DIR,
+    RUN_COLUMNS,
     SCHEMA_HASH_KEY,
     STATUSES,
     TRAJECTORIES_DIR,
@@ -109,8 +113,6 @@ def _now() -> str:
 
 
 def _schema(columns: Mapping[str, str], config_hash: str, extra_metadata: Mapping[bytes, bytes] | None = None):
-    import pyarrow as pa
-
     fields = [pa.field(name, getattr(pa, typ)()) for name, typ in columns.items()]
     metadata = {SCHEMA_HASH_KEY: config_hash.encode(), **(extra_metadata or {})}
     return pa.schema(fields, metadata=metadata)
@@ -180,9 +182,6 @@ def _write_atomic(fs: FileOps, data, path: Path) -> None:
 
 
 def _parquet_bytes(table, path: Path):
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     sink = pa.BufferOutputStream()
     try:
         pq.write_table(table, sink)
@@ -311,7 +310,6 @@ def inputs_of(flight: FlightSpec) -> dict[str, str]:
     if flight.fake:
         return {"flyer": flight.to_dict()["flyer"], "scenario": str(flight.scenario),
                 "aircraft": str(flight.aircraft), "pilot settings": json.dumps(flight.pilot, sort_keys=True)}
-    from ..flight import flight_inputs
 
     return flight_inputs(flight.scenario, flight.aircraft, flight.pilot)
 
@@ -596,8 +594,6 @@ class DatasetWriter:
     def _clean_shards(self) -> None:
         """Check every shard's ``merged_from``; in datasets written before the journal, finish or
         drop a merge cut short; drop trajectory shards whose runs shard never landed."""
-        from ..dataset import merged_from
-
         legacy = MERGE_JOURNAL_KEY not in self._manifest
         runs = {p.name for p in shards(self.folder, RUNS_DIR)}
         for shard in shards(self.folder, TRAJECTORIES_DIR):
@@ -624,8 +620,6 @@ class DatasetWriter:
 
     def _merged_holds(self, merged: str, sources: list[str]) -> bool:
         """True where every row of `sources` (runs and trajectories) is in the merged shard."""
-        from ..dataset import read_shard
-
         for sub, keys in ((RUNS_DIR, ["run_id"]), (TRAJECTORIES_DIR, ["run_id", "time_s"])):
             paths = [self.folder / sub / n for n in sources if (self.folder / sub / n).exists()]
             if not paths:
@@ -634,7 +628,6 @@ class DatasetWriter:
                 return False
             theirs = [read_shard(p, None, ("run_id",)).to_pandas() for p in paths]
             mine = read_shard(self.folder / sub / merged, None, ("run_id",)).to_pandas()
-            import pandas as pd
 
             theirs = pd.concat(theirs, ignore_index=True)
             if list(theirs.columns) != list(mine.columns):
@@ -647,8 +640,6 @@ class DatasetWriter:
         return True
 
     def _read_done(self) -> None:
-        from ..dataset import read_shard
-
         columns = ["run_id", "status", "fpi_m", "seed_entropy", "seed_spawn_key", *FACTOR_NAMES]
         for shard in shards(self.folder, RUNS_DIR):
             table = read_shard(shard, columns, ("run_id",))
@@ -747,8 +738,6 @@ class DatasetWriter:
         """Write the buffered runs as one shard (trajectories first, runs last) and the manifest.
 
         Signals wait until the shard, the emptied buffer and the manifest agree."""
-        import pyarrow as pa
-
         with self._defer:
             self._last_flush = time.monotonic()
             if not self._rows:
@@ -775,8 +764,6 @@ class DatasetWriter:
             self._write_manifest()
 
     def _trajectory_table(self):
-        import pyarrow as pa
-
         parts = sorted(self._trajectories, key=lambda item: item[0])
         n = [len(traj["time_s"]) for _, traj in parts]
         schema = trajectory_schema(self.config_hash, self.spec.flight.signals)
@@ -798,9 +785,6 @@ class DatasetWriter:
         A kill before 3 leaves the sources and a journal that undoes M; after it, a journal that
         completes the merge. Readers never see a run twice: see ``_recover_merge``.
         """
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
         groups, group, size = [], [], 0
         for name, n in sorted(self._unmerged):
             if group and size + n > MERGE_RUNS:

@@ -14,6 +14,7 @@ hashable, module-level callable).
 
 from __future__ import annotations
 
+import importlib
 import json
 import logging
 import math
@@ -25,7 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..factors import FACTOR_NAMES
-from ..schema import RUN_COLUMNS, STATUS_FAILED, STATUS_OK, STATUSES, trajectory_columns
+from ..flight import Flyer
+from ..pilots import settings_from_mapping
+from ..schema import RUN_COLUMNS, STATUSES, STATUS_FAILED, STATUS_OK, trajectory_columns
 
 __all__ = [
     "FlightSpec",
@@ -45,9 +48,6 @@ FlyerFactory = Callable[[str, str, "Mapping[str, object] | None"], object]
 
 def jsbsim_flyer(scenario: str, aircraft: str, pilot: Mapping[str, object] | None, *, signals=None):
     """The default flyer factory: ``hfsim.flight.Flyer`` with the campaign's pilot settings."""
-    from ..flight import Flyer
-    from ..pilots import settings_from_mapping
-
     settings = None if pilot is None else settings_from_mapping(pilot, field="campaign.pilot")
     return Flyer(scenario=scenario, aircraft=aircraft, pilot=settings, signals=signals)
 
@@ -77,7 +77,6 @@ class FlightSpec:
             return self.flyer_factory
         if self.flyer is None:
             return jsbsim_flyer
-        import importlib
 
         module, _, name = self.flyer.partition(":")
         try:

@@ -18,6 +18,8 @@ Settings that only one family has are refused under another, naming the field an
 
 from __future__ import annotations
 
+import copy
+import importlib
 from collections.abc import Mapping
 
 from ..errors import check_table, must_be, unknown_name
@@ -44,13 +46,8 @@ def model_of(table: Mapping[str, object] | None, field: str = "pilot") -> str:
 
 
 def _module(model: str):
-    if model == "discrete":
-        from . import discrete as module
-    elif model == "crossover":
-        from . import crossover as module
-    else:
-        from . import precision as module
-    return module
+    """The module of a pilot family, loaded on use: reading a campaign loads only its own."""
+    return importlib.import_module(f".{model if model in ('discrete', 'crossover') else 'precision'}", __name__)
 
 
 def setting_names(model: str) -> tuple[str, ...]:
@@ -76,8 +73,6 @@ def settings_from_mapping(table: Mapping[str, object] | None, field: str = "pilo
 
 def checked_table(table: object, field: str = "pilot") -> dict[str, object] | None:
     """A config file's ``[pilot]`` table, validated, as a copy to keep (None stays None)."""
-    import copy
-
     if table is None:
         return None
     table = check_table(field, table)

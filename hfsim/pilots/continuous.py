@@ -31,8 +31,12 @@ import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 
+import numpy as np
+
 from ..errors import check_number, must_be, unknown_name
 from ..units import DEG_PER_RAD, RAD_PER_DEG
+from .gains import effective_settings
+from .plant import F16_PITCH_PLANT
 
 __all__ = ["ContinuousSettings", "ContinuousPilot", "SHARED_SETTING_NAMES", "from_mapping"]
 
@@ -97,8 +101,6 @@ class ContinuousSettings:
         """Plain data for the manifest; with the ``phase_margin`` rule, the plant it uses too."""
         d = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()}
         if self.gain_rule == "phase_margin":
-            from .plant import F16_PITCH_PLANT
-
             d["pitch_plant"] = asdict(F16_PITCH_PLANT)
         return d
 
@@ -189,8 +191,6 @@ class ContinuousPilot:
 
     def __init__(self, settings: ContinuousSettings, factors: Mapping[str, float], reference,
                  climb_rate, start_time_s: float, take_over_deg: float, dt_s: float, seed=None):
-        import numpy as np
-
         s = self.settings = settings
         self.reference, self.climb_rate = reference, climb_rate
         self.dt_s = dt = float(dt_s)
@@ -389,8 +389,6 @@ def family(model: str, defaults: ContinuousSettings, names: tuple[str, ...]):
         return from_mapping(model, defaults, names, table, field)
 
     def make_agent(settings, factors, reference, start_time_s, take_over_deg, seed, *, scenario, dt_s):
-        from .gains import effective_settings
-
         return ContinuousPilot(effective_settings(settings, factors), factors, reference,
                                scenario.reference_climb_rate_mps, start_time_s, take_over_deg, dt_s, seed)
 

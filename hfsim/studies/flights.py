@@ -20,6 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..campaign import LocalExecutor
+from ..campaign.fly import fly_tasks
+from ..campaign.progress import CampaignProgress
+from ..campaign.store import DatasetSpec, DatasetWriter
+from ..campaign.worker import FlightSpec, RunTask
+from ..factors import FACTOR_NAMES
 from .batch import Evaluated, check_batch
 
 __all__ = ["FlightsEvaluator", "open_study", "study_config", "study_dataset_spec"]
@@ -29,8 +35,6 @@ def study_config(kind: str, settings: Mapping, config, **extra) -> dict:
     """What a study's manifest pins (its ``config``): the study's own `settings` under `kind`,
     the population of the campaign `config` (its factors), no trajectories, its pilot settings
     when it has any, and any `extra` sections, as plain data."""
-    from ..factors import FACTOR_NAMES
-
     data: dict[str, object] = {
         kind: dict(settings),
         "factors": {name: config.factors[name].to_dict() for name in FACTOR_NAMES},
@@ -46,9 +50,6 @@ def study_dataset_spec(kind: str, config, study_config: Mapping, *, flyer_factor
     """The :class:`~hfsim.campaign.store.DatasetSpec` of a study's dataset: its runs fly the
     campaign `config`'s scenario, aircraft and pilot without trajectories; `study_config` is what
     the manifest pins (:func:`study_config`); `kwargs` go to ``DatasetSpec`` (seed, columns, ...)."""
-    from ..campaign.store import DatasetSpec
-    from ..campaign.worker import FlightSpec
-
     flight = FlightSpec(scenario=config.scenario, aircraft=config.aircraft, pilot=config.pilot,
                         trajectories=False, flyer_factory=flyer_factory)
     return DatasetSpec.for_flight(kind, config.name, study_config, flight, **kwargs)
@@ -89,9 +90,6 @@ class FlightsEvaluator:
         return self.next_run_id
 
     def __call__(self, factors, columns=None) -> Evaluated:
-        from ..campaign.fly import fly_tasks
-        from ..campaign.worker import RunTask
-
         x, cols = check_batch(factors, columns)
         if set(cols) != set(self.columns):
             raise ValueError(f"a batch must give the study columns {sorted(self.columns)}; got {sorted(cols)}")
@@ -117,10 +115,6 @@ def open_study(folder: str | Path, spec, executor=None, *, quiet: bool = False, 
     processes, one per core, for the study and stops them after. A progress bar over `total`
     runs is shown unless `quiet` (or the caller's `progress` is used).
     """
-    from ..campaign import LocalExecutor
-    from ..campaign.progress import CampaignProgress
-    from ..campaign.store import DatasetWriter
-
     with contextlib.ExitStack() as stack:
         if executor is None:
             executor = stack.enter_context(LocalExecutor())

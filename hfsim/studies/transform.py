@@ -14,9 +14,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+from scipy.stats import norm
 
 from ..errors import must_be, unknown_name
-from ..factors import FACTOR_NAMES, DistributionSpec
+from ..factors import DistributionSpec, FACTOR_NAMES
 
 __all__ = ["FactorSpace"]
 
@@ -49,8 +50,6 @@ class FactorSpace:
 
     def to_factors(self, u) -> np.ndarray:
         """Factor values (n, 6) in ``FACTOR_NAMES`` order from u-space points (n, dim)."""
-        from scipy.stats import norm
-
         u = np.atleast_2d(np.asarray(u, dtype=float))
         if u.shape[1] != self.dim:
             raise must_be("u", f"an array of shape (n, {self.dim})", u.shape)

@@ -15,13 +15,16 @@ campaign, the number of runs, the seed and the sampling mode.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import sys
 from pathlib import Path
 
+from ..cli_args import fpm, output_folder, refuse_unused, seed_type, size
 from ..errors import ConfigError, check_integer, must_be, unknown_name
 from ..seeds import check_seed_value
+from .core import add_executor_arguments, executor_from_args
 
 __all__ = ["SAMPLING_MODES", "run_region_validation", "run_region_validations", "validation_spec",
            "validation_tasks", "register"]
@@ -35,6 +38,7 @@ VALIDATION_STREAM = 0x76616C69
 
 def _original(original):
     """The original campaign's dataset and config."""
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..campaign.config import CampaignConfig
     from ..dataset import Dataset, load_dataset
 
@@ -47,6 +51,7 @@ def _original(original):
 
 def validation_spec(config, region, *, runs: int, seed: int, mode: str, original_hash: str):
     """The dataset a validation campaign writes: the original population and flight, the region."""
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..campaign.run import flight_spec
     from ..campaign.store import DatasetSpec
 
@@ -65,6 +70,7 @@ def validation_tasks(original, region, *, runs: int = 300, seed: int | None = No
     `region` a Region, a Box or a region file's path. `seed` defaults to the original's + 1, so
     the pilots are new.
     """
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     import numpy as np
 
     from ..analysis import as_region, read_region, sample_region
@@ -103,8 +109,7 @@ def run_region_validations(
     """Fly one validation campaign per region, all at once on one executor (each into its own
     resumable dataset, ``out_dirs[name]``); return their
     :class:`~hfsim.analysis.validation.RegionValidation` rows, in the order of `regions`."""
-    import contextlib
-
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..analysis import validate_region
     from ..campaign import LocalExecutor
     from ..campaign.fly import fly_batches
@@ -136,9 +141,6 @@ def run_region_validation(original, region, out_dir: str | Path, executor=None, 
 
 
 def register(subparsers) -> None:
-    from ..cli_args import fpm, output_folder, seed_type, size
-    from .core import add_executor_arguments
-
     v = subparsers.add_parser(
         "validate",
         help="fly a campaign inside a good region and compare its good ratio with the region's claims (Fig 8)",
@@ -170,9 +172,8 @@ def register(subparsers) -> None:
 
 
 def cmd_validate(args) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..analysis import read_region, validate_region, write_region_validations
-    from ..cli_args import refuse_unused
-    from .core import executor_from_args
 
     if args.analyze_only:
         for dest in ("runs", "seed", "mode", "workers", "scheduler", "dask_local"):
@@ -181,6 +182,7 @@ def cmd_validate(args) -> int:
     if region.fpm_m is None and args.fpm is None:
         raise ConfigError(f"--fpm must be given: region file {args.region!r} carries no FPM")
     out = Path(args.out)
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..dataset import check_random_sample
 
     original, _ = _original(args.dataset)  # a bad original dataset is refused before any process starts

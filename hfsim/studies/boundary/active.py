@@ -49,10 +49,14 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+import pandas as pd
+from scipy.stats import norm
+from sklearn.cluster import KMeans
 
+from ...design import unit_design
 from ...errors import check_integer, check_number, must_be, unknown_name
-from ...seeds import check_seed, child, child_state
 from ...schema import STATUS_DEPARTED, STATUS_FAILED
+from ...seeds import check_seed, child, child_state
 from ..batch import Evaluator
 from ..transform import FactorSpace
 from .settings import LEARNING_FUNCTIONS
@@ -99,8 +103,6 @@ def learning_u(mu: np.ndarray, sigma: np.ndarray) -> np.ndarray:
 
 def learning_eff(mu: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     """Expected feasibility function (Bichon et al. 2008) at threshold 0, epsilon = 2 sigma. [target units]"""
-    from scipy.stats import norm
-
     s = np.maximum(sigma, _TINY)
     eps = 2.0 * s
     t0, tl, th = -mu / s, (-eps - mu) / s, (eps - mu) / s
@@ -272,8 +274,6 @@ class BoundaryResult:
 
     def to_frame(self):
         """The history, one row per round, with its fit and selection wall times [s]."""
-        import pandas as pd
-
         frame = pd.DataFrame([asdict(r) for r in self.history])
         frame["fit_s"] = list(self.fit_s)
         frame["select_s"] = list(self.select_s)
@@ -360,8 +360,6 @@ def check_arguments(space, fpm_m, budget, batch, initial, candidates, learning, 
 
 def _scores(post: Posterior, learning: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(composite U, selection score: smaller is better, k-means weight) per candidate."""
-    from scipy.stats import norm
-
     u_values, which = post.learning_u()
     if learning == "U":
         return u_values, u_values, norm.cdf(-u_values)
@@ -373,8 +371,6 @@ def _scores(post: Posterior, learning: str) -> tuple[np.ndarray, np.ndarray, np.
 
 def _select_batch(u_pool, score, weight, available, size, random_state) -> np.ndarray:
     """Indices into the pool of the next `size` flights (see the module docstring)."""
-    from sklearn.cluster import KMeans
-
     idx = np.flatnonzero(available)
     m = min(idx.size, max(SHORTLIST_PER_POINT * size, SHORTLIST_MIN))
     order = np.lexsort((idx, score[idx]))[:m]  # best first, ties by pool index
@@ -433,9 +429,6 @@ def learn_boundary(
     seed
         Master seed (int or SeedSequence) of the design, the pool, the optimizer and k-means.
     """
-    from scipy.stats import norm
-
-    from ...design import unit_design
 
     fpm_m, budget, batch, initial, candidates, stop_u, seq = check_arguments(
         space, fpm_m, budget, batch, initial, candidates, learning, stop_u, seed

@@ -15,13 +15,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import asdict
 from pathlib import Path
 
-from dataclasses import asdict
-
 from ...cli_args import output_folder
+from ...errors import check_output_folder, must_be
+from ...files import SUMMARY_JSON, write_parquet_atomic, write_text_atomic
 from ..core import ExecutorSettings, add_settings, from_args
-from .settings import GOOD_DESIGN_RUNS, GOOD_LEVEL, BoundarySettings
+from .settings import BoundarySettings, GOOD_DESIGN_RUNS, GOOD_LEVEL
 
 __all__ = ["register", "summary_lines"]
 
@@ -109,7 +110,7 @@ def summary_lines(summary: dict) -> list[str]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ...files import SUMMARY_JSON
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .study import RESULTS_DIR, boundary_study
 
     study = boundary_study(**asdict(from_args(BoundarySettings, args)))
@@ -123,8 +124,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _predict(args: argparse.Namespace) -> int:
-    from ...errors import check_output_folder, must_be
-    from ...files import write_parquet_atomic
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .study import load_boundary, predict_points, read_points
 
     out = Path(args.out)
@@ -141,8 +141,6 @@ def _predict(args: argparse.Namespace) -> int:
     if suffix == ".parquet":
         write_parquet_atomic(pred, out)
     else:
-        from ...files import write_text_atomic
-
         write_text_atomic(pred.to_csv(index=False), out)
     n_good = int((pred["label"] == "good").sum())
     print(f"{len(pred)} points: {n_good} good, {len(pred) - n_good} poor (mean p_good {pred['p_good'].mean():.3f})")

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from ...errors import check_integer, check_number, must_be, unknown_name
 from ...factors import FACTOR_NAMES
@@ -51,8 +52,6 @@ class BoundaryMap:
     """The class prior P(good) was re-weighted from (to equal priors), or None."""
 
     def to_frame(self):
-        import pandas as pd
-
         gx, gy = np.meshgrid(self.grid_x, self.grid_y)
         fx, fy = self.factors
         return pd.DataFrame({fx: gx.ravel(), fy: gy.ravel(), "probability_good": self.probability_good.ravel()})

@@ -10,7 +10,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ...factors import FACTORS
+from ...errors import must_be
+from ...factors import FACTORS, FACTOR_NAMES
 from .maps import BoundaryMap, boundary_map
 
 __all__ = ["plot_boundary_map", "plot_convergence"]
@@ -52,8 +53,6 @@ def plot_convergence(result, reference: float | None = None) -> Figure:
 
 
 def _training_points(ax, surrogate, factors) -> None:
-    from ...factors import FACTOR_NAMES
-
     x = surrogate.space.to_factors(surrogate.u)
     ix, iy = FACTOR_NAMES.index(factors[0]), FACTOR_NAMES.index(factors[1])
     poor, dep = surrogate.poor, surrogate.departed
@@ -80,8 +79,6 @@ def plot_boundary_map(result, factors: tuple[str, str], knn_map=None, *, others:
     """
     factors = (factors[0], factors[1])
     if knn_map is not None and tuple(knn_map.factors) != factors:
-        from ...errors import must_be
-
         raise must_be("knn_map.factors", f"the map's factors {factors}", tuple(knn_map.factors))
     if boundary is None:
         grid = {}

@@ -29,17 +29,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ...analysis.intervals import wilson_interval
 from ...analysis.regions import Region, as_array, read_region
 from ...analysis.surrogate_predictor import (
     LABEL_FORM,
-    P_GOOD_FORM,
     PREDICTOR_FORMAT,
     PREDICTOR_FORMAT_VERSION,
+    P_GOOD_FORM,
     SurrogatePredictor,
 )
+from ...dataset import dataset_error
 from ...errors import check_integer, check_number
 from ...factors import FACTOR_NAMES
+from ...gp import JITTER
 from .settings import GOOD_LEVEL
+from .surrogate import margin_target
 
 __all__ = ["GOOD_LEVEL", "REGION_METHOD", "REGION_NAME", "good_region", "predictor_data", "read_good_region"]
 
@@ -53,10 +57,6 @@ def predictor_data(surrogate, runs, level: float = GOOD_LEVEL) -> dict:
     """The self-contained predictor of a :class:`~.surrogate.BoundarySurrogate` (see
     :mod:`hfsim.analysis.surrogate_predictor`), from its training rows in `runs` (a runs table with run_id, fpi_m and
     status, e.g. the study's dataset): JSON-ready data that :class:`SurrogatePredictor` reads."""
-    from ...dataset import dataset_error
-    from ...gp import JITTER
-    from .surrogate import margin_target
-
     level = check_number("level", level, low=0.0, high=1.0, low_open=True, high_open=True)
     ids = np.asarray(surrogate.run_ids, dtype=np.int64)
     table = runs.set_index("run_id")
@@ -120,8 +120,6 @@ def good_region(
     :class:`~hfsim.analysis.labels.Labels` of a Monte Carlo dataset at the study's FPM) gives
     the held-out density. `settings` are recorded in the file (where the study is, ...).
     """
-    from ...analysis.intervals import wilson_interval
-
     draws = check_integer("draws", draws, minimum=100)
     data = predictor_data(result.surrogate, runs, level)
     predictor = SurrogatePredictor(data)

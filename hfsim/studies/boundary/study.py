@@ -54,19 +54,50 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
+from ...analysis.intervals import wilson_interval
+from ...analysis.knn_boundary import knn_map
+from ...analysis.labels import label_runs
+from ...campaign.config import as_campaign, check_names
+from ...dataset import Dataset, dataset_error, load_dataset, read_manifest
 from ...errors import DatasetError, HfsimError, must_be, unknown_name
-from ...factors import FACTOR_NAMES
-from ...files import factor_columns, read_table, write_parquet_atomic
+from ...factors import FACTOR_NAMES, parse_distribution
+from ...files import (
+    MODEL_JSON,
+    SUMMARY_JSON,
+    factor_columns,
+    json_safe,
+    read_table,
+    write_failed,
+    write_json_atomic,
+    write_parquet_atomic,
+)
+from ...plots import save
+from ..core import flag_of
+from ..flights import open_study, study_config, study_dataset_spec
+from ..transform import FactorSpace
+from .active import (
+    BoundaryResult,
+    RoundRecord,
+    balanced_accuracy,
+    check_arguments,
+    default_initial,
+    learn_boundary,
+    rebuild_surrogate,
+    sample_good_region,
+)
+from .maps import boundary_map
+from .plots import plot_boundary_map, plot_convergence
+from .region import GOOD_LEVEL, good_region
 from .settings import (
+    BoundarySettings,
     DEFAULT_BATCH,
     DEFAULT_CANDIDATES,
     DEFAULT_LEARNING,
     DEFAULT_STOP_U,
     GOOD_DESIGN_RUNS,
-    BoundarySettings,
 )
-from ..core import flag_of
 
 __all__ = [
     "BOUNDARY_KIND",
@@ -122,9 +153,6 @@ def _reference_labels(reference, config, fpm_m: float):
     """The labels of a Monte Carlo dataset of the study's population at `fpm_m` (None for None)."""
     if reference is None:
         return None
-    from ...analysis.labels import label_runs
-    from ...dataset import Dataset, load_dataset
-    from ...factors import parse_distribution
 
     ds = reference if isinstance(reference, Dataset) else load_dataset(reference)
     where = f"{flag_of(BoundarySettings, 'reference')} {str(ds.path)!r}"
@@ -207,8 +235,6 @@ class BoundaryStudy:
 
     def design_config(self) -> dict:
         """What the manifest pins (its ``config``): everything that shapes the flights."""
-        from ..flights import study_config
-
         c = self.config
         return study_config("boundary", {
             "method": METHOD, "name": c.name, "scenario": c.scenario, "aircraft": c.aircraft,
@@ -219,8 +245,6 @@ class BoundaryStudy:
 
     def dataset_spec(self):
         """The :class:`~hfsim.campaign.store.DatasetSpec` of the study's dataset."""
-        from ..flights import study_dataset_spec
-
         return study_dataset_spec(BOUNDARY_KIND, self.config, self.design_config(), flyer_factory=self.flyer_factory,
                                   seed=self.seed, columns=dict(STUDY_COLUMNS))
 
@@ -228,9 +252,6 @@ class BoundaryStudy:
         """Fly the study (or resume it) into the dataset folder `out_dir`, mark it complete, write
         ``out_dir/boundary/`` (:func:`write_boundary`) and return the
         :class:`~.active.BoundaryResult`."""
-        from ..flights import open_study
-        from .active import learn_boundary
-
         start = time.perf_counter()
         with open_study(Path(out_dir), self.dataset_spec(), executor, quiet=quiet, progress=progress,
                         total=self.budget) as (evaluate, store):
@@ -297,10 +318,6 @@ def boundary_study(
     flyer_factory
         Replaces the JSBSim flight (tests).
     """
-    from ...campaign.config import as_campaign, check_names
-    from ..transform import FactorSpace
-    from .active import check_arguments, default_initial
-
     settings = BoundarySettings(config=config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial,
                                 candidates=candidates, learning=learning, stop_u=stop_u, seed=seed,
                                 reference=reference, map_factors=map_factors)
@@ -381,9 +398,6 @@ def reference_scores(result, labels) -> dict:
     """P(poor) of a Monte Carlo reference (its labels at the study's FPM) with its 95 % Wilson
     interval, whether the study's interval covers it, and the surrogate's balanced accuracy on
     the reference runs (the mean of the recall of good and of poor). [1]"""
-    from ...analysis.intervals import wilson_interval
-    from .active import balanced_accuracy
-
     good = labels.good
     n = int(good.size)
     k_poor = int((~good).sum())
@@ -402,10 +416,6 @@ def reference_scores(result, labels) -> dict:
 
 def _knn_map(study: BoundaryStudy, result, out_dir: Path):
     """The k-NN map of the reference or of the study's own flights (None where it cannot be fit)."""
-    from ...analysis.knn_boundary import knn_map
-    from ...analysis.labels import label_runs
-    from ...dataset import load_dataset
-
     try:
         if study.reference is not None:
             labels, source = study.reference, "reference"
@@ -419,9 +429,6 @@ def _knn_map(study: BoundaryStudy, result, out_dir: Path):
 
 
 def _boundary_figure(study: BoundaryStudy, result, out_dir: Path):
-    from .maps import boundary_map
-    from .plots import plot_boundary_map
-
     kmap, source = _knn_map(study, result, out_dir)
     grid: dict = {}
     if kmap is not None:
@@ -441,14 +448,6 @@ def write_boundary(result, out_dir: str | Path, study: BoundaryStudy, *, timing:
     """Write ``model.json``, ``history.csv``, the figures, ``region_good.json``,
     ``good_design.parquet`` and, last, ``summary.json`` into ``out_dir/boundary/``; return
     their paths (``summary.json`` on disk means the study has finished)."""
-    import pandas as pd
-
-    from ...dataset import load_dataset
-    from ...files import MODEL_JSON, SUMMARY_JSON, json_safe, write_failed, write_json_atomic
-    from ...plots import save
-    from .active import sample_good_region
-    from .plots import plot_convergence
-    from .region import GOOD_LEVEL, good_region
 
     out_dir = Path(out_dir)
     folder = out_dir / RESULTS_DIR
@@ -534,11 +533,6 @@ def load_boundary(folder: str | Path):
     surrogate rebuilt from ``model.json`` and the dataset's training rows, the history from
     ``history.csv``, the rest from ``summary.json``. A folder that is not a finished boundary
     study is a one-line :class:`~hfsim.errors.DatasetError`."""
-    import pandas as pd
-
-    from ...dataset import dataset_error, load_dataset, read_manifest
-    from ...files import MODEL_JSON, SUMMARY_JSON
-    from .active import BoundaryResult, RoundRecord, rebuild_surrogate
 
     folder = Path(folder)
     manifest = read_manifest(folder)
@@ -613,8 +607,6 @@ def predict_points(folder, points, *, where: str = "points"):
     number in its factor's domain and the population's support is a one-line ConfigError
     naming `where`, the row and the column.
     """
-    import pandas as pd
-
     result = folder if hasattr(folder, "surrogate") else load_boundary(folder)
     if not isinstance(points, pd.DataFrame):
         raise must_be(where, "a pandas DataFrame", type(points).__name__)

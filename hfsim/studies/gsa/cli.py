@@ -16,8 +16,11 @@ prints the top three factors. A user's mistake is one line and exit 2, before an
 from __future__ import annotations
 
 import argparse
+import time
 
 from ...cli_args import SIZE_LIMITS, output_folder, refuse_inside, seed_type, size
+from ...errors import ConfigError, check_integer, unknown_name
+from ...factors import FACTORS
 from ..core import add_executor_arguments, executor_from_args
 
 __all__ = ["register"]
@@ -41,8 +44,6 @@ def _checked(check, flag: str, limit: str, minimum: int):
     bounded = size(limit, minimum)
 
     def parse(text: str):
-        from ...errors import ConfigError
-
         try:
             value = int(text)
         except ValueError:
@@ -62,13 +63,14 @@ def _checked(check, flag: str, limit: str, minimum: int):
 
 
 def _sobol_n(value: int) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .designs import check_sobol_n
 
     return check_sobol_n(value)
 
 
 def _trajectories(value: int) -> int:
-    from ...errors import check_integer
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .designs import MORRIS_MIN_TRAJECTORIES
 
     return check_integer("trajectories", value, minimum=MORRIS_MIN_TRAJECTORIES)
@@ -167,7 +169,7 @@ def register(subparsers) -> None:
 
 
 def _check_departed(rule: str) -> None:
-    from ...errors import unknown_name
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .indices import DEPARTED_RULES
 
     if rule not in DEPARTED_RULES:
@@ -175,13 +177,12 @@ def _check_departed(rule: str) -> None:
 
 
 def _label(name: str) -> str:
-    from ...factors import FACTORS
-
     factor = FACTORS.get(name)
     return f"{factor.label} {factor.symbol}" if factor else name
 
 
 def _summary(result, where: str, seconds: float) -> str:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .units import index_unit
 
     index = result.main_index
@@ -207,8 +208,7 @@ def _print_written(paths) -> None:
 
 
 def _fly(args: argparse.Namespace, method: str) -> int:
-    import time
-
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ...campaign.config import check_names
     from .study import load_population, make_design, run_morris, run_sobol, write_gsa
 
@@ -239,9 +239,7 @@ def _morris(args: argparse.Namespace) -> int:
 
 
 def _from_data(args: argparse.Namespace) -> int:
-    import time
-
-    from ...errors import ConfigError, unknown_name
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .indices import FROM_DATA_METHODS
     from .study import indices_from_data, write_gsa
 
@@ -253,6 +251,7 @@ def _from_data(args: argparse.Namespace) -> int:
     if args.method not in FROM_DATA_METHODS:
         raise unknown_name("method", args.method, FROM_DATA_METHODS)
     _check_departed(args.departed)
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ...dataset import check_random_sample, read_manifest
     from .study import check_given_data
 

@@ -48,10 +48,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from SALib.sample import morris as salib_morris, sobol as salib_sobol
 
 from ...errors import check_integer, must_be, unknown_name
+from ...factors import DistributionSpec, FACTOR_NAMES, parse_distribution
 from ...seeds import child
-from ...factors import FACTOR_NAMES, DistributionSpec, parse_distribution
 
 __all__ = [
     "DESIGN_METHODS",
@@ -266,7 +267,6 @@ def sobol_design(
     n = check_sobol_n(n)
     if not isinstance(second_order, bool):
         raise must_be("second_order", "true or false", second_order)
-    from SALib.sample import sobol as salib_sobol  # imported on use: `hfsim --help` stays fast
 
     rng = np.random.default_rng(child_seed(seed, 0))
     with warnings.catch_warnings():
@@ -297,7 +297,6 @@ def morris_design(
     p = check_integer("levels", levels, minimum=2, maximum=MORRIS_MAX_LEVELS)
     if p % 2:
         raise must_be("levels", "an even integer (Morris steps of levels/(2(levels-1)) need it)", p)
-    from SALib.sample import morris as salib_morris
 
     rng = np.random.default_rng(child_seed(seed, 1))
     with warnings.catch_warnings():

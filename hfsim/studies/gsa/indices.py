@@ -80,14 +80,26 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
+from SALib.analyze import (
+    delta as salib_delta,
+    enhanced_hdmr,
+    morris as salib_morris,
+    pawn as salib_pawn,
+    rbd_fast as salib_rbd,
+    sobol as salib_sobol,
+)
+from scipy.stats import rankdata
 
 from ... import files
-from ...dataset import dataset_error
+from ...dataset import Dataset, dataset_error
 from ...errors import check_integer, check_number, must_be, unknown_name
 from ...factors import FACTOR_NAMES
-from ...files import INDICES_CSV
-from ...schema import STATUS_DEPARTED, STATUS_FAILED, STATUS_OK, STATUSES
+from ...files import INDICES_CSV, write_failed, write_json_atomic, write_text_atomic
+from ...plots import save
+from ...schema import STATUSES, STATUS_DEPARTED, STATUS_FAILED, STATUS_OK
 from .designs import GsaDesign, child_seed
+from .plots import plot_indices
 from .units import index_unit
 
 __all__ = [
@@ -170,8 +182,6 @@ class GsaResult:
 
     def to_frame(self):
         """The rows of indices.csv: factor, method, index, value, conf_low, conf_high."""
-        import pandas as pd
-
         return pd.DataFrame(list(self.rows), columns=INDICES_COLUMNS)
 
     def values(self, index: str | None = None) -> dict[str, float]:
@@ -295,8 +305,6 @@ def _output(fpi_m, status, departed: str, *, where: str, status_field: str = "st
         y[ok] = fpi[ok]
         y[is_departed] = cap
     else:
-        from scipy.stats import rankdata
-
         keyed = np.where(is_departed, np.inf, fpi)
         used = ~failed
         y[used] = rankdata(keyed[used], method="average") / used.sum()
@@ -317,6 +325,7 @@ def _salib():
     state = np.random.get_state()
     formatwarning = warnings.formatwarning
     try:
+        # optional: scikit-learn brings threadpoolctl
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - scikit-learn brings threadpoolctl
         threadpool_limits = None
@@ -405,7 +414,6 @@ def sobol_indices(
     confidence, n_resamples = _check_common(departed, confidence, n_resamples)
     out, keep = _design_output(design, fpi_m, status, departed)
     second = bool(design.settings["second_order"])
-    from SALib.analyze import sobol as salib_sobol
 
     with _salib():
         si = salib_sobol.analyze(design.problem, out.y[keep], calc_second_order=second,
@@ -452,7 +460,6 @@ def morris_indices(
     x, y = design.unit[keep], out.y[keep]
     size = design.block_size
     n_traj = len(y) // size
-    from SALib.analyze import morris as salib_morris
 
     with _salib():
         si = salib_morris.analyze(design.problem, x, y, num_resamples=n_resamples, conf_level=confidence,
@@ -496,9 +503,6 @@ def _elementary_effects(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _runs_table(runs):
-    import pandas as pd
-
-    from ...dataset import Dataset
 
     if isinstance(runs, Dataset):
         runs = runs.runs
@@ -599,8 +603,6 @@ def _fresh(problem: dict) -> dict:
 
 
 def _delta(problem, x, y, *, seed, confidence, n_resamples) -> list[dict]:
-    from SALib.analyze import delta as salib_delta
-
     with _salib():
         si = salib_delta.analyze(_fresh(problem), x, y, num_resamples=n_resamples, conf_level=confidence,
                                  seed=_int_seed(seed, 20), method="all")
@@ -639,8 +641,6 @@ def _pawn_ks(x: np.ndarray, y: np.ndarray, slices: int) -> np.ndarray:
 
 
 def _pawn(problem, x, y, *, seed, confidence, n_resamples) -> list[dict]:
-    from SALib.analyze import pawn as salib_pawn
-
     with _salib():
         si = salib_pawn.analyze(_fresh(problem), x, y, S=PAWN_SLICES, seed=_int_seed(seed, 22))
     ks = _pawn_ks(x, y, PAWN_SLICES)
@@ -664,8 +664,6 @@ def _pawn(problem, x, y, *, seed, confidence, n_resamples) -> list[dict]:
 
 
 def _rbd_fast(problem, x, y, *, seed, confidence, n_resamples) -> list[dict]:
-    from SALib.analyze import rbd_fast as salib_rbd
-
     with _salib():
         si = salib_rbd.analyze(_fresh(problem), x, y, M=RBD_FAST_HARMONICS, num_resamples=n_resamples,
                                conf_level=confidence, seed=np.random.default_rng(child_seed(seed, 23)))
@@ -674,8 +672,6 @@ def _rbd_fast(problem, x, y, *, seed, confidence, n_resamples) -> list[dict]:
 
 
 def _hdmr(problem, x, y, *, seed, confidence, n_resamples) -> list[dict]:
-    from SALib.analyze import enhanced_hdmr
-
     d = len(problem["names"])
     with _salib():
         si = enhanced_hdmr.analyze(_fresh(problem), x, y, max_order=HDMR_MAX_ORDER, bootstrap=n_resamples,
@@ -702,10 +698,6 @@ _GIVEN_DATA = {"delta": _delta, "pawn": _pawn, "rbd-fast": _rbd_fast, "hdmr": _h
 def write_indices(result: GsaResult, out_dir: str | Path) -> dict[str, Path]:
     """Write ``indices.csv``, ``indices.json`` (:meth:`GsaResult.to_dict`) and the bar chart
     ``indices.png`` into `out_dir` (created); return their paths by kind."""
-    from ...files import write_failed, write_json_atomic, write_text_atomic
-    from ...plots import save
-    from .plots import plot_indices
-
     if not isinstance(result, GsaResult):
         raise must_be("result", "a GsaResult", type(result).__name__)
     out = Path(out_dir)

@@ -8,6 +8,7 @@ recomputes nothing.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from ...factors import FACTORS
 from .units import index_unit
@@ -34,8 +35,6 @@ def plot_indices(result):
     """Horizontal bars of a :class:`~hfsim.studies.gsa.indices.GsaResult`: one group per factor
     (largest main index on top), one bar per index, with its interval [conf_low, conf_high] as
     error bars. Second-order rows are not drawn."""
-    from matplotlib.figure import Figure
-
     table = result.to_frame()
     table = table[table["factor"].isin(result.factors)]
     present = list(dict.fromkeys(table["index"]))

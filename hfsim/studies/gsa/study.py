@@ -26,8 +26,20 @@ import logging
 from collections.abc import Mapping
 from pathlib import Path
 
+from ...campaign.config import as_campaign, campaign_names, check_names
+from ...dataset import load_dataset, read_manifest
 from ...errors import ConfigError, must_be, unknown_name
 from ...seeds import check_seed_value
+from ..flights import open_study, study_config, study_dataset_spec
+from .designs import DESIGN_METHODS, morris_design, sobol_design
+from .indices import (
+    DEPARTED_RULES,
+    FROM_DATA_METHODS,
+    from_data_indices,
+    morris_indices,
+    sobol_indices,
+    write_indices,
+)
 
 __all__ = [
     "GSA_KIND",
@@ -62,8 +74,6 @@ _DESIGN_NAMES = {"sobol": "a Saltelli (Sobol') design", "morris": "a Morris desi
 def load_population(config):
     """A campaign config (a :class:`~hfsim.campaign.config.CampaignConfig`, a TOML path or a
     shipped name such as ``paper``) as a CampaignConfig."""
-    from ...campaign.config import as_campaign
-
     return as_campaign(config)
 
 
@@ -75,8 +85,6 @@ def make_design(config, method: str, *, seed: int | None = None, **settings):
     """The design of `method` (``sobol``: `n`, `second_order`; ``morris``: `trajectories`,
     `levels`) over the population of the campaign `config`, with `seed` (default the campaign's).
     Cheap (no flight): the verbs build it first, so that a bad N is refused before anything starts."""
-    from .designs import DESIGN_METHODS, morris_design, sobol_design
-
     config = load_population(config)
     seed = _seed(config, seed)
     if method == "sobol":
@@ -91,8 +99,6 @@ def make_design(config, method: str, *, seed: int | None = None, **settings):
 def gsa_config(config, design) -> dict:
     """What the manifest of a GSA dataset pins (its ``config``): the design's method and settings,
     the flight (scenario, aircraft, pilot) and the population, as plain data."""
-    from ..flights import study_config
-
     return study_config("gsa", {"method": design.method, "name": config.name, "scenario": config.scenario,
                                 "aircraft": config.aircraft, **design.settings, "runs": design.n_runs}, config)
 
@@ -100,8 +106,6 @@ def gsa_config(config, design) -> dict:
 def gsa_spec(config, design, *, flyer_factory=None):
     """The :class:`~hfsim.campaign.store.DatasetSpec` of a flown design: kind ``gsa``, the
     config of :func:`gsa_config`, ``runs_total`` the design's rows, the design's seed."""
-    from ..flights import study_dataset_spec
-
     seed = design.settings["seed"]
     if not isinstance(seed, int):
         raise must_be("seed", "an integer >= 0 for a flown design (the runs' seeds derive from it)", seed)
@@ -126,9 +130,6 @@ def run_design(
     caller's bar, else one of its own unless `quiet`. `flyer_factory` replaces the JSBSim flight
     (tests).
     """
-    from ...campaign.config import check_names
-    from ..flights import open_study
-
     config = load_population(config)
     if flyer_factory is None:
         check_names(config)
@@ -168,8 +169,6 @@ def run_sobol(
     for departed runs (``cap`` or ``rank``: :mod:`hfsim.studies.gsa.indices`). Everything is
     checked before any flight.
     """
-    from .indices import DEPARTED_RULES, sobol_indices
-
     if departed not in DEPARTED_RULES:
         raise unknown_name("departed rule", str(departed), DEPARTED_RULES)
     config = load_population(config)
@@ -200,8 +199,6 @@ def run_morris(
     (default 4). `seed`, `departed`, `executor`, `quiet`, `progress`, `flyer_factory` as for
     :func:`run_sobol`.
     """
-    from .indices import DEPARTED_RULES, morris_indices
-
     if departed not in DEPARTED_RULES:
         raise unknown_name("departed rule", str(departed), DEPARTED_RULES)
     config = load_population(config)
@@ -212,8 +209,6 @@ def run_morris(
 
 
 def _shipped_campaigns() -> list[str]:
-    from ...campaign.config import campaign_names
-
     return campaign_names()
 
 
@@ -278,9 +273,6 @@ def indices_from_data(
     (:func:`check_given_data`) with enough usable runs (:data:`~.indices.MIN_RUNS`), unless
     `allow_nonrandom` (then the indices describe the runs, not the population).
     """
-    from ...dataset import load_dataset, read_manifest
-    from .indices import DEPARTED_RULES, FROM_DATA_METHODS, from_data_indices
-
     if method not in FROM_DATA_METHODS:
         raise unknown_name("method", str(method), FROM_DATA_METHODS)
     if departed not in DEPARTED_RULES:
@@ -295,6 +287,4 @@ def indices_from_data(
 def write_gsa(result, out_dir: str | Path) -> dict[str, Path]:
     """Write ``indices.csv``, ``indices.json`` and ``indices.png`` into `out_dir`; return their
     paths by kind (``csv``, ``json``, ``figure``)."""
-    from .indices import write_indices
-
     return write_indices(result, out_dir)

@@ -17,8 +17,11 @@ loop grows (> 1) or decays (< 1) from one cycle to the next.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import expm
 
+from ...pilot import PilotSettings
 from ...pilots.plant import F16_PITCH_PLANT, PitchPlant
+from .estimate import margins_of
 
 __all__ = ["PitchPlant", "F16_PITCH_PLANT", "scan_spectral_radius", "scan_cycle_s"]
 
@@ -35,9 +38,6 @@ def scan_cycle_s(dwell_time_s: float, reaction_time_s: float, scan=("attitude", 
 def scan_spectral_radius(dwell_time_s: float, reaction_time_s: float, *, settings=None,
                          plant: PitchPlant = F16_PITCH_PLANT) -> float:
     """The spectral radius of one scan cycle of the discrete pilot's sampled pitch loop."""
-    from scipy.linalg import expm
-
-    from ...pilot import PilotSettings
 
     s = settings or PilotSettings()
     gain = s.pitch_kp_deg_per_deg + s.pitch_ki_deg_per_deg_s * reaction_time_s
@@ -84,8 +84,6 @@ def describing_function(w_rad_s, dwell_time_s: float, reaction_time_s: float, *,
     ``Y(jw) = (K/T) sum_i e^(-jw (a_i - r_i)) (1 - e^(-jw h_i))/(jw)``, times the first-order
     neuromuscular lag. The loop is ``L = Y Yc`` (both signs are negative: L is positive).
     """
-    from ...pilot import PilotSettings
-
     s = settings or PilotSettings()
     gain = s.pitch_kp_deg_per_deg + s.pitch_ki_deg_per_deg_s * reaction_time_s
     w = np.asarray(w_rad_s, dtype=float)
@@ -112,8 +110,6 @@ def describing_function(w_rad_s, dwell_time_s: float, reaction_time_s: float, *,
 def describing_function_margins(dwell_time_s: float, reaction_time_s: float, *, settings=None,
                                 plant: PitchPlant = F16_PITCH_PLANT) -> dict[str, float | None]:
     """Crossover, phase margin, w_180 and gain margin of :func:`describing_function`'s loop."""
-    from .estimate import margins_of
-
     w = np.logspace(-1.0, 1.3, 400)
     L = describing_function(w, dwell_time_s, reaction_time_s, settings=settings, plant=plant)
     return margins_of(w, L)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ...cli_args import output_folder, size
+from ...errors import must_be
 
 __all__ = ["register"]
 
@@ -36,10 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_identify(args) -> int:
-    from pathlib import Path
 
-    from ...errors import must_be
-
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .run import identify, identify_population, parse_factors
 
     factors = parse_factors(args.factor)  # a bad flag is one line before anything flies

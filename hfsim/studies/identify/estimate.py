@@ -29,6 +29,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.optimize import brentq
 
 __all__ = ["Multisine", "LoopEstimate", "dft_at", "estimate_loop", "PRIMES"]
 
@@ -106,9 +108,6 @@ def _finite(x: float) -> float | None:
 
 def _spline_crossing(logw: np.ndarray, y: np.ndarray, level: float) -> float | None:
     """log w where the cubic spline through (logw, y) first falls through `level`, or None."""
-    from scipy.interpolate import CubicSpline
-    from scipy.optimize import brentq
-
     spline = CubicSpline(logw, y)
     for i in range(len(y) - 1):
         if y[i] >= level > y[i + 1]:
@@ -117,8 +116,6 @@ def _spline_crossing(logw: np.ndarray, y: np.ndarray, level: float) -> float | N
 
 
 def _spline_at(logw: np.ndarray, y: np.ndarray, x: float) -> float:
-    from scipy.interpolate import CubicSpline
-
     return float(CubicSpline(logw, y)(x))
 
 

@@ -5,14 +5,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from matplotlib.figure import Figure
+
+from .estimate import loop_phase_deg, unwrap_deg
 
 __all__ = ["plot_bode"]
 
 
 def plot_bode(est, title: str = ""):
-    from matplotlib.figure import Figure
-
-    from .estimate import loop_phase_deg, unwrap_deg
 
     fig = Figure(figsize=(7.5, 6.0))
     mag, ph = fig.add_subplot(2, 1, 1), fig.add_subplot(2, 1, 2, sharex=None)

@@ -2,11 +2,24 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from pathlib import Path
 
+import pandas as pd
+
+from ...campaign.config import as_campaign
+from ...design import design_factors, run_seed
 from ...errors import check_number, must_be, unknown_name
-from ...factors import FACTORS, table1_population
+from ...factors import FACTORS, FACTOR_NAMES, table1_population
+from ...files import json_safe, write_json_atomic, write_text_atomic
+from ...pilots import settings_from_mapping
+from ...plots import save
+from .analytic import describing_function_margins, scan_spectral_radius
+from .estimate import SUMMARY_FIELDS
+from .plots import plot_bode
+from .task import fly_identification
 
 __all__ = ["parse_factors", "identify", "identify_population", "median_factors", "FACTOR_ALIASES"]
 
@@ -41,9 +54,6 @@ def median_factors(population=None) -> dict[str, float]:
 
 
 def _setup(config, pilot_model: str | None, analytic: bool):
-    from ...campaign.config import as_campaign
-    from ...pilots import settings_from_mapping
-
     cfg = as_campaign(config)
     table = dict(cfg.pilot or {})
     if pilot_model is not None and pilot_model != table.get("model", "discrete"):
@@ -58,8 +68,6 @@ def _setup(config, pilot_model: str | None, analytic: bool):
 def identify(config, out: Path, factors: dict[str, float], *, pilot_model: str | None = None,
              analytic: bool = False) -> dict[str, object]:
     """One pilot (the population's medians, overridden by `factors`): identify.json, bode.png."""
-    from ...files import json_safe, write_json_atomic
-
     cfg, settings, model = _setup(config, pilot_model, analytic)
     values = {**median_factors(cfg.factors), **factors}
     out.mkdir(parents=True, exist_ok=True)
@@ -69,8 +77,6 @@ def identify(config, out: Path, factors: dict[str, float], *, pilot_model: str |
 
 
 def _identify_one(cfg, settings, model, values, out: Path, analytic: bool, figure: bool, seed=None):
-    from .analytic import describing_function_margins, scan_spectral_radius
-
     summary: dict[str, object] = {"pilot_model": model, "factors": values, "pilot_settings": settings.to_dict()}
     if model == "discrete":
         summary["scan_spectral_radius"] = scan_spectral_radius(values["dwell_time_s"], values["reaction_time_s"],
@@ -80,10 +86,6 @@ def _identify_one(cfg, settings, model, values, out: Path, analytic: bool, figur
             values["dwell_time_s"], values["reaction_time_s"], settings=settings).items()})
         summary["method"] = "analytic (scan cycle monodromy; describing function)"
     else:
-        from .plots import plot_bode
-        from .task import fly_identification
-        from ...plots import save
-
         flight = fly_identification(settings, values, scenario=cfg.scenario, aircraft=cfg.aircraft, seed=seed)
         summary["diverged"] = flight.diverged
         if flight.estimate is not None:
@@ -100,15 +102,7 @@ def identify_population(config, out: Path, runs: int, *, pilot_model: str | None
     DIR/identify.csv: the identify.json fields flattened, the six factors by canonical name.
     Flown one after another in this process. Resumable: rows already in the file are kept and
     their runs not flown again; a file written with other inputs is refused."""
-    import hashlib
-    import json
 
-    import pandas as pd
-
-    from ...design import design_factors, run_seed
-    from ...factors import FACTOR_NAMES
-    from ...files import write_text_atomic
-    from .estimate import SUMMARY_FIELDS
 
     cfg, settings, model = _setup(config, pilot_model, analytic)
     cfg = cfg.replace(runs=runs)

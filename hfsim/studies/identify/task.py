@@ -24,6 +24,7 @@ from ...aircraft import AircraftSpec, load_aircraft
 from ...pilot import PilotAgent
 from ...pilots import is_continuous
 from ...pilots.continuous import ContinuousPilot
+from ...pilots.gains import effective_settings
 from ...scenario import load_scenario
 from ...sim import Sim
 from ...units import DEG_PER_RAD
@@ -144,7 +145,6 @@ def fly_identification(settings, factors, *, scenario="paper", aircraft: str | A
     else:
         s = replace(settings, altitude_gain_deg_per_m=0.0, climb_rate_gain_deg_per_m_s=0.0,
                     altitude_gate="outer_loop")
-        from ...pilots.gains import effective_settings
 
         pilot = ContinuousPilot(effective_settings(s, factors), factors, reference, lambda t_s: 0.0, t0,
                                 take_over_deg, dt, seed)

@@ -7,15 +7,15 @@
 
 from __future__ import annotations
 
-from .settings import PaperSettings
+import importlib
+
+from .settings import PaperSettings, StudySettings
 from .stages import STAGE_TITLES, STAGES
 
-__all__ = ["PaperSettings", "run_paper", "STAGES", "STAGE_TITLES"]
+__all__ = ["PaperSettings", "StudySettings", "run_paper", "run_study", "STAGES", "STAGE_TITLES"]
 
 
 def __getattr__(name: str):
-    if name == "run_paper":
-        from .pipeline import run_paper
-
-        return run_paper
+    if name in ("run_paper", "run_study"):  # loaded on use: `hfsim --help` imports this package
+        return getattr(importlib.import_module(".pipeline", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,4 +1,5 @@
-"""``hfsim paper [--out DIR] [--runs N] ...``: the whole study, with its report."""
+"""``hfsim paper [--out DIR] [--runs N] ...`` and ``hfsim study CONFIG --out DIR ...``: the whole
+study, with its report (the paper's config, or any campaign config)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import time
 
 from ...cli_args import output_folder
 from ..core import ExecutorSettings, add_settings, from_args
-from .settings import PaperSettings
+from .settings import PaperSettings, StudySettings
+from .stages import STAGES, STAGE_TITLES
 
 __all__ = ["register"]
 
@@ -28,12 +30,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--verbose", action="store_true", help="log each step")
     p.set_defaults(func=cmd_paper)
 
+    s = sub.add_parser(
+        "study",
+        help="the whole study of any campaign config: campaign, tornado, analysis, validation, report",
+        description="hfsim paper's stages for any campaign config (its aircraft, scenario, pilot and "
+        "population): the Monte Carlo campaign, the tornado (from the config's [tornado] section, else the "
+        "population's medians with its 25 % and 75 % quantiles as low and high), the analysis, the "
+        "given-data sensitivity, the validation of the found regions, and DIR/report/index.html. The "
+        "comparison with the paper's findings is shown for the paper's config only. Run it again to resume "
+        "or reuse stages.",
+    )
+    s.add_argument("config", metavar="CONFIG", help="campaign TOML file or a shipped name")
+    s.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="output folder")
+    add_settings(s, StudySettings)
+    add_settings(s, ExecutorSettings)
+    s.add_argument("--verbose", action="store_true", help="log each step")
+    s.set_defaults(func=cmd_study)
 
-def cmd_paper(args) -> int:
+
+def cmd_study(args) -> int:
+    return cmd_paper(args, config=args.config)
+
+
+def cmd_paper(args, config: str | None = None) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from tqdm import tqdm
 
-    from .pipeline import run_paper
-    from .stages import STAGE_TITLES, STAGES
+    from .pipeline import run_paper, run_study
 
     settings = from_args(PaperSettings, args)
     started = time.perf_counter()
@@ -44,6 +67,9 @@ def cmd_paper(args) -> int:
             tqdm.write(f"[{number}/{len(STAGES)}] {verb} {STAGE_TITLES[name]}", file=sys.stderr)
 
     with from_args(ExecutorSettings, args).executor() as executor:
-        index = run_paper(args.out, settings, executor, quiet=args.quiet, announce=announce)
+        if config is None:
+            index = run_paper(args.out, settings, executor, quiet=args.quiet, announce=announce)
+        else:
+            index = run_study(args.out, config, settings, executor, quiet=args.quiet, announce=announce)
     print(f"report: {index}  ({time.perf_counter() - started:.0f} s)")
     return 0

@@ -25,16 +25,34 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
-from ...errors import check_output_folder
-from ...files import BOX_JSON, INDEX_HTML, REGION_OBLIQUE_JSON, REGION_PAPER_JSON
-from .settings import PaperSettings
-from .stages import STAGE_TITLES, STAGES, StageRecord, stage_key
+from ...analysis import analyze, read_region, write_region_validations, write_report
+from ...campaign import LocalExecutor
+from ...campaign.config import load_campaign
+from ...campaign.progress import CampaignProgress
+from ...campaign.run import run_campaign
+from ...errors import DatasetError, check_output_folder
+from ...files import (
+    BOX_JSON,
+    INDEX_HTML,
+    REGION_OBLIQUE_JSON,
+    REGION_PAPER_JSON,
+    SUMMARY_MD,
+    write_text_atomic,
+)
+from ...resources import read_toml, resolve
+from ..gsa.study import indices_from_data, write_gsa
+from ..tornado import load_tornado, run_tornado, tornado_points, write_tornado
+from ..tornado.config import TornadoConfig, population_tornado
+from ..validation import run_region_validations
+from .report import write_paper_report
+from .settings import PaperSettings, StudySettings
+from .stages import STAGES, STAGE_TITLES, StageRecord, stage_key
 
-__all__ = ["STAGES", "STAGE_TITLES", "run_paper"]
+__all__ = ["STAGES", "STAGE_TITLES", "run_paper", "run_study", "study_tornado"]
 
 log = logging.getLogger(__name__)
 
@@ -52,14 +70,32 @@ Announce = Callable[[int, str, str], None]
 
 def given_data_indices(campaign_dir: Path, indices_from_data):
     """The campaign's global sensitivity indices by HDMR (RBD-FAST below its minimum runs)."""
-    from ...errors import DatasetError
-
     try:
         return indices_from_data(campaign_dir, SENSITIVITY_METHODS[0], seed=0, departed="rank")
     except DatasetError:
         log.info("sensitivity: too few runs for HDMR; using RBD-FAST")
         return indices_from_data(campaign_dir, SENSITIVITY_METHODS[1], seed=0, departed="rank")
 """announce(stage number, stage name, what happens: 'running' | 'reused'), for a log."""
+
+
+def study_tornado(settings: StudySettings, config) -> TornadoConfig:
+    """The study's tornado: the named tornado file (`hfsim paper`: Table 2), else the campaign
+    config's ``[tornado]`` section, else the population's medians and 25 %/75 % quantiles."""
+    if settings.tornado is not None:
+        return load_tornado(settings.tornado)
+    path = resolve("campaign", settings.campaign)
+    if "tornado" in read_toml(path, "campaign"):
+        return load_tornado(path)
+    return population_tornado(config)
+
+
+def run_study(out_dir: str | Path, config: str | Path, settings: StudySettings | None = None, executor=None, *,
+              quiet: bool = False, announce: Announce | None = None) -> Path:
+    """`hfsim study`: the whole study (:func:`run_paper`'s stages) of any campaign config; the
+    tornado from its ``[tornado]`` section or its population (:func:`study_tornado`). The
+    comparison with the paper's findings is shown for the paper's config only."""
+    settings = replace(settings or StudySettings(), campaign=str(config), tornado=None)
+    return run_paper(out_dir, settings, executor, quiet=quiet, announce=announce)
 
 
 def run_paper(
@@ -76,15 +112,6 @@ def run_paper(
     here). One progress bar counts every flight of the study, its description naming the
     stage; `quiet` hides it.
     """
-    from ...analysis import analyze, read_region, write_region_validations, write_report
-    from ...campaign import LocalExecutor
-    from ...campaign.config import load_campaign
-    from ...campaign.progress import CampaignProgress
-    from ...campaign.run import run_campaign
-    from ..tornado import load_tornado, run_tornado, tornado_points, write_tornado
-    from ..validation import run_region_validations
-    from .report import write_paper_report
-
     settings = settings or PaperSettings()
     out = check_output_folder("--out", out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -92,7 +119,7 @@ def run_paper(
     say = announce or (lambda i, name, what: None)
 
     config = load_campaign(settings.campaign).replace(runs=settings.runs)
-    tornado_config = load_tornado(settings.tornado)
+    tornado_config = study_tornado(settings, config)
     tornado_flights = len(tornado_points(tornado_config)) * tornado_config.flights_per_point
     flights = {"campaign": settings.runs, "tornado": tornado_flights,
                "validation": len(VALIDATED_REGIONS) * settings.validation_runs}
@@ -106,15 +133,11 @@ def run_paper(
         def stage(name: str, key: str, body: Callable[[], object]) -> None:
             number = STAGES.index(name) + 1
             bar.describe(f"[{number}/{len(STAGES)}] {name}")
-            if stages.done(name, key):
-                say(number, name, "reused")
+            reused = stages.done(name, key)
+            say(number, name, "reused" if reused else "running")
+            if reused:
                 bar.advance(flights.get(name, 0))
-                return
-            stages.start(name, key)
-            say(number, name, "running")
-            t0 = time.perf_counter()
-            body()
-            stages.finish(name, time.perf_counter() - t0)
+            stages.run(name, key, body)
 
         campaign_dir = out / "campaign"
         stage("campaign", stage_key(config.config_hash()),
@@ -144,10 +167,6 @@ def run_paper(
         sensitivity_dir = out / "sensitivity"
 
         def do_sensitivity():  # the campaign's own runs: no flight
-            from ...errors import DatasetError
-            from ...files import SUMMARY_MD, write_text_atomic
-            from ..gsa.study import indices_from_data, write_gsa
-
             sensitivity_dir.mkdir(parents=True, exist_ok=True)
             try:
                 write_gsa(given_data_indices(campaign_dir, indices_from_data), sensitivity_dir)

@@ -13,10 +13,35 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
+from ...analysis.intervals import wilson_interval
+from ...analysis.kde_ranking import format_p_value
+from ...dataset import read_manifest, read_runs, read_trajectories
 from ...factors import FACTORS
-from ...files import INDEX_HTML, INDICES_PNG, PRIM_TRAJECTORY_PNG, REGION_PAPER_JSON, SUMMARY_MD
+from ...files import (
+    BOX_JSON,
+    FEATURE_SCORES_CSV,
+    INDEX_HTML,
+    INDICES_CSV,
+    INDICES_PNG,
+    KNN_JSON,
+    PRIM_TRAJECTORY_PNG,
+    RANKING_CSV,
+    REGIONS_CSV,
+    REGION_OBLIQUE_JSON,
+    REGION_PAPER_JSON,
+    SUMMARY_MD,
+    TORNADO_CSV,
+    VALIDATIONS_CSV,
+    write_text_atomic,
+)
+from ...pilots import settings_from_mapping
+from ...plots import plot_trajectories, save
+from ...scenario import load_scenario
 from ...schema import MANIFEST_NAME
+from ..robustness.findings import TIE_M, tornado_groups
+from .stages import STAGES
 
 __all__ = ["write_paper_report", "paper_comparison", "golden_numbers"]
 
@@ -73,9 +98,6 @@ def _figure(report_dir: Path, source: Path, caption: str) -> str:
 
 def _trajectory_figure(campaign_dir: Path, runs: pd.DataFrame, fpm_m: float, scenario, path: Path) -> None:
     """Fig 2 analogue: ten flights spread over the FPI distribution, against the reference."""
-    from ...dataset import read_trajectories
-    from ...plots import plot_trajectories, save
-
     ok = runs[runs["status"] == "ok"].sort_values("fpi_m")
     if ok.empty:
         return
@@ -94,9 +116,6 @@ def _trajectory_figure(campaign_dir: Path, runs: pd.DataFrame, fpm_m: float, sce
 
 
 def _fpi_histogram(runs: pd.DataFrame, fpm_m: float, path: Path) -> None:
-    from matplotlib.figure import Figure
-
-    from ...plots import save
 
     fpi = runs.loc[runs["status"] == "ok", "fpi_m"].to_numpy()
     fig = Figure(figsize=(7, 3.6), layout="constrained")
@@ -129,10 +148,12 @@ _WHY = {
 }
 
 
-TORNADO_TIE_M = 1.0
-"""Tornado swings within this of each other are a tie: the baseline check resolves FPIs to 0.05 m,
-but a change of a metre in a swing is within the spread of the model's readings (see the
-robustness study). [m]"""
+TORNADO_TIE_M = TIE_M
+"""Tornado swings within this of each other are a tie (the findings' one rule,
+:func:`hfsim.studies.robustness.findings.tornado_groups`: within max(1 m, the swings' 95 %
+half-widths), which is 1 m in bias mode): the baseline check resolves FPIs to 0.05 m, but a
+change of a metre in a swing is within the spread of the model's readings (see the robustness
+study). [m]"""
 
 
 def _verdict(agree: int, of: int) -> str:
@@ -146,18 +167,9 @@ def _names(factors) -> str:
 
 
 def tornado_order(tornado: pd.DataFrame, tie_m: float = TORNADO_TIE_M) -> list[list[str]]:
-    """The tornado's factors from the largest swing down, in groups of swings within `tie_m` of
-    the group's largest (a tie)."""
-    ordered = tornado.sort_values("swing_m", ascending=False)
-    groups: list[list[str]] = []
-    top = None
-    for name, swing in zip(ordered["factor"], ordered["swing_m"]):
-        if groups and top - swing <= tie_m:
-            groups[-1].append(name)
-        else:
-            groups.append([name])
-            top = swing
-    return groups
+    """The tornado's factors from the largest swing down, in tied groups: the findings' one tie
+    rule (:func:`~hfsim.studies.robustness.findings.tornado_groups`)."""
+    return tornado_groups(tornado, tie_m)
 
 
 def order_text(groups: list[list[str]]) -> str:
@@ -245,13 +257,6 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
 
 def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) -> Path:
     """Build report_dir/index.html from the stage folders of out_dir."""
-    from ...dataset import read_manifest, read_runs
-    from ...files import (
-        FEATURE_SCORES_CSV, INDICES_CSV, KNN_JSON, RANKING_CSV, REGIONS_CSV, TORNADO_CSV, VALIDATIONS_CSV,
-    )
-    from ...scenario import load_scenario
-    from .stages import STAGES
-
     report_dir.mkdir(parents=True, exist_ok=True)
     campaign_dir, analysis_dir = out_dir / "campaign", out_dir / "analysis"
     tornado_dir, validation_dir = out_dir / "tornado", out_dir / "validation"
@@ -364,10 +369,11 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
                      "\"-\". Also written as <code>report/validations.csv</code>.</p>")
     parts.append(_reliability_section(validation_dir, fpm_m))
 
-    parts.append("<h2>8. Beside the paper</h2>")
-    comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m))
-    parts.append(_table(comparison.rename(columns={"paper": "the paper", "agrees": "agrees?"})))
-    parts.append(_robustness_link(out_dir, report_dir))
+    if getattr(settings, "campaign", "paper") == "paper":  # the paper's findings hold for its config only
+        parts.append("<h2>8. Beside the paper</h2>")
+        comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m))
+        parts.append(_table(comparison.rename(columns={"paper": "the paper", "agrees": "agrees?"})))
+        parts.append(_robustness_link(out_dir, report_dir))
 
     parts.append("<h2>9. Settings, versions and stage times</h2>")
     times = pd.DataFrame([{"stage": s, "wall time [s]": f"{stages[s]['seconds']:.1f}"
@@ -377,7 +383,6 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     versions = (manifest.get("sessions") or [{}])[-1].get("versions", {})
     parts.append(_table(pd.DataFrame([{"package": html.escape(k), "version": html.escape(str(v))}
                                       for k, v in versions.items()])))
-    from ...pilots import settings_from_mapping
 
     cfg = {"paper settings": settings.to_dict() if hasattr(settings, "to_dict") else settings.__dict__,
            "pilot model (effective)": settings_from_mapping(campaign_cfg.get("pilot")).to_dict(),
@@ -393,7 +398,6 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
             f"<title>hfsim paper report</title><style>{_STYLE}</style></head><body>"
             + "\n".join(parts) + "</body></html>\n")
     index = report_dir / INDEX_HTML
-    from ...files import write_text_atomic
 
     write_text_atomic(page, index)
     return index
@@ -417,8 +421,6 @@ def _no_claim(region: str) -> bool:
 
 def _ranking_table(ranking: pd.DataFrame, n_permutations: int) -> pd.DataFrame:
     """The KDE ranking with human headers: scores to 0.001, p-values to two significant digits."""
-    from ...analysis.kde_ranking import format_p_value
-
     r = ranking.sort_values("rank")
     out = {"rank": [str(v) for v in r["rank"]], "factor": [html.escape(_symbol(f)) for f in r["factor"]],
            "score [1]": [f"{v:+.3f}" for v in r["score"]],
@@ -534,8 +536,6 @@ def _departure_reasons(runs: pd.DataFrame) -> dict[str, int]:
 def _poor_inside(validation_dir: Path, region_name: str, fpm_m: float) -> str:
     """What sets the poor flights of a region's validation campaign apart: the free factor whose
     means differ most between its good and poor flights (in standard deviations)."""
-    from ...dataset import read_runs
-
     folder = validation_dir / region_name
     if not (folder / MANIFEST_NAME).is_file():
         return ""
@@ -598,9 +598,6 @@ def tail_probability(validation_dir: Path, fpm_m: float, regions=("oblique", "pr
     """P(FPI > 2 FPM or departed) for pilots inside the first validated region of `regions`, counted
     on its validation campaign (new pilots drawn from the population inside the region), with a
     95 % Wilson interval; None where no such campaign was flown."""
-    from ...analysis.intervals import wilson_interval
-    from ...dataset import read_runs
-
     for name in regions:
         folder = validation_dir / name
         if not (folder / MANIFEST_NAME).is_file():
@@ -697,12 +694,6 @@ def golden_numbers(out_dir: str | Path) -> dict[str, object]:
     read from the files its stages wrote, as one JSON-ready dict: CSV cells exactly as written,
     JSON files as stored. Clock readings (stage times, wall times) and versions are left out.
     ``tests/golden/paper.json`` holds it for the defaults (``tests/test_paper_golden.py``)."""
-    from ...dataset import read_runs
-    from ...files import (
-        BOX_JSON, FEATURE_SCORES_CSV, INDICES_CSV, KNN_JSON, RANKING_CSV, REGION_OBLIQUE_JSON, REGIONS_CSV,
-        TORNADO_CSV, VALIDATIONS_CSV,
-    )
-
     out = Path(out_dir)
     campaign_dir, analysis_dir = out / "campaign", out / "analysis"
     validation_dir, sensitivity_dir = out / "validation", out / "sensitivity"

@@ -11,12 +11,12 @@ from ...cli_args import SIZE_LIMITS, fpm, number, size
 from ...errors import check_integer, check_number
 from ..core import check_settings, setting
 
-__all__ = ["PaperSettings", "StudySettings"]
+__all__ = ["PaperSettings", "StudySettings", "check_study_runs"]
 
 MAX_RUNS = SIZE_LIMITS["study-runs"].maximum
 
 
-def _runs(flag: str, value) -> int:
+def check_study_runs(flag: str, value) -> int:
     return check_integer(flag, value, minimum=20, maximum=MAX_RUNS)
 
 
@@ -38,10 +38,10 @@ class StudySettings:
     paper``). Defaults reproduce the paper's (500 + 3 x 300 runs)."""
 
     runs: int = setting(500, help="Monte Carlo runs (default {default})", metavar="N",
-                        type=size("study-runs", 20), check=_runs)
+                        type=size("study-runs", 20), check=check_study_runs)
     """Monte Carlo runs of the campaign."""
     validation_runs: int = setting(300, help="runs of each region's validation campaign (default {default}; "
-                                   "three regions)", metavar="N", type=size("study-runs", 20), check=_runs)
+                                   "three regions)", metavar="N", type=size("study-runs", 20), check=check_study_runs)
     """Runs of each region's validation campaign (three regions: the PRIM box, the paper's box,
     the oblique region): a Wilson interval of about +-3.5 % at a good ratio of 0.9."""
     fpm_m: float | None = setting(None, flag="--fpm", help="flight performance margin [m] (default: the median FPI)",

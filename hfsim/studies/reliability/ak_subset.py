@@ -66,6 +66,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.special import ndtr
+from threadpoolctl import threadpool_limits
 
 from ...errors import check_integer, check_number, must_be
 from ...files import json_safe
@@ -73,22 +75,8 @@ from ...gp import GaussianProcess
 from ...seeds import check_seed, child
 from ..batch import Evaluator
 from ..transform import FactorSpace
-from .levels import (
-    Estimate,
-    LevelTables,
-    draw_population,
-    estimate,
-    interval,
-    run_levels,
-)
-from .subset import (
-    DEFAULT_P0,
-    DEFAULT_SPREAD,
-    check_common,
-    level_rows,
-    region_test,
-    response_of,
-)
+from .levels import Estimate, LevelTables, draw_population, estimate, interval, run_levels
+from .subset import DEFAULT_P0, DEFAULT_SPREAD, check_common, level_rows, region_test, response_of
 
 __all__ = ["DEFAULT_AK_PER_LEVEL", "AKSubsetResult", "ak_subset"]
 
@@ -188,8 +176,6 @@ def _unsquash(z, fpm_m: float):
 
 
 def _phi_tail(x: np.ndarray) -> np.ndarray:
-    from scipy.special import ndtr
-
     return ndtr(-x)
 
 
@@ -316,7 +302,6 @@ def ak_subset(
     if n_initial > per_level:
         raise must_be("n_initial", f"<= per_level ({per_level})", n_initial)
     surrogate_cov = check_number("surrogate_cov", surrogate_cov, low=0.0, high=1.0, low_open=True)
-    from threadpoolctl import threadpool_limits
 
     # one BLAS thread: faster on the small matrices of a GP (no oversubscription beside the
     # flights' workers), and the same floating-point sums on any machine's core count

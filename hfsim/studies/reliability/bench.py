@@ -10,17 +10,21 @@ on every call (no value changes); run it as a script only.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
 
 import numpy as np
 
+from ...factors import DistributionSpec
+from ..batch import FunctionEvaluator
+from .ak_subset import ak_subset
+from .problems import four_branch_problem, linear_problem
+from .subset import subset_simulation
+
 
 def _sus(name, prob, n, seeds):
-    from ..batch import FunctionEvaluator
-    from .subset import subset_simulation
-
     t0 = time.time()
     rs = [subset_simulation(FunctionEvaluator(prob.fpi_m), prob.space, prob.fpm_m, per_level=n, seed=1000 + s)
           for s in range(seeds)]
@@ -38,13 +42,6 @@ def _sus(name, prob, n, seeds):
 
 
 def main(part: str) -> None:
-    import functools
-
-    from ...factors import DistributionSpec
-    from ..batch import FunctionEvaluator
-    from .ak_subset import ak_subset
-    from .problems import four_branch_problem, linear_problem
-    from .subset import subset_simulation
 
     DistributionSpec.frozen = functools.lru_cache(maxsize=None)(DistributionSpec.frozen)
     if part == "sus":

@@ -14,6 +14,7 @@ import argparse
 import math
 
 from ...cli_args import fpm, number, output_folder, refuse_unused, seed_type, size
+from ...errors import ConfigError
 from ..core import add_executor_arguments, executor_from_args
 
 __all__ = ["register"]
@@ -127,7 +128,7 @@ _FLAGS = {"fpm_m": "--fpm", "p0": "--p0", "per_level": "--per-level", "target_co
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ...errors import ConfigError
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .study import reliability_study
 
     if args.method == "subset":

@@ -51,6 +51,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 from ...errors import must_be
 from ...seeds import child
@@ -114,14 +115,10 @@ class LevelTables:
     def to_frame(self):
         """One row per level (of the final surrogate run for AK subset; ``flights``: points flown
         from it): thresholds, flights, conditional probability, ..."""
-        import pandas as pd
-
         return pd.DataFrame(list(self.level_rows))
 
     def convergence_frame(self):
         """The estimate (and its interval) after each level or round, against the flights so far."""
-        import pandas as pd
-
         return pd.DataFrame(list(self.convergence_rows))
 
     def summary_head(self, interval: str) -> dict:

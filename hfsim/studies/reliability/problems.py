@@ -22,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import norm
 
 from ...factors import FACTORS, parse_distribution, table2_baseline
 from ..transform import FactorSpace
@@ -56,8 +57,6 @@ def table1_shapes() -> dict:
 
 def linear_problem(beta: float, fpm_m: float = 10.0) -> Problem:
     """``g = beta - u_1`` in the 6-D u-space of Table 1's shapes; ``P = Phi(-beta)``."""
-    from scipy.stats import norm
-
     space = FactorSpace(table1_shapes())
 
     def fpi_m(x: np.ndarray) -> np.ndarray:

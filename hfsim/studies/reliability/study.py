@@ -64,11 +64,21 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
+from ...analysis.intervals import wilson_interval
+from ...analysis.regions import Region, as_region, read_region
+from ...campaign.config import as_campaign, check_names
 from ...errors import check_integer, check_number, must_be, unknown_name
+from ...files import SUMMARY_JSON, json_safe, write_failed, write_json_atomic
+from ...plots import save
 from ...seeds import check_seed_value
-from ...files import json_safe
+from ..flights import open_study, study_config, study_dataset_spec
+from ..transform import FactorSpace
+from .ak_subset import DEFAULT_AK_PER_LEVEL, ak_subset
 from .levels import interval, summary_head
+from .plots import plot_convergence, plot_levels
+from .subset import DEFAULT_P0, DEFAULT_PER_LEVEL, DEFAULT_SPREAD, check_common, subset_simulation
 
 __all__ = [
     "CONVERGENCE_CSV",
@@ -188,8 +198,6 @@ class ReliabilityResult:
 
     def to_frame(self):
         """One row per level of each repeat (the estimator's level table and a ``repeat`` column)."""
-        import pandas as pd
-
         frames = []
         for r, run in enumerate(self.runs):
             frame = run.to_frame()
@@ -200,8 +208,6 @@ class ReliabilityResult:
     def convergence_frame(self):
         """The estimate and its interval against the flights so far: after each level of the
         first run (AK: after each round), then, with repeats, the mean after each repeat."""
-        import pandas as pd
-
         first = self.runs[0].convergence_frame()
         first.insert(0, "repeat", 0)
         if self.repeats == 1:
@@ -277,7 +283,6 @@ def combine_repeats(runs) -> tuple[float, float, float, float]:
 def _region(region):
     if region is None:
         return None
-    from ...analysis.regions import Region, as_region, read_region
 
     if isinstance(region, (str, Path)):
         return read_region(region)
@@ -324,8 +329,6 @@ class ReliabilityStudy:
 
     def design_config(self) -> dict:
         """What the manifest pins (its ``config``): everything that shapes the flights."""
-        from ..flights import study_config
-
         c = self.config
         head: dict[str, object] = {
             "method": self.method, "name": c.name, "scenario": c.scenario, "aircraft": c.aircraft,
@@ -340,16 +343,12 @@ class ReliabilityStudy:
 
     def dataset_spec(self):
         """The :class:`~hfsim.campaign.store.DatasetSpec` of the study's dataset."""
-        from ..flights import study_dataset_spec
-
         return study_dataset_spec(RELIABILITY_KIND, self.config, self.design_config(), flyer_factory=self.flyer_factory,
                                   seed=self.seed, columns=self.columns)
 
     def run(self, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None) -> ReliabilityResult:
         """Fly the study (or resume it) into the dataset folder `out_dir`, mark it complete, write
         ``out_dir/reliability/`` (:func:`write_reliability`) and return the result."""
-        from ..flights import open_study
-
         start = time.perf_counter()
         spec = self.dataset_spec()
         inside = None if self.region is None else self.region.contains
@@ -367,8 +366,6 @@ class ReliabilityStudy:
         return np.random.SeedSequence(self.seed, spawn_key=(_DESIGN_STREAM, repeat))
 
     def _subset(self, evaluate, inside) -> tuple:
-        from .subset import subset_simulation
-
         runs: list = []
         flights = 0
         while True:
@@ -393,8 +390,6 @@ class ReliabilityStudy:
         return tuple(runs)
 
     def _ak(self, evaluate, inside):
-        from .ak_subset import ak_subset
-
         return ak_subset(evaluate, self.space, self.fpm_m, p0=self.p0, per_level=self.per_level,
                          n_initial=_ak_initial(self.space.dim), batch_size=self.batch_size, max_flights=self.max_flights,
                          surrogate_cov=self.target_cov / 2.0, max_levels=self.max_levels, inside=inside,
@@ -444,8 +439,6 @@ def _ak_initial(dim: int) -> int:
 
 
 def _region_mass(space, region, seed: int) -> tuple[float, float, float]:
-    from ...analysis.intervals import wilson_interval
-
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_MASS_STREAM, 0)))
     x = space.to_factors(rng.standard_normal((REGION_MASS_DRAWS, space.dim)))
     k = int(np.count_nonzero(region.contains(x)))
@@ -504,11 +497,6 @@ def reliability_study(
     flyer_factory
         Replaces the JSBSim flight (tests).
     """
-    from ...campaign.config import as_campaign, check_names
-    from ..transform import FactorSpace
-    from .ak_subset import DEFAULT_AK_PER_LEVEL
-    from .subset import DEFAULT_P0, DEFAULT_PER_LEVEL, DEFAULT_SPREAD, check_common
-
     if not isinstance(method, str) or method not in METHODS:
         raise unknown_name("method", str(method), METHODS)
     config = as_campaign(config)
@@ -574,10 +562,6 @@ def run_reliability(
 def write_reliability(result: ReliabilityResult, out_dir: str | Path) -> dict[str, Path]:
     """Write ``summary.json``, ``levels.csv``, ``convergence.csv``, ``levels.png`` and
     ``convergence.png`` into ``out_dir/reliability/``; return their paths."""
-    from ...files import SUMMARY_JSON, write_failed, write_json_atomic
-    from ...plots import save
-    from .plots import plot_convergence, plot_levels
-
     folder = Path(out_dir) / RESULTS_DIR
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -37,6 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_robustness(args) -> int:
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from tqdm import tqdm
 
     from .study import run_robustness

@@ -45,8 +45,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
+from ...dataset import read_runs
 from ...errors import DatasetError, HfsimError
-from ...factors import FACTOR_NAMES, FACTORS
+from ...factors import FACTORS, FACTOR_NAMES
 from ...files import (
     BOX_JSON,
     RANKING_CSV,
@@ -55,6 +59,7 @@ from ...files import (
     TORNADO_CSV,
     VALIDATIONS_CSV,
 )
+from ..gsa.study import indices_from_data
 
 __all__ = [
     "FINDINGS",
@@ -157,8 +162,6 @@ def tornado_groups(tornado, tie_m: float = TIE_M) -> list[list[str]]:
     `tornado` is the frame of ``tornado.csv``. A factor with a NaN swing heads the order, in a
     group of its own kind.
     """
-    import numpy as np
-
     rows = [(str(r.factor), float(r.swing_m), float(getattr(r, "swing_ci95_m", math.nan)))
             for r in tornado.itertuples()]
     order = {n: i for i, n in enumerate(FACTOR_NAMES)}
@@ -242,8 +245,6 @@ class StudyFindings:
     """A frame: variant, method (``tornado``, ``kde``, ``gsa``), factor, rank, value, significant."""
 
     def to_frame(self):
-        import pandas as pd
-
         return pd.DataFrame([self.row], columns=FINDINGS_COLUMNS)
 
 
@@ -267,8 +268,6 @@ def _fpm_of(analysis_dir: Path) -> float:
 
 
 def _read_csv(path: Path, what: str):
-    import pandas as pd
-
     if not path.is_file():
         raise DatasetError(f"{str(path)!r} does not exist: the {what} stage of {str(path.parent.parent)!r} "
                            "has not finished")
@@ -279,9 +278,6 @@ def sensitivity_indices(campaign_dir: str | Path, *, seed: int = 0):
     """The campaign's from-data sensitivity indices: HDMR (departed runs by their rank) with at
     least 300 usable runs, RBD-FAST with at least 100, else None. The rule of the ``sensitivity``
     stage of a study folder. Raises what :func:`hfsim.studies.gsa.indices_from_data` raises."""
-    from ...dataset import read_runs
-    from ..gsa.study import indices_from_data
-
     status = read_runs(campaign_dir, columns=["status"]).column("status").to_pylist()
     usable = sum(s in ("ok", "departed") for s in status)
     method = "hdmr" if usable >= GSA_MIN_HDMR else "rbd-fast" if usable >= GSA_MIN_ANY else None
@@ -313,10 +309,6 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
                    gsa_seed: int = 0) -> StudyFindings:
     """The findings of the study folder `study_dir` (laid out as `hfsim paper`'s), named
     `variant`: its row of ``findings.csv`` and its factors' ranks by each method."""
-    import numpy as np
-    import pandas as pd
-
-    from ...dataset import read_runs
 
     folder = Path(study_dir)
     campaign_dir, analysis_dir = folder / "campaign", folder / "analysis"
@@ -410,8 +402,6 @@ def across_variants(findings, *, reference: str | None = None, checks: Sequence[
     ``robust`` when every reading that judges it gives the reference's verdict, ``mostly robust``
     when at least two thirds of them do, else ``depends on the reading``.
     """
-    import pandas as pd
-
     readings = findings[~findings["variant"].isin(list(checks))]
     if reference is None:
         reference = "default" if (readings["variant"] == "default").any() else str(readings["variant"].iloc[0])
@@ -436,8 +426,6 @@ def beside_the_paper(row: dict, across=None, why: dict | None = None):
     hfsim, agrees, and, given `across` (:func:`across_variants` of a robustness study, the frame
     of its ``across.csv``), the verdicts across the readings; given `why` (finding key -> text),
     a ``why`` column."""
-    import pandas as pd
-
     shown = {
         "most_influential_tornado": row["tornado_order"], "least_influential_tornado": row["tornado_order"],
         "best_discriminator_kde": row["kde_top3"], "alike_kde": _alike_text(row), "top_three": row["kde_top3"],
@@ -476,8 +464,6 @@ def compare_runs(check_dir: str | Path, reference_dir: str | Path) -> dict:
     own FPM), ``class_changed_at_reference_fpm``, both FPMs [m], ``tornado_max_abs_dfpi_m`` (over
     the 13 points) [m] and ``tornado_same_ranking``.
     """
-    import numpy as np
-
     a_dir, b_dir = Path(check_dir), Path(reference_dir)
     pairs = paired_fpis(a_dir, b_dir)
     fa, fb = pairs["fpi_m"].to_numpy(float), pairs["reference_fpi_m"].to_numpy(float)
@@ -519,9 +505,6 @@ def paired_fpis(check_dir: str | Path, reference_dir: str | Path):
     """The campaign runs of two study folders side by side, run by run: ``run_id``, ``fpi_m``,
     ``status`` (of `check_dir`), ``reference_fpi_m``, ``reference_status``. Raises DatasetError
     unless both flew the same pilots (factors and seeds equal run by run)."""
-    import numpy as np
-
-    from ...dataset import read_runs
 
     a_dir, b_dir = Path(check_dir), Path(reference_dir)
     a = read_runs(a_dir / "campaign").to_pandas().set_index("run_id")

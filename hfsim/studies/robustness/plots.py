@@ -4,8 +4,10 @@ variant, and a numerical check's FPI differences. Each returns a Figure; none re
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.figure import Figure
 
-from ...factors import FACTOR_NAMES, FACTORS
+from ...factors import FACTORS, FACTOR_NAMES
 
 __all__ = ["plot_numerical_check", "plot_rank_heatmap", "plot_swings"]
 
@@ -20,8 +22,6 @@ def plot_rank_heatmap(ranks, variants, *, checks=()):
     """Factor ranks by variant: one panel per method (tornado, KDE, from-data indices), a row per
     variant (in `variants` order; the numerical `checks` marked), a column per factor; rank 1
     darkest. A KDE rank is starred when significant; a missing rank (no indices) is grey."""
-    from matplotlib.figure import Figure
-
     methods = [m for m in ("tornado", "kde", "gsa") if (ranks["method"] == m).any()]
     variants = list(variants)
     symbols = [FACTORS[n].symbol for n in FACTOR_NAMES]
@@ -62,15 +62,11 @@ def plot_rank_heatmap(ranks, variants, *, checks=()):
 
 
 def _cmap():
-    from matplotlib import colormaps
-
     return colormaps["viridis"].with_extremes(bad="0.85")
 
 
 def plot_swings(ranks, variants):
     """Each factor's tornado swing by variant: a row per factor, a marker per variant. [m]"""
-    from matplotlib.figure import Figure
-
     part = ranks[ranks["method"] == "tornado"]
     variants = list(variants)
     fig = Figure(figsize=(9, 4.6), layout="constrained")
@@ -95,8 +91,6 @@ def plot_swings(ranks, variants):
 def plot_numerical_check(pairs, *, name: str, reference: str, fpm_m: float, reference_fpm_m: float):
     """A numerical check run by run: FPI of `name` against `reference`'s on the same pilots
     (`pairs` from :func:`~.findings.paired_fpis`), and the histogram of the differences. [m]"""
-    from matplotlib.figure import Figure
-
     ok = (pairs["status"] == "ok") & (pairs["reference_status"] == "ok")
     a = pairs.loc[ok, "fpi_m"].to_numpy(float)
     b = pairs.loc[ok, "reference_fpi_m"].to_numpy(float)

@@ -13,8 +13,11 @@ import math
 import shutil
 from pathlib import Path
 
-from ...factors import FACTOR_NAMES, FACTORS
+from ...factors import FACTORS, FACTOR_NAMES
 from ...files import INDEX_HTML, write_text_atomic
+from ...plots import save
+from .findings import FINDINGS, paired_fpis
+from .plots import plot_numerical_check, plot_rank_heatmap, plot_swings
 
 __all__ = ["HEATMAP_PNG", "SWINGS_PNG", "copy_report", "write_robustness_report"]
 
@@ -95,10 +98,6 @@ def _pct(x) -> str:
 def write_robustness_report(result, report_dir: str | Path) -> Path:
     """Write ``index.html`` and its figures into `report_dir` from a
     :class:`~.study.RobustnessResult`; return the page's path."""
-    from ...plots import save
-    from .findings import FINDINGS, paired_fpis
-    from .plots import plot_numerical_check, plot_rank_heatmap, plot_swings
-
     report = Path(report_dir)
     report.mkdir(parents=True, exist_ok=True)
     vf, findings, ranks, across, checks = result.variants, result.findings, result.ranks, result.across, result.checks

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from ...cli_args import seed_type, size
 from ...seeds import check_seed_value
 from ..core import check_settings, setting
-from ..paper.settings import _runs
+from ..paper.settings import check_study_runs
 
 __all__ = ["RobustnessSettings"]
 
@@ -17,10 +17,10 @@ class RobustnessSettings:
     """The sizes and seed of a robustness study (the variants file and output folder are the
     study's arguments)."""
 
-    runs: int = setting(500, metavar="N", type=size("study-runs", 20), check=_runs,
+    runs: int = setting(500, metavar="N", type=size("study-runs", 20), check=check_study_runs,
                         help="Monte Carlo runs of each variant's campaign (default {default}; HDMR indices need 300)")
     """Monte Carlo runs of each variant's campaign (the paper's 500)."""
-    validation_runs: int = setting(120, metavar="N", type=size("study-runs", 20), check=_runs,
+    validation_runs: int = setting(120, metavar="N", type=size("study-runs", 20), check=check_study_runs,
                                    help="runs of each validation campaign, one per region and variant "
                                    "(default {default})")
     """Runs of each validation campaign (one per region and variant)."""

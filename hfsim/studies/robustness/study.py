@@ -5,7 +5,7 @@ Each variant is a study of its own in ``DIR/variants/<name>/``, laid out as `hfs
 KDE ranking, k-NN, regions), ``sensitivity/`` (from-data indices of the campaign, no flight:
 :func:`~.findings.sensitivity_indices`) and ``validation/{paper,oblique}/`` (a validation campaign inside the
 paper's box and inside the oblique region found, with ``validation/report/validations.csv``),
-each stage recorded in the variant's ``stages.json`` (:class:`hfsim.studies.paper.stages.StageRecord`).
+each stage recorded in the variant's ``stages.json`` (:class:`hfsim.studies.core.StageRecord`).
 A stage flies every variant at once, interleaved on one executor (:func:`hfsim.campaign.fly.fly_batches`):
 all campaigns, then all tornadoes; then the analyses and the sensitivity indices in turn; then
 all validation campaigns.
@@ -31,16 +31,51 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
+from ...analysis import (
+    analyze,
+    read_region,
+    validate_region,
+    write_region_validations,
+    write_report,
+    write_validations,
+)
+from ...analysis.labels import fpm_at_poor_fraction
+from ...campaign import LocalExecutor
+from ...campaign.fly import fly_batches
+from ...campaign.progress import CampaignProgress
+from ...campaign.run import campaign_spec, campaign_tasks, flight_spec
+from ...campaign.store import DatasetWriter, inputs_of
+from ...dataset import read_runs
 from ...errors import DatasetError, HfsimError, check_output_folder
-from .settings import RobustnessSettings
 from ...files import (
     FINDINGS_CSV,
     REGION_OBLIQUE_JSON,
     REGION_PAPER_JSON,
     SUMMARY_JSON,
+    TORNADO_CSV,
     write_json_atomic,
+    write_text_atomic,
 )
-from .findings import NOT_JUDGED_JSON
+from ...schema import STATUS_DEPARTED, STATUS_FAILED
+from ..gsa.study import write_gsa
+from ..core import StageRecord, stage_key
+from ..tornado import tornado_from_fpis, tornado_points, tornado_tasks, write_tornado
+from ..tornado.design import tornado_flight
+from ..tornado.run import tornado_spec
+from ..validation import validation_tasks
+from .findings import (
+    FINDINGS_COLUMNS,
+    NOT_JUDGED_JSON,
+    across_variants,
+    compare_runs,
+    sensitivity_indices,
+    study_findings,
+)
+from .report import write_robustness_report
+from .settings import RobustnessSettings
 from .variants import VariantConfigs, VariantsFile, load_variants, prepare_variant
 
 __all__ = [
@@ -110,8 +145,6 @@ class RobustnessResult:
 
 def planned_flights(configs: dict[str, VariantConfigs], validation_runs: int) -> int:
     """The flights of a study: campaigns, tornadoes and two validation campaigns per variant."""
-    from ..tornado import tornado_points
-
     total = 0
     for c in configs.values():
         total += c.campaign.runs + len(tornado_points(c.tornado)) * c.tornado.flights_per_point
@@ -123,7 +156,6 @@ def _with_flyer(spec, tasks, flyer_factory):
     """A validation's spec and tasks flown by a test flyer (validation_tasks builds JSBSim's)."""
     if flyer_factory is None:
         return spec, tasks
-    from ...campaign.store import inputs_of
 
     flight = replace(spec.flight, flyer_factory=flyer_factory)
     return replace(spec, flight=flight, inputs=inputs_of(flight)), [replace(t, spec=flight) for t in tasks]
@@ -155,29 +187,6 @@ def run_robustness(
     figures of the analyses and validations, for tests), the same for every variant (default: the analysis's defaults, as `hfsim
     paper`). `announce(text)` is told each stage as it starts.
     """
-    import numpy as np
-
-    from ...analysis import (
-        analyze,
-        read_region,
-        validate_region,
-        write_region_validations,
-        write_report,
-        write_validations,
-    )
-    from ...campaign import LocalExecutor
-    from ...campaign.fly import fly_batches
-    from ...campaign.progress import CampaignProgress
-    from ...campaign.run import campaign_spec, campaign_tasks, flight_spec
-    from ...campaign.store import DatasetWriter, inputs_of
-    from ...schema import STATUS_DEPARTED, STATUS_FAILED
-    from ..gsa.study import write_gsa
-    from ..paper.stages import StageRecord, stage_key
-    from ..tornado import tornado_from_fpis, tornado_tasks, write_tornado
-    from ..tornado.design import tornado_flight
-    from ..tornado.run import tornado_spec
-    from ..validation import validation_tasks
-    from .report import write_robustness_report
 
     vf = variants if isinstance(variants, VariantsFile) else load_variants(variants)
     checked = RobustnessSettings(runs=runs, validation_runs=validation_runs, seed=seed)
@@ -353,8 +362,6 @@ def run_robustness(
 def _write_tornado(result, folder: Path, write_tornado) -> None:
     """tornado.csv and tornado.png; only the CSV where the baseline flight departed (the figure
     has no baseline to draw the bars from)."""
-    from ...files import TORNADO_CSV, write_text_atomic
-
     if math.isfinite(result.baseline_fpi_m):
         write_tornado(result, folder)
         return
@@ -365,9 +372,6 @@ def _write_tornado(result, folder: Path, write_tornado) -> None:
 def _unlabelled(campaign_dir: Path) -> str | None:
     """Why the campaign's runs cannot be labelled good and poor at :data:`POOR_FRACTION` (more
     of them departed than that fraction, say), or None when they can."""
-    from ...analysis.labels import fpm_at_poor_fraction
-    from ...dataset import read_runs
-
     runs = read_runs(campaign_dir, columns=["status", "fpi_m"]).to_pandas()
     try:
         fpm_at_poor_fraction(runs, POOR_FRACTION)
@@ -378,8 +382,6 @@ def _unlabelled(campaign_dir: Path) -> str | None:
 
 def _sensitivity(campaign_dir: Path):
     """The sensitivity stage's indices (None: too few runs, or a sample the method cannot fit)."""
-    from .findings import sensitivity_indices
-
     try:
         return sensitivity_indices(campaign_dir, seed=0)
     except (HfsimError, ValueError, ArithmeticError) as exc:  # SALib's numerics on a degenerate sample
@@ -388,14 +390,6 @@ def _sensitivity(campaign_dir: Path):
 
 
 def _findings(out: Path, vf: VariantsFile, folders: dict[str, Path], seconds: dict, settings: dict) -> RobustnessResult:
-    import pandas as pd
-
-    from .findings import (
-        FINDINGS_COLUMNS,
-        across_variants,
-        compare_runs,
-        study_findings,
-    )
 
     found = {v.name: study_findings(folders[v.name], variant=v.name) for v in vf.variants}
     findings = pd.DataFrame([f.row for f in found.values()], columns=FINDINGS_COLUMNS)

@@ -46,15 +46,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...errors import (
-    ConfigError,
-    UnknownNameError,
-    check_integer,
-    check_number,
-    must_be,
-    unknown_name,
-)
-from ...resources import read_toml
+from ... import resources
+from ...aircraft import load_aircraft
+from ...campaign.config import load_campaign, to_toml
+from ...config_keys import key_names
+from ...errors import ConfigError, UnknownNameError, check_integer, check_number, must_be, unknown_name
+from ...files import write_text_atomic
+from ...pilot import PilotSettings
+from ...pilots import MODELS, setting_names, settings_from_mapping
+from ...resources import read_toml, resolve
+from ...scenario import SCENARIO_KEYS, load_scenario, scenario_from_dict
+from ..tornado.config import MAX_REPLICATES, load_tornado
 
 __all__ = [
     "DEFAULT_VARIANTS",
@@ -71,12 +73,12 @@ __all__ = [
 DEFAULT_VARIANTS = "default"
 """The shipped variants file (``data/variants/default.toml``)."""
 ROOT = "variants"
-_TEXT_KEYS = ("description", "why", "numerical_check_of")
 SETTING_SECTIONS = ("pilot", "scenario", "aircraft", "tornado")
 """The tables a variant may set: pilot, scenario (by its file's sections), aircraft, tornado."""
-_VARIANT_KEYS = _TEXT_KEYS + SETTING_SECTIONS
-_AIRCRAFT_KEYS = ("dt_s",)
-_TORNADO_KEYS = ("replicates", "fraction")
+_VARIANT_KEYS = key_names("variants", "variants")
+_TEXT_KEYS = tuple(k for k in _VARIANT_KEYS if k not in SETTING_SECTIONS)
+_AIRCRAFT_KEYS = key_names("variants", "variants.NAME.aircraft")
+_TORNADO_KEYS = key_names("variants", "variants.NAME.tornado")
 NUMERICAL_SCENARIO_KEYS = ("performance.fpi_sample_rate_hz",)
 """Scenario keys that a numerical check may change besides aircraft.dt_s (how the flight is
 integrated and sampled, not what is flown)."""
@@ -99,14 +101,10 @@ def _unknown(field: str, key: str, known) -> UnknownNameError:
 
 
 def _scenario_keys() -> dict[str, tuple[str, ...]]:
-    from ...scenario import SCENARIO_KEYS
-
     return SCENARIO_KEYS
 
 
 def _pilot_keys() -> tuple[str, ...]:
-    from ...pilots import MODELS, setting_names
-
     return tuple(dict.fromkeys(name for model in MODELS for name in setting_names(model)))
 
 
@@ -196,8 +194,6 @@ def _text(field: str, value: object) -> str:
 
 
 def _pilot(field: str, value: object) -> dict[str, object]:
-    from ...pilots import settings_from_mapping
-
     if not isinstance(value, Mapping):
         raise must_be(field, "a table of pilot settings", value)
     known = _pilot_keys()
@@ -209,8 +205,6 @@ def _pilot(field: str, value: object) -> dict[str, object]:
 
 
 def _scenario(field: str, value: object) -> dict[str, dict[str, object]]:
-    from ...scenario import scenario_from_dict
-
     if not isinstance(value, Mapping):
         raise must_be(field, "a table of scenario sections", value)
     keys = _scenario_keys()
@@ -244,8 +238,6 @@ def _aircraft(field: str, value: object) -> dict[str, object]:
 
 
 def _tornado(field: str, value: object) -> dict[str, object]:
-    from ..tornado.config import MAX_REPLICATES
-
     if not isinstance(value, Mapping):
         raise must_be(field, "a table", value)
     for key in value:
@@ -318,15 +310,11 @@ def variants_from_dict(data: Mapping[str, object], source: str = "variants file"
 
 def shipped_variants_folder() -> Path:
     """``data/variants``: where the shipped variants files are."""
-    from ... import resources
-
     return resources.shipped_folder("variants")
 
 
 def load_variants(name_or_path: str | Path | None = None) -> VariantsFile:
     """Read and validate a variants file (a path, or a shipped name; None: the shipped default)."""
-    from ... import resources
-
     path = resources.resolve("variants", DEFAULT_VARIANTS if name_or_path is None else name_or_path,
                              noun="variants file")
     return variants_from_dict(read_toml(path, "variants"), source=str(path))
@@ -348,16 +336,11 @@ class VariantConfigs:
 
 
 def _write_if_changed(text: str, path: Path) -> None:
-    from ...files import write_text_atomic
-
     if not path.is_file() or path.read_text(encoding="utf-8") != text:
         write_text_atomic(text, path)
 
 
 def _scenario_file(variant: Variant, base: str, folder: Path) -> str:
-    from ...campaign.config import to_toml
-    from ...scenario import load_scenario
-
     data = load_scenario(base).to_dict()
     for section, table in variant.scenario.items():
         data.setdefault(section, {}).update(table)
@@ -372,10 +355,6 @@ def _scenario_file(variant: Variant, base: str, folder: Path) -> str:
 
 
 def _aircraft_file(variant: Variant, base: str, folder: Path) -> str:
-    from ...aircraft import load_aircraft
-    from ...campaign.config import to_toml
-    from ...resources import resolve
-
     source = resolve("aircraft", base)
     data = read_toml(source, "aircraft")
     data.setdefault("aircraft", {}).update(variant.aircraft)
@@ -407,9 +386,6 @@ def prepare_variant(
     tornado config, writing its scenario and aircraft files under ``folder/inputs`` when it
     changes them. A variant without settings gives the shipped configs unchanged but for runs
     and name, whose flights are `hfsim paper`'s."""
-    from ...campaign.config import load_campaign
-    from ..tornado.config import load_tornado
-
     base = load_campaign(campaign)
     base_tornado = load_tornado(tornado)
     inputs = Path(folder) / INPUTS_DIR
@@ -436,8 +412,6 @@ def prepare_variant(
 def effective_gains_deg(pilot: Mapping[str, object] | None, reaction_time_s: float = 0.30) -> dict[str, float]:
     """The printed law's effective gains ``Kp + Ki T_RT`` at a reaction time (the Table 2
     baseline, 0.30 s, by default): what a pure-delay variant (Ki = 0) must match. [deg/deg, deg/m]"""
-    from ...pilot import PilotSettings
-
     s = PilotSettings.from_mapping(pilot)
     if not math.isfinite(reaction_time_s):
         raise must_be("reaction_time_s", "a finite number", reaction_time_s)

@@ -23,6 +23,8 @@ are ranked by swing, largest first; a NaN swing (a point whose every flight depa
 
 from __future__ import annotations
 
+import importlib
+
 _LAZY = {
     "BASELINE_FORMAT": "baseline", "ComparisonRow": "baseline", "StoredTornado": "baseline",
     "TornadoComparison": "baseline", "compare_tornado": "baseline", "read_baseline": "baseline",
@@ -37,7 +39,5 @@ __all__ = sorted(_LAZY)
 
 def __getattr__(name: str):  # import on use: `hfsim --help` must not wait for numpy or matplotlib
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

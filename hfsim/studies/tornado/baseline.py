@@ -10,9 +10,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
+
+from ... import package_versions
 from ...errors import ConfigError, check_number, must_be
-from ...factors import FACTOR_NAMES, FACTORS
+from ...factors import FACTORS, FACTOR_NAMES
 from ...files import read_json, write_failed, write_text_atomic
+from ...resources import shipped_folder
 from .config import ATOL_M, RTOL, TornadoConfig
 from .result import FactorSwing, TornadoResult
 
@@ -26,15 +30,11 @@ BASELINE_FORMAT_VERSION = 1
 
 
 def _versions() -> dict[str, str]:
-    from ... import package_versions
-
     return package_versions("jsbsim", "numpy")
 
 
 def shipped_baseline() -> Path:
     """The baseline that ships with hfsim (``data/baselines/tornado.json``), from any folder."""
-    from ...resources import shipped_folder
-
     return shipped_folder("baseline") / "tornado.json"
 
 
@@ -202,8 +202,6 @@ class TornadoComparison:
     def to_frame(self):
         """One row per point: ``point``, ``reference_fpi_m``, ``fpi_m``, ``change_m``,
         ``change_rel``, ``tolerance_m``, ``within``."""
-        import pandas as pd
-
         return pd.DataFrame(
             [
                 {"point": r.label, "factor": r.factor, "level": r.level, "reference_fpi_m": r.reference_fpi_m,

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from ...cli_args import output_file, refuse_unused
+from ...errors import ConfigError
 from ..core import ExecutorSettings, add_settings, from_args
 from .settings import SHIPPED, TornadoSettings
 
@@ -53,7 +54,7 @@ def _table(result) -> str:
 
 
 def _tornado(args: argparse.Namespace) -> int:
-    from ...errors import ConfigError
+    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from . import compare_tornado, load_tornado, read_baseline, run_tornado, shipped_baseline, write_baseline, write_tornado
 
     if args.update and not args.check:

@@ -10,20 +10,21 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...errors import check_integer, check_name, check_number, must_be, unknown_name
-from ...seeds import check_seed_value
-from ...factors import FACTORS, table2_baseline, validate_factor_values
 from ... import pilots
+from ...campaign.config import CampaignConfig
+from ...errors import check_integer, check_name, check_number, must_be, unknown_name
+from ...factors import FACTORS, table2_baseline, validate_factor_values
 from ...resources import read_toml, resolve
+from ...seeds import check_seed_value
 from .settings import ATOL_M, RTOL
 
-__all__ = ["ATOL_M", "RTOL", "LEVELS", "TornadoConfig", "load_tornado", "tidy"]
+__all__ = ["ATOL_M", "RTOL", "LEVELS", "TornadoConfig", "load_tornado", "population_tornado", "tidy"]
 
 
 ROOT = "tornado"
 """Prefix of field names in errors about the tornado file."""
 
-_SECTIONS = ("tornado", "baseline", "pilot")
+_SECTIONS = ("tornado", "baseline", "low", "high", "pilot")
 _TORNADO_KEYS = ("name", "scenario", "aircraft", "fraction", "replicates", "seed")
 _DEFAULTS = {"scenario": "paper", "aircraft": "f16", "fraction": 0.2, "replicates": 20, "seed": 2014}
 LEVELS = ("low", "baseline", "high")
@@ -53,6 +54,11 @@ class TornadoConfig:
     """Entropy of the replicates' SeedSequence; replicate r uses spawn key (r,) at every point."""
     pilot: dict[str, object] | None = field(default=None)
     """The ``[pilot]`` table as written (validated by ``hfsim.pilots``: its ``model`` picks the family), or None."""
+    low: dict[str, float] | None = None
+    """Each factor's low value, where it is not ``baseline * (1 - fraction)`` (``hfsim study``
+    without a ``[tornado]`` section: the population's 25 % quantile). [see glossary]"""
+    high: dict[str, float] | None = None
+    """Each factor's high value (the population's 75 % quantile, with `low`). [see glossary]"""
 
     @classmethod
     def from_dict(cls, data: Mapping[str, object], *, default_name: str | None = None) -> TornadoConfig:
@@ -63,7 +69,7 @@ class TornadoConfig:
         """
         if not isinstance(data, Mapping):
             raise must_be(ROOT, "a table", data)
-        if "campaign" in data and "tornado" not in data:
+        if "campaign" in data:
             return cls._from_campaign(data, default_name)
         for key in data:
             if key not in _SECTIONS:
@@ -86,18 +92,30 @@ class TornadoConfig:
             replicates=check_integer(f"{ROOT}.replicates", head["replicates"], minimum=1, maximum=MAX_REPLICATES),
             seed=check_seed_value(f"{ROOT}.seed", head["seed"]),
             pilot=pilots.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
+            low=_levels("low", data.get("low")),
+            high=_levels("high", data.get("high")),
         )
 
     @classmethod
     def _from_campaign(cls, data: Mapping[str, object], default_name: str | None) -> TornadoConfig:
-        from ...campaign.config import CampaignConfig
-
+        """A campaign's flight, with its ``[tornado]`` section's baseline, fraction and
+        replicates (Table 2 and +-20 % without one)."""
         campaign = CampaignConfig.from_dict(data, default_name=default_name)
+        table = data.get("tornado") or {}
+        if not isinstance(table, Mapping):
+            raise must_be("campaign.tornado", "a table", table)
+        head = {k: v for k, v in table.items() if k != "baseline"}
+        for key in head:
+            if key not in ("fraction", "replicates"):
+                raise unknown_name("key in [campaign.tornado]", str(key), ("fraction", "replicates", "baseline"))
         return cls(
             name=campaign.name,
             scenario=campaign.scenario,
             aircraft=campaign.aircraft,
-            baseline=table2_baseline(),
+            baseline=_baseline(table.get("baseline", {})),
+            fraction=_fraction(head.get("fraction", _DEFAULTS["fraction"])),
+            replicates=check_integer(f"{ROOT}.replicates", head.get("replicates", _DEFAULTS["replicates"]),
+                                     minimum=1, maximum=MAX_REPLICATES),
             seed=campaign.seed,
             pilot=campaign.pilot,
         )
@@ -117,7 +135,9 @@ class TornadoConfig:
         if name not in FACTORS:
             raise unknown_name("factor", name, FACTORS)
         b = self.baseline[name]
-        return {"low": tidy(b * (1.0 - self.fraction)), "baseline": b, "high": tidy(b * (1.0 + self.fraction))}
+        low = self.low[name] if self.low else tidy(b * (1.0 - self.fraction))
+        high = self.high[name] if self.high else tidy(b * (1.0 + self.fraction))
+        return {"low": low, "baseline": b, "high": high}
 
     def to_dict(self) -> dict[str, object]:
         """The TOML layout as plain data; ``from_dict(to_dict())`` gives an equal config."""
@@ -134,6 +154,9 @@ class TornadoConfig:
         }
         if self.pilot is not None:
             data["pilot"] = dict(self.pilot)
+        for level in ("low", "high"):
+            if getattr(self, level) is not None:
+                data[level] = dict(getattr(self, level))
         return data
 
     def replace(self, **changes: object) -> TornadoConfig:
@@ -156,6 +179,29 @@ class TornadoConfig:
 
 def _fraction(value: object) -> float:
     return check_number(f"{ROOT}.fraction", value, low=0.0, high=1.0, low_open=True, high_open=True)
+
+
+def _levels(level: str, value: object) -> dict[str, float] | None:
+    """The ``[low]`` or ``[high]`` table: every factor's value at that level (None when absent)."""
+    if value is None:
+        return None
+    name = f"{ROOT}.{level}"
+    if not isinstance(value, Mapping) or set(value) != set(FACTORS):
+        raise must_be(name, "a table of every factor's value", value)
+    return validate_factor_values(dict(value), field=name)
+
+
+def population_tornado(campaign) -> TornadoConfig:
+    """The tornado of a campaign config's population: the baseline is each factor's median, its
+    low and high values the 25 % and 75 % quantiles (a constant factor has no swing; +-20 % of
+    a zero median would be none either). The campaign's flight and seed."""
+    quantiles = {name: [float(v) for v in spec.ppf([0.25, 0.5, 0.75])] for name, spec in campaign.factors.items()}
+    return TornadoConfig(
+        name=campaign.name, scenario=campaign.scenario, aircraft=campaign.aircraft,
+        baseline=validate_factor_values({n: q[1] for n, q in quantiles.items()}, field=f"{ROOT}.baseline"),
+        seed=campaign.seed, pilot=campaign.pilot,
+        low={n: q[0] for n, q in quantiles.items()}, high={n: q[2] for n, q in quantiles.items()},
+    )
 
 
 def _baseline(value: object) -> dict[str, float]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ...campaign.worker import FlightSpec, RunTask
 from ...factors import FACTOR_NAMES
 from .config import TornadoConfig
 
@@ -37,8 +38,6 @@ def tornado_points(config: TornadoConfig) -> list[TornadoPoint]:
 
 def tornado_flight(config: TornadoConfig, *, flyer_factory=None):
     """What every flight of the tornado shares (no trajectories are kept)."""
-    from ...campaign.worker import FlightSpec
-
     return FlightSpec(scenario=config.scenario, aircraft=config.aircraft, pilot=config.pilot,
                       trajectories=False, flyer_factory=flyer_factory)
 
@@ -49,8 +48,6 @@ def tornado_tasks(config: TornadoConfig, *, flyer_factory=None) -> list:
     Replicate r has the seed ``SeedSequence(config.seed, spawn_key=(r,))`` at every point
     (common random numbers). Each run carries its ``point`` and ``replicate`` columns.
     """
-    from ...campaign.worker import RunTask
-
     spec = tornado_flight(config, flyer_factory=flyer_factory)
     r_count = config.flights_per_point
     tasks = []

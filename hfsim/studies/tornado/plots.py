@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from ...factors import FACTORS
 from .result import TornadoResult
@@ -15,8 +16,6 @@ def plot_tornado(result: TornadoResult, *, ax=None, title: str | None = None):
     """The tornado (the paper's Fig 3): one bar per factor from its FPI at low to its FPI at high,
     largest swing at the top, the baseline FPI as a vertical line. Noise-mode intervals are
     drawn as error bars. Draws on `ax` where given; returns the Figure."""
-    from matplotlib.figure import Figure
-
     names = list(result.ranking())[::-1]  # matplotlib draws the first bar at the bottom
     base = result.baseline_fpi_m
     if ax is None:

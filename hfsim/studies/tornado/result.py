@@ -6,9 +6,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
+from scipy import stats
 
 from ...errors import unknown_name
-from ...factors import FACTOR_NAMES, FACTORS
+from ...factors import FACTORS, FACTOR_NAMES
 from .config import TornadoConfig
 from .design import tornado_points
 
@@ -96,8 +98,6 @@ class TornadoResult:
         ``high_value``, ``fpi_low_m``, ``fpi_baseline_m``, ``fpi_high_m``, ``swing_m``; with
         more than one flight per point also ``replicates`` and the ``*_ci95_m`` half-widths.
         """
-        import pandas as pd
-
         rows = []
         for rank, name in enumerate(self.ranking(), start=1):
             s, f = self.swing(name), FACTORS[name]
@@ -168,7 +168,6 @@ def _half_width(samples: np.ndarray) -> float:
     samples = samples[np.isfinite(samples)]
     if samples.size < 2:
         return math.nan
-    from scipy import stats
 
     t = stats.t.ppf(0.5 + CONFIDENCE / 2, samples.size - 1)
     return float(t * samples.std(ddof=1) / math.sqrt(samples.size))

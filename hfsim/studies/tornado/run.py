@@ -16,11 +16,19 @@ from pathlib import Path
 
 import numpy as np
 
+from ...aircraft import load_aircraft
+from ...campaign import LocalExecutor
+from ...campaign.fly import fly_tasks
+from ...campaign.progress import CampaignProgress
+from ...campaign.store import DatasetSpec, DatasetWriter
 from ...errors import HfsimError
 from ...files import TORNADO_CSV, TORNADO_PNG
+from ...plots import save
+from ...scenario import load_scenario
 from ...schema import STATUS_DEPARTED, STATUS_FAILED
 from .config import TornadoConfig, load_tornado
 from .design import STUDY_COLUMNS, tornado_flight, tornado_points, tornado_tasks
+from .plots import plot_tornado
 from .result import TornadoResult, tornado_from_fpis
 
 __all__ = ["run_tornado", "write_tornado", "tornado_spec", "TORNADO_CSV", "TORNADO_PNG"]
@@ -31,8 +39,6 @@ logger = logging.getLogger(__name__)
 
 def tornado_spec(config: TornadoConfig, *, flyer_factory=None):
     """The dataset the tornado writes."""
-    from ...campaign.store import DatasetSpec
-
     flights = len(tornado_points(config)) * config.flights_per_point
     return DatasetSpec.for_flight("tornado", config.name, config.to_dict(), tornado_flight(config, flyer_factory=flyer_factory),
                                   runs_total=flights, seed=config.seed, columns=dict(STUDY_COLUMNS))
@@ -55,17 +61,9 @@ def run_tornado(
     replaces the JSBSim flight (tests). A flight that fails (an error, not a departure) raises
     :class:`HfsimError`.
     """
-    from ...campaign import LocalExecutor
-    from ...campaign.fly import fly_tasks
-    from ...campaign.progress import CampaignProgress
-    from ...campaign.store import DatasetWriter
-
     if not isinstance(config, TornadoConfig):
         config = load_tornado(config)
     if flyer_factory is None:
-        from ...aircraft import load_aircraft
-        from ...scenario import load_scenario
-
         load_scenario(config.scenario)
         load_aircraft(config.aircraft)
     tasks = tornado_tasks(config, flyer_factory=flyer_factory)
@@ -94,9 +92,6 @@ def run_tornado(
 
 def write_tornado(result: TornadoResult, out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``tornado.csv`` and ``tornado.png`` into `out_dir`; return their paths."""
-    from ...plots import save
-    from .plots import plot_tornado
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     result.to_frame().to_csv(out / TORNADO_CSV, index=False)
