@@ -355,6 +355,7 @@ def _size_flag_cases():
         "hfsim boundary run": ["boundary", "run", "--fpm", "3", "--budget", "50", "--out", "{tmp}/b"],
         "hfsim reliability run": ["reliability", "run", "--fpm", "3", "--out", "{tmp}/r"],
         "hfsim robustness": ["robustness", "--out", "{tmp}/rb"], "hfsim paper": ["paper", "--out", "{tmp}/p"],
+        "hfsim study": ["study", "paper", "--out", "{tmp}/s"],
         "hfsim identify": ["identify", "--out", "{tmp}/id"],
     }
     cases = []

@@ -36,7 +36,7 @@ from ..cli_args import output_folder, size
 from ..errors import check_integer
 from ..files import STAGES_JSON, write_json_atomic
 
-__all__ = ["Setting", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
+__all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
            "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY",
            "StageRecord", "stage_key"]
 
@@ -113,6 +113,14 @@ def check_settings(settings) -> None:
                 object.__setattr__(settings, f.name, checked)
 
 
+class Settings:
+    """The base of a settings dataclass: its fields are checked when it is made
+    (:func:`check_settings`)."""
+
+    def __post_init__(self):
+        check_settings(self)
+
+
 def _help(f: dataclasses.Field, s: Setting) -> str:
     default = f.default if f.default is not MISSING else None
     shown = f"{default:g}" if isinstance(default, float) else default
@@ -165,7 +173,7 @@ def _workers(flag: str, value):
 
 
 @dataclass(frozen=True)
-class ExecutorSettings:
+class ExecutorSettings(Settings):
     """Where a study's flights run, shared by every verb that flies: ``--workers N | --scheduler
     ADDR | --dask-local N``, ``--runs-per-task K`` and ``--quiet``."""
 
@@ -180,9 +188,6 @@ class ExecutorSettings:
         help="runs flown by one task of a worker (default: about 2 s of flying, at most a half of the runs per "
         "worker of each batch)")
     quiet: bool = setting(help="no progress display", switch=True)
-
-    def __post_init__(self):
-        check_settings(self)
 
     def executor(self):
         """The executor these settings ask for (not started)."""

@@ -10,19 +10,16 @@ import pytest
 
 from hfsim.cli_args import size
 from hfsim.errors import ConfigError, check_integer
-from hfsim.studies.core import ExecutorSettings, add_settings, check_settings, flag_of, from_args, setting
+from hfsim.studies.core import ExecutorSettings, Settings, add_settings, flag_of, from_args, setting
 
 
 @dataclass(frozen=True)
-class _Settings:
+class _Settings(Settings):
     runs: int = setting(30, metavar="N", type=size("study-runs", 20),
                         check=lambda f, v: check_integer(f, v, minimum=20), help="runs (default {default})")
     margin_m: float | None = setting(None, flag="--margin", unit="m", help="a margin [m]", group="g")
     fraction: float = setting(0.5, help="a fraction (default {default})", group="g")
     loud: bool = setting(switch=True, help="say more")
-
-    def __post_init__(self):
-        check_settings(self)
 
 
 def _parser() -> argparse.ArgumentParser:

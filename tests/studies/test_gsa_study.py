@@ -329,10 +329,14 @@ def test_help_loads_no_heavy_package(verb):
 
 
 def test_help_states_the_library_limits():
-    from hfsim.studies.gsa import cli
+    """One definition (hfsim.studies.gsa.settings) serves the help and the library."""
+    from hfsim.studies.gsa import indices, settings
 
-    assert (cli._SOBOL_MIN_N, cli._MORRIS_MIN_TRAJECTORIES) == (SOBOL_MIN_N, MORRIS_MIN_TRAJECTORIES)
-    assert cli._FROM_DATA_METHODS == FROM_DATA_METHODS
+    assert indices.FROM_DATA_METHODS is settings.FROM_DATA_METHODS is FROM_DATA_METHODS
+    text = " ".join(run_hfsim("gsa", "sobol", "--help").stdout.split())
+    assert f"a power of two >= {SOBOL_MIN_N}" in text
+    text = " ".join(run_hfsim("gsa", "morris", "--help").stdout.split())
+    assert f">= {MORRIS_MIN_TRAJECTORIES}" in text
 
 
 # --- real JSBSim ----------------------------------------------------------------------------------

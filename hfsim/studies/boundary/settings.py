@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from ...cli_args import fpm, seed_type, size
 from ...errors import check_integer, check_number, unknown_name
 from ...seeds import check_seed_value
-from ..core import check_settings, setting
+from ..core import Settings, setting
 
 __all__ = ["BoundarySettings", "DEFAULT_BATCH", "DEFAULT_CANDIDATES", "DEFAULT_LEARNING", "DEFAULT_STOP_U",
            "GOOD_DESIGN_RUNS", "GOOD_LEVEL", "LEARNING_FUNCTIONS"]
@@ -36,7 +36,7 @@ def _learning(flag: str, value) -> str:
 
 
 @dataclass(frozen=True, kw_only=True)
-class BoundarySettings:
+class BoundarySettings(Settings):
     """The settings of a boundary study (:func:`.study.boundary_study`)."""
 
     config: object = setting("paper", positional=True, metavar="CONFIG",
@@ -76,9 +76,6 @@ class BoundarySettings:
         help="the two factors of the boundary map (default: pitch_observation_error_rad,elevator_motor_error_deg)")
     stop_u: float = setting(2.0, cli=False, check=lambda f, v: check_number(f, v, low=0.0, low_open=True),
                             help="stop before the budget once every candidate's label is known with U >= stop_u")
-
-    def __post_init__(self):
-        check_settings(self)
 
 
 DEFAULT_BATCH = BoundarySettings.batch

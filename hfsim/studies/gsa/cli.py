@@ -18,75 +18,20 @@ from __future__ import annotations
 import argparse
 import time
 
-from ...cli_args import SIZE_LIMITS, output_folder, refuse_inside, seed_type, size
-from ...errors import ConfigError, check_integer, unknown_name
+from ...cli_args import output_folder, refuse_inside
+from ...errors import ConfigError, unknown_name
 from ...factors import FACTORS
-from ..core import add_executor_arguments, executor_from_args
+from ..core import ExecutorSettings, add_settings, executor_from_args, from_args
+from .settings import FROM_DATA_METHODS, FromDataSettings, MorrisSettings, SobolSettings
 
 __all__ = ["register"]
 
-# Shown in the help without importing the library (tests check they match it).
-_SOBOL_MIN_N = 64
-_MORRIS_MIN_TRAJECTORIES = 10
-_FROM_DATA_METHODS = ("delta", "pawn", "rbd-fast", "hdmr")
-DEFAULT_FROM_DATA_METHOD = "hdmr"
-DEFAULT_FROM_DATA_DEPARTED = "rank"
-"""The given-data method and departed rule when not given: HDMR's total indices of the FPI's
-ranks (variance-based, so an inert factor's interval contains 0; insensitive to the heavy tail
-of the RMSE; under a second per 500 runs). The designs keep ``cap``: Morris's effects stay in
-metres."""
 
-
-def _checked(check, flag: str, limit: str, minimum: int):
-    """An argparse type that checks the size bound `limit` (cli_args.SIZE_LIMITS), then calls a
-    library check (imported on use), and words its error as argparse does (``argument --n: must
-    be a power of two ...; got 100``)."""
-    bounded = size(limit, minimum)
-
-    def parse(text: str):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer; got {text!r}") from None
-        if value > SIZE_LIMITS[limit].maximum:
-            bounded(text)  # the bound's own message
-        try:
-            return check(value)
-        except ConfigError as exc:
-            message = str(exc)
-            head = message.split(" must be ", 1)
-            raise argparse.ArgumentTypeError(f"must be {head[1]}" if len(head) == 2 else message) from None
-
-    parse.__name__ = flag.lstrip("-")  # argparse names the type in "invalid <name> value"
-    parse.minimum, parse.maximum, parse.size_limit = bounded.minimum, bounded.maximum, limit
-    return parse
-
-
-def _sobol_n(value: int) -> int:
-    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
-    from .designs import check_sobol_n
-
-    return check_sobol_n(value)
-
-
-def _trajectories(value: int) -> int:
-    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
-    from .designs import MORRIS_MIN_TRAJECTORIES
-
-    return check_integer("trajectories", value, minimum=MORRIS_MIN_TRAJECTORIES)
-
-
-def _common(parser: argparse.ArgumentParser, *, flies: bool) -> None:
-    parser.add_argument("--seed", type=seed_type(), metavar="S",
-                        help=("seed of the design, of every run and of the intervals' bootstrap "
-                              "(default: the campaign's seed)") if flies else
-                        "seed of the intervals' bootstrap (default 0)")
-    default = "cap" if flies else DEFAULT_FROM_DATA_DEPARTED
-    parser.add_argument("--departed", default=default, metavar="RULE",
-                        help="how departed runs (FPI NaN, the worst outcome) enter: cap = at the largest "
-                        "FPI of the ok runs, rank = every FPI replaced by its rank in (0, 1], departures "
-                        f"above all (default {default})")
-    add_executor_arguments(parser)
+def _add(parser: argparse.ArgumentParser, settings, out_help: str) -> None:
+    """A subcommand's flags: its settings, --out, the executor's, --verbose."""
+    add_settings(parser, settings)
+    parser.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help=out_help)
+    add_settings(parser, ExecutorSettings)
     parser.add_argument("--verbose", action="store_true", help="log what the study does")
 
 
@@ -111,17 +56,7 @@ def register(subparsers) -> None:
         "flights for D random factors (8 N for Table 1), N (2 D + 2) with --second-order. Running "
         "it again on DIR flies only the missing runs; another N on DIR is refused.",
     )
-    sobol.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
-                       help="campaign TOML file or a shipped name: its population, scenario, aircraft "
-                       "and pilot (default: paper)")
-    sobol.add_argument("--n", required=True, type=_checked(_sobol_n, "--n", "sobol-n", _SOBOL_MIN_N), metavar="N",
-                       help=f"base sample: a power of two >= {_SOBOL_MIN_N} (1024 or more for intervals "
-                       "near 10 %% of the indices)")
-    sobol.add_argument("--second-order", action="store_true",
-                       help="also the second-order indices S2 (14 N flights instead of 8 N)")
-    sobol.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
-                       help="dataset folder of the design's flights, with indices.csv, indices.json, indices.png")
-    _common(sobol, flies=True)
+    _add(sobol, SobolSettings, "dataset folder of the design's flights, with indices.csv, indices.json, indices.png")
     sobol.set_defaults(func=_sobol)
 
     morris = sub.add_parser(
@@ -132,16 +67,8 @@ def register(subparsers) -> None:
         "intervals. A step moves one factor by half of its population in probability; the effects "
         "are in metres of FPI per unit probability. Running it again on DIR flies only the missing runs.",
     )
-    morris.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
-                        help="campaign TOML file or a shipped name (default: paper)")
-    morris.add_argument("--trajectories", required=True, type=_checked(_trajectories, "--trajectories", "trajectories", _MORRIS_MIN_TRAJECTORIES),
-                        metavar="R", help=f"number of trajectories, >= {_MORRIS_MIN_TRAJECTORIES} (10 to 50 are usual)")
-    morris.add_argument("--levels", type=size("levels", 2), default=4, metavar="P",
-                        help="probability levels of the grid, even (default 4: probabilities 0.125, "
-                        "0.375, 0.625, 0.875)")
-    morris.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
-                        help="dataset folder of the trajectories' flights, with indices.csv, indices.json, indices.png")
-    _common(morris, flies=True)
+    _add(morris, MorrisSettings, "dataset folder of the trajectories' flights, with indices.csv, indices.json, "
+         "indices.png")
     morris.set_defaults(func=_morris)
 
     data = sub.add_parser(
@@ -152,28 +79,11 @@ def register(subparsers) -> None:
         "written; --out DIR receives indices.csv, indices.json and indices.png. Nothing is flown "
         "(the executor flags are accepted, and unused).",
     )
-    data.add_argument("dataset", metavar="DIR", help="dataset folder of a campaign (read, never written)")
-    data.add_argument("--method", default=DEFAULT_FROM_DATA_METHOD, metavar="M",
-                      help=f"one of {', '.join(_FROM_DATA_METHODS)} (default {DEFAULT_FROM_DATA_METHOD}); "
-                      "delta needs >= 100 usable runs, pawn and rbd-fast 100, hdmr 300")
-    data.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
-                      help="folder for indices.csv, indices.json and indices.png")
-    data.add_argument("--allow-nonrandom", action="store_true",
-                      help="read a dataset that is not a random sample (a file design, another study's "
-                      "runs); its indices then describe those runs, not the population")
-    _common(data, flies=False)
+    _add(data, FromDataSettings, "folder for indices.csv, indices.json and indices.png")
     data.set_defaults(func=_from_data)
 
 
 # --- the commands ----------------------------------------------------------------------------------
-
-
-def _check_departed(rule: str) -> None:
-    # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
-    from .indices import DEPARTED_RULES
-
-    if rule not in DEPARTED_RULES:
-        raise unknown_name("departed rule", rule, DEPARTED_RULES)
 
 
 def _label(name: str) -> str:
@@ -212,18 +122,18 @@ def _fly(args: argparse.Namespace, method: str) -> int:
     from ...campaign.config import check_names
     from .study import load_population, make_design, run_morris, run_sobol, write_gsa
 
-    _check_departed(args.departed)
-    config = load_population(args.config)
+    checked = from_args(SobolSettings if method == "sobol" else MorrisSettings, args)
+    config = load_population(checked.config)
     if method == "sobol":
-        settings = {"n": args.n, "second_order": args.second_order}
+        settings = {"n": checked.n, "second_order": checked.second_order}
     else:
-        settings = {"trajectories": args.trajectories, "levels": args.levels}
-    design = make_design(config, method, seed=args.seed, **settings)  # every check before any flight
+        settings = {"trajectories": checked.trajectories, "levels": checked.levels}
+    design = make_design(config, method, seed=checked.seed, **settings)  # every check before any flight
     check_names(config)
     start = time.perf_counter()
     run = run_sobol if method == "sobol" else run_morris
     with executor_from_args(args) as executor:
-        result = run(config, args.out, executor, seed=args.seed, departed=args.departed, quiet=args.quiet,
+        result = run(config, args.out, executor, seed=checked.seed, departed=checked.departed, quiet=args.quiet,
                      **settings)
     print(_summary(result, f"{config.name!r}, {design.n_runs} flights in {args.out}", time.perf_counter() - start))
     _print_written(write_gsa(result, args.out))
@@ -240,7 +150,6 @@ def _morris(args: argparse.Namespace) -> int:
 
 def _from_data(args: argparse.Namespace) -> int:
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
-    from .indices import FROM_DATA_METHODS
     from .study import indices_from_data, write_gsa
 
     refuse_inside("--out", args.out, args.dataset)
@@ -250,7 +159,7 @@ def _from_data(args: argparse.Namespace) -> int:
                           + ", ".join(FROM_DATA_METHODS))
     if args.method not in FROM_DATA_METHODS:
         raise unknown_name("method", args.method, FROM_DATA_METHODS)
-    _check_departed(args.departed)
+    checked = from_args(FromDataSettings, args)
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ...dataset import check_random_sample, read_manifest
     from .study import check_given_data
@@ -260,8 +169,8 @@ def _from_data(args: argparse.Namespace) -> int:
         check_given_data(manifest, args.dataset)  # names the verb that reads a gsa design
     note = check_random_sample(manifest, args.dataset, "hfsim gsa from-data", allow_nonrandom=args.allow_nonrandom)
     start = time.perf_counter()
-    result = indices_from_data(args.dataset, args.method, seed=0 if args.seed is None else args.seed,
-                               departed=args.departed, allow_nonrandom=args.allow_nonrandom)
+    result = indices_from_data(checked.dataset, checked.method, seed=0 if checked.seed is None else checked.seed,
+                               departed=checked.departed, allow_nonrandom=checked.allow_nonrandom)
     if note:
         print(f"note: {note}")
     print(_summary(result, args.dataset, time.perf_counter() - start))

@@ -53,6 +53,7 @@ from SALib.sample import morris as salib_morris, sobol as salib_sobol
 from ...errors import check_integer, must_be, unknown_name
 from ...factors import DistributionSpec, FACTOR_NAMES, parse_distribution
 from ...seeds import child
+from .settings import MORRIS_MIN_TRAJECTORIES, SOBOL_MIN_N, check_sobol_n
 
 __all__ = [
     "DESIGN_METHODS",
@@ -68,11 +69,6 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 DESIGN_METHODS = ("sobol", "morris")
-SOBOL_MIN_N = 64
-"""Smallest base sample of a Sobol' design. A confidence half-width near 10 % of an index (the
-rule of thumb of SALib's maintainers) usually needs n of 1024 or more."""
-MORRIS_MIN_TRAJECTORIES = 10
-"""Fewest Morris trajectories (10 to 50 are usual: Campolongo et al. 2007, Saltelli et al. 2008)."""
 MORRIS_MAX_LEVELS = 20
 
 _U_LOW = 2.0**-54
@@ -240,14 +236,6 @@ def sobol_runs(n: int, dim: int, *, second_order: bool = False) -> int:
 def morris_runs(trajectories: int, dim: int) -> int:
     """Flights of a Morris design: ``r (D + 1)``."""
     return int(trajectories) * (dim + 1)
-
-
-def check_sobol_n(n: object) -> int:
-    n = check_integer("n", n, minimum=SOBOL_MIN_N)
-    if n & (n - 1):
-        lower = 1 << (n.bit_length() - 1)
-        raise must_be("n", f"a power of two (Sobol' points balance only there), e.g. {lower} or {2 * lower}", n)
-    return n
 
 
 def sobol_design(

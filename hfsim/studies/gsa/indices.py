@@ -100,6 +100,7 @@ from ...plots import save
 from ...schema import STATUSES, STATUS_DEPARTED, STATUS_FAILED, STATUS_OK
 from .designs import GsaDesign, child_seed
 from .plots import plot_indices
+from .settings import DEPARTED_RULES, FROM_DATA_METHODS
 from .units import index_unit
 
 __all__ = [
@@ -124,7 +125,6 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 METHODS = ("sobol", "morris", "delta", "pawn", "rbd-fast", "hdmr")
-FROM_DATA_METHODS = ("delta", "pawn", "rbd-fast", "hdmr")
 MAIN_INDEX = {"sobol": "ST", "morris": "mu_star", "delta": "delta", "pawn": "pawn_median",
               "rbd-fast": "S1", "hdmr": "ST"}
 """The index each method ranks factors by (:meth:`GsaResult.top`)."""
@@ -134,7 +134,6 @@ DEFAULT_RESAMPLES = {"delta": 50, "pawn": 100, "rbd-fast": 100, "hdmr": 20}
 """Bootstrap size of each given-data method when `n_resamples` is not given: delta costs one KDE
 per bin per resample (50 give the std behind its interval to about 10 %), HDMR refits its
 expansion on each subsample (20 is SALib's default)."""
-DEPARTED_RULES = ("cap", "rank")
 INDICES_COLUMNS = ["factor", "method", "index", "value", "conf_low", "conf_high"]
 """The columns of ``indices.csv``, in order."""
 INDICES_FIGURE = files.INDICES_PNG

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 
 from ...cli_args import SIZE_LIMITS, fpm, number, size
 from ...errors import check_integer, check_number
-from ..core import check_settings, setting
+from ..core import Settings, setting
 
 __all__ = ["PaperSettings", "StudySettings", "check_study_runs"]
 
@@ -33,7 +33,7 @@ def _density(flag: str, value) -> float:
 
 
 @dataclass(frozen=True)
-class StudySettings:
+class StudySettings(Settings):
     """The settings of the whole study of any campaign config (``hfsim study``, ``hfsim
     paper``). Defaults reproduce the paper's (500 + 3 x 300 runs)."""
 
@@ -64,9 +64,6 @@ class StudySettings:
                                       cli=False)
     n_permutations: int | None = setting(None, help="permutations of the ranking (None: the analysis's default)",
                                          cli=False)
-
-    def __post_init__(self):
-        check_settings(self)
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)

@@ -6,14 +6,14 @@ from dataclasses import dataclass
 
 from ...cli_args import seed_type, size
 from ...seeds import check_seed_value
-from ..core import check_settings, setting
+from ..core import Settings, setting
 from ..paper.settings import check_study_runs
 
 __all__ = ["RobustnessSettings"]
 
 
 @dataclass(frozen=True)
-class RobustnessSettings:
+class RobustnessSettings(Settings):
     """The sizes and seed of a robustness study (the variants file and output folder are the
     study's arguments)."""
 
@@ -27,6 +27,3 @@ class RobustnessSettings:
     seed: int | None = setting(None, metavar="S", type=seed_type(), check=check_seed_value,
                                help="seed of every campaign and tornado (default: the shipped files', 2014, "
                                "as hfsim paper)")
-
-    def __post_init__(self):
-        check_settings(self)

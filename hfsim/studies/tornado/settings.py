@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from ...cli_args import number, output_folder
 from ...errors import check_number
-from ..core import check_settings, setting
+from ..core import Settings, setting
 
 __all__ = ["SHIPPED", "TornadoSettings", "RTOL", "ATOL_M"]
 
@@ -15,7 +15,7 @@ SHIPPED = "shipped"
 
 
 @dataclass(frozen=True)
-class TornadoSettings:
+class TornadoSettings(Settings):
     """A tornado's command: what to fly, where, and what to check it against."""
 
     config: str = setting("tornado", positional=True, metavar="CONFIG",
@@ -36,9 +36,6 @@ class TornadoSettings:
                             check=lambda f, v: check_number(f, v, low=0, high=100, unit="m"),
                             help="absolute tolerance of each FPI in metres (default {default})")
     """Absolute tolerance of each FPI of a check. [m]"""
-
-    def __post_init__(self):
-        check_settings(self)
 
 
 RTOL = TornadoSettings.rtol
