@@ -519,3 +519,13 @@ def test_errors_are_one_named_line(call, message):
     assert str(info.value) == message
     assert "\n" not in str(info.value)
     assert isinstance(info.value, (ConfigError, DatasetError))
+
+
+def test_morris_design_from_python_refuses_an_impossible_size_at_once():
+    """The library bounds trajectories like the CLI does (it once spun on 10**12 from Python)."""
+    from hfsim.cli_args import SIZE_LIMITS
+    from hfsim.studies.gsa.designs import MORRIS_MAX_TRAJECTORIES
+
+    assert SIZE_LIMITS["trajectories"].maximum == MORRIS_MAX_TRAJECTORIES
+    with pytest.raises(ConfigError, match=r"^trajectories must be an integer >= 10 and <= 1000000; got 1000000000000$"):
+        morris_design(table1_population(), 10**12, seed=0)

@@ -57,6 +57,7 @@ __all__ = [
     "DESIGN_METHODS",
     "SOBOL_MIN_N",
     "MORRIS_MIN_TRAJECTORIES",
+    "MORRIS_MAX_TRAJECTORIES",
     "GsaDesign",
     "sobol_design",
     "morris_design",
@@ -71,6 +72,8 @@ SOBOL_MIN_N = 64
 """Smallest base sample of a Sobol' design. A confidence half-width near 10 % of an index (the
 rule of thumb of SALib's maintainers) usually needs n of 1024 or more."""
 MORRIS_MIN_TRAJECTORIES = 10
+MORRIS_MAX_TRAJECTORIES = 1_000_000
+"""7e6 flights for six factors, within a campaign's 1e7 (the CLI's ``SIZE_LIMITS['trajectories']``)."""
 """Fewest Morris trajectories (10 to 50 are usual: Campolongo et al. 2007, Saltelli et al. 2008)."""
 MORRIS_MAX_LEVELS = 20
 
@@ -288,12 +291,12 @@ def morris_design(
 ) -> GsaDesign:
     """Morris trajectories over the random factors of `specs`, on `levels` probability levels.
 
-    `trajectories` >= :data:`MORRIS_MIN_TRAJECTORIES`; `levels` even, 2 to 20 (4 is usual). The
+    `trajectories` from :data:`MORRIS_MIN_TRAJECTORIES` to :data:`MORRIS_MAX_TRAJECTORIES`; `levels` even, 2 to 20 (4 is usual). The
     design has ``trajectories (D + 1)`` rows (``7 r`` flights for the six Table 1 factors). Level
     ``k`` is the probability ``(k + 1/2) / levels`` of each factor (see the module docstring).
     """
     names = _random_names(specs)
-    r = check_integer("trajectories", trajectories, minimum=MORRIS_MIN_TRAJECTORIES)
+    r = check_integer("trajectories", trajectories, minimum=MORRIS_MIN_TRAJECTORIES, maximum=MORRIS_MAX_TRAJECTORIES)
     p = check_integer("levels", levels, minimum=2, maximum=MORRIS_MAX_LEVELS)
     if p % 2:
         raise must_be("levels", "an even integer (Morris steps of levels/(2(levels-1)) need it)", p)
