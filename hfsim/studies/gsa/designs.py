@@ -53,12 +53,13 @@ from SALib.sample import morris as salib_morris, sobol as salib_sobol
 from ...errors import check_integer, must_be, unknown_name
 from ...factors import DistributionSpec, FACTOR_NAMES, parse_distribution
 from ...seeds import child
-from .settings import MORRIS_MIN_TRAJECTORIES, SOBOL_MIN_N, check_sobol_n
+from .settings import MORRIS_MAX_TRAJECTORIES, MORRIS_MIN_TRAJECTORIES, SOBOL_MIN_N, check_sobol_n
 
 __all__ = [
     "DESIGN_METHODS",
     "SOBOL_MIN_N",
     "MORRIS_MIN_TRAJECTORIES",
+    "MORRIS_MAX_TRAJECTORIES",
     "GsaDesign",
     "sobol_design",
     "morris_design",
@@ -276,12 +277,12 @@ def morris_design(
 ) -> GsaDesign:
     """Morris trajectories over the random factors of `specs`, on `levels` probability levels.
 
-    `trajectories` >= :data:`MORRIS_MIN_TRAJECTORIES`; `levels` even, 2 to 20 (4 is usual). The
+    `trajectories` from :data:`MORRIS_MIN_TRAJECTORIES` to :data:`MORRIS_MAX_TRAJECTORIES`; `levels` even, 2 to 20 (4 is usual). The
     design has ``trajectories (D + 1)`` rows (``7 r`` flights for the six Table 1 factors). Level
     ``k`` is the probability ``(k + 1/2) / levels`` of each factor (see the module docstring).
     """
     names = _random_names(specs)
-    r = check_integer("trajectories", trajectories, minimum=MORRIS_MIN_TRAJECTORIES)
+    r = check_integer("trajectories", trajectories, minimum=MORRIS_MIN_TRAJECTORIES, maximum=MORRIS_MAX_TRAJECTORIES)
     p = check_integer("levels", levels, minimum=2, maximum=MORRIS_MAX_LEVELS)
     if p % 2:
         raise must_be("levels", "an even integer (Morris steps of levels/(2(levels-1)) need it)", p)

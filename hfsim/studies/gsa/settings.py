@@ -12,7 +12,7 @@ from ...errors import ConfigError, check_integer, must_be, unknown_name
 from ...seeds import check_seed_value
 from ..core import Settings, setting
 
-__all__ = ["SOBOL_MIN_N", "MORRIS_MIN_TRAJECTORIES", "FROM_DATA_METHODS", "DEPARTED_RULES",
+__all__ = ["SOBOL_MIN_N", "MORRIS_MIN_TRAJECTORIES", "MORRIS_MAX_TRAJECTORIES", "FROM_DATA_METHODS", "DEPARTED_RULES",
            "DEFAULT_FROM_DATA_METHOD", "DEFAULT_FROM_DATA_DEPARTED", "check_sobol_n", "check_departed",
            "SobolSettings", "MorrisSettings", "FromDataSettings"]
 
@@ -21,6 +21,8 @@ SOBOL_MIN_N = 64
 rule of thumb of SALib's maintainers) usually needs n of 1024 or more."""
 MORRIS_MIN_TRAJECTORIES = 10
 """Fewest Morris trajectories (10 to 50 are usual: Campolongo et al. 2007, Saltelli et al. 2008)."""
+MORRIS_MAX_TRAJECTORIES = SIZE_LIMITS["trajectories"].maximum
+"""7e6 flights for six factors, within a campaign's 1e7 (the CLI's ``SIZE_LIMITS['trajectories']``)."""
 FROM_DATA_METHODS = ("delta", "pawn", "rbd-fast", "hdmr")
 DEPARTED_RULES = ("cap", "rank")
 DEFAULT_FROM_DATA_METHOD = "hdmr"
