@@ -27,10 +27,10 @@ from .kde_ranking import METRIC_LABELS, SCORE_LABELS, RankingResult, format_p_va
 from .knn_boundary import KnnMap
 from .labels import Labels
 from .regions import Region, as_region
-from .validation import RegionValidation, ValidationResult
+from .validation import RegionValidation
 
 __all__ = [
-    "plot_kde", "plot_top3", "plot_knn_map", "plot_prim_trajectory", "plot_validation", "plot_validations", "save",
+    "plot_kde", "plot_top3", "plot_knn_map", "plot_prim_trajectory", "plot_validations", "save",
 ]
 
 MAX_POINTS = 3000
@@ -337,54 +337,6 @@ def plot_prim_trajectory(prim: PrimResult) -> Figure:
     cbar = fig.colorbar(sc, ax=ax)
     cbar.set_label("restricted factors [count]")
     ax.legend(fontsize=8, loc="lower left")
-    return fig
-
-
-def plot_validation(result: ValidationResult) -> Figure:
-    """The first version's Fig 8 (`validate_dataset`): the validation runs with the box, and the
-    good ratios with their intervals. `plot_validations` supersedes it."""
-    p_values = result.box.details.get("quasi_p_values", {})
-    factors = sorted(result.box.limits, key=lambda n: p_values.get(n, 0.0))[:3]  # strongest first
-    fig = Figure(figsize=(12, 5.2), layout="constrained")
-    lab = result.validation
-    if len(factors) == 3:
-        ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-        values = lab.values(factors)
-        _scatter_classes(ax3, values, lab.good, three_d=True)
-        _draw_box_3d(ax3, result.box, factors, values)
-        ax3.set_xlabel(_label(factors[0]), fontsize=8)
-        ax3.set_ylabel(_label(factors[1]), fontsize=8)
-        ax3.set_zlabel(_label(factors[2]), fontsize=8)
-        _tidy_3d(ax3)
-    else:
-        ax3 = fig.add_subplot(1, 2, 1)
-        values = lab.values(factors[:2] if len(factors) == 2 else [factors[0], lab.factors[0]])
-        _scatter_classes(ax3, values, lab.good)
-        ax3.set_xlabel(_label(factors[0]))
-        ax3.set_ylabel(_label(factors[1] if len(factors) == 2 else lab.factors[0]))
-    ax3.legend(loc="upper left", fontsize=8)
-    ax3.set_title(f"(a) validation runs: {lab.n_poor} poor of {len(lab.good)}", fontsize=10)
-    ax = fig.add_subplot(1, 2, 2)
-    t = result.to_frame()
-    v = t.set_index("sample")
-    if {"validation", "validation inside box"} <= set(v.index) and \
-            v.loc["validation", "n_runs"] == v.loc["validation inside box", "n_runs"]:
-        t = t[t["sample"] != "validation inside box"]  # the same runs: a campaign drawn inside the box
-    y = t["good_ratio"].to_numpy()
-    err = np.vstack([y - t["ci_low"].to_numpy(), t["ci_high"].to_numpy() - y])
-    xs = np.arange(len(t))
-    colours = {"original": "0.6", "original inside box": "0.8", "validation": "tab:blue",
-               "validation inside box": "tab:cyan"}
-    ax.bar(xs, y, color=[colours.get(s, "0.5") for s in t["sample"]])
-    ax.errorbar(xs, y, yerr=np.nan_to_num(err), fmt="none", ecolor="k", capsize=5)
-    ax.set_xticks(xs, [f"{s}\n(n={n})" for s, n in zip(t["sample"], t["n_runs"])], fontsize=8)
-    ax.set_ylabel("good ratio [1]")
-    ax.set_ylim(0, 1.05)
-    ax.set_title(
-        f"(b) good ratio at FPM = {result.fpm_m:.3g} m, {100 * result.confidence:.0f} % Wilson intervals; "
-        f"Fisher p = {result.p_value:.2g}",
-        fontsize=10,
-    )
     return fig
 
 

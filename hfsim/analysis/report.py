@@ -71,7 +71,6 @@ from .validation import validation_table, write_validations
 
 __all__ = [
     "AnalysisResult", "REPORT_FILES", "analyze", "regions_table", "write_region_validations", "write_report",
-    "write_validation_report",
 ]
 
 log = logging.getLogger(__name__)
@@ -507,28 +506,6 @@ def write_report(result: AnalysisResult, out_dir: str | Path, *, figures: bool =
             names.append(name)
     f["summary"].write_text(_summary(result, names))
     written["summary"] = f["summary"]
-    return written
-
-
-def write_validation_report(result, out_dir: str | Path, *, title: str = "the box") -> dict[str, Path]:
-    """Write validation.csv, validation.json, fig8_validation.png and summary.md of a
-    :class:`~hfsim.analysis.validation.ValidationResult` (the first version's comparison,
-    `validate_dataset`) to `out_dir`. For regions, see `write_region_validations`."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    table = result.to_frame()
-    written = {"validation": out / "validation.csv", "json": out / "validation.json",
-             "figure": out / "fig8_validation.png", "summary": out / "summary.md"}
-    table.to_csv(written["validation"], index=False)
-    plots.save(plots.plot_validation(result), written["figure"])
-    lines = [f"# Validation of {title} at FPM = {result.fpm_m:.4g} m", "",
-             "| sample | runs | good | good ratio | 95 % Wilson interval |", "| --- | --- | --- | --- | --- |"]
-    for r in table.itertuples():
-        lines.append(f"| {r.sample} | {r.n_runs} | {r.n_good} | {r.good_ratio:.3f} | [{r.ci_low:.3f}, {r.ci_high:.3f}] |")
-    lines += ["", f"One-sided Fisher exact p (validation better than original): {result.p_value:.3g}"]
-    written["summary"].write_text("\n".join(lines) + "\n")
-    write_json_atomic(json_safe({"fpm_m": result.fpm_m, "p_value": result.p_value, "rows": table.to_dict(orient="records")}),
-                      written["json"])
     return written
 
 

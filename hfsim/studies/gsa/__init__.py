@@ -20,7 +20,7 @@ import importlib
 
 _EXPORTS = {
     "designs": ("DESIGN_METHODS", "MORRIS_MIN_TRAJECTORIES", "SOBOL_MIN_N", "GsaDesign", "morris_design",
-                "morris_runs", "sobol_design", "sobol_runs"),
+                "sobol_design", "sobol_runs"),
     "indices": ("DEPARTED_RULES", "FROM_DATA_METHODS", "INDICES_COLUMNS", "INDICES_CSV", "INDICES_FIGURE",
                 "INDICES_JSON", "MAIN_INDEX", "METHODS", "MIN_RUNS", "GsaResult", "from_data_indices",
                 "morris_indices", "sobol_indices", "write_indices"),

@@ -64,7 +64,6 @@ __all__ = [
     "sobol_design",
     "morris_design",
     "sobol_runs",
-    "morris_runs",
 ]
 
 log = logging.getLogger(__name__)
@@ -232,11 +231,6 @@ class GsaDesign:
 def sobol_runs(n: int, dim: int, *, second_order: bool = False) -> int:
     """Flights of a Sobol' design: ``n (D + 2)``, or ``n (2 D + 2)`` with second order."""
     return int(n) * ((2 * dim + 2) if second_order else (dim + 2))
-
-
-def morris_runs(trajectories: int, dim: int) -> int:
-    """Flights of a Morris design: ``r (D + 1)``."""
-    return int(trajectories) * (dim + 1)
 
 
 def sobol_design(
