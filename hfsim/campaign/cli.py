@@ -6,10 +6,23 @@ import argparse
 import sys
 from collections import Counter
 
-from ..cli_args import output_folder, seed_type, size
-from ..studies.core import add_executor_arguments, executor_from_args
+from dataclasses import dataclass
 
-__all__ = ["register"]
+from ..cli_args import output_folder, seed_type, size
+from ..seeds import check_seed_value
+from ..settings import ExecutorSettings, Settings, add_settings, from_args, setting
+
+__all__ = ["register", "RunSettings"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunSettings(Settings):
+    """``hfsim campaign run``: the config, and what the command line overrides of it."""
+
+    config: str = setting(positional=True, metavar="CONFIG", help="campaign TOML file, or a shipped name (paper)")
+    runs: int | None = setting(None, metavar="N", type=size("runs"), help="override campaign.runs")
+    seed: int | None = setting(None, metavar="S", type=seed_type(), check=check_seed_value,
+                               help="override campaign.seed")
 
 
 def register(subparsers) -> None:
@@ -27,11 +40,10 @@ def register(subparsers) -> None:
         description="Fly a campaign into a dataset folder. Running it again on the same folder "
         "flies only the runs that are missing.",
     )
-    run.add_argument("config", metavar="CONFIG", help="campaign TOML file, or a shipped name (paper)")
+    add_settings(run, RunSettings, skip=("runs", "seed"))
     run.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="dataset folder")
-    run.add_argument("--runs", type=size("runs"), metavar="N", help="override campaign.runs")
-    run.add_argument("--seed", type=seed_type(), metavar="S", help="override campaign.seed")
-    add_executor_arguments(run)
+    add_settings(run, RunSettings, skip=("config",))
+    add_settings(run, ExecutorSettings)
     run.add_argument("--verbose", action="store_true", help="log what the campaign does")
     run.set_defaults(func=_run)
 
@@ -48,11 +60,12 @@ def _run(args: argparse.Namespace) -> int:
     from .run import run_campaign
     from ..dataset import dataset_status
 
-    config = load_campaign(args.config)  # bad input is refused before any process starts
-    overrides = {k: v for k, v in (("runs", args.runs), ("seed", args.seed)) if v is not None}
+    settings = from_args(RunSettings, args)
+    config = load_campaign(settings.config)  # bad input is refused before any process starts
+    overrides = {k: v for k, v in (("runs", settings.runs), ("seed", settings.seed)) if v is not None}
     if overrides:
         config = config.replace(**overrides)
-    with executor_from_args(args) as executor:  # the workers start while the design is drawn
+    with from_args(ExecutorSettings, args).executor() as executor:  # the workers start while the design is drawn
         out = run_campaign(config, args.out, executor, quiet=args.quiet)
     info = dataset_status(out)
     counts = ", ".join(f"{k} {v}" for k, v in info["counts"].items())

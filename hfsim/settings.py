@@ -1,0 +1,199 @@
+"""Settings as data: a setting is one field of a frozen dataclass, and a command line is built
+from it.
+
+Every setting is one field declared with :func:`setting`: its default, its flag (``--budget`` for
+``budget``; a field with a unit suffix names its flag, ``fpm_m`` -> ``--fpm``), its help (where
+``{default}`` shows the default), its unit, the argparse type that checks the text of the flag
+and the check a Python caller's value passes. :func:`add_settings` adds the flags of a settings
+class to a parser and :func:`from_args` builds the settings from the parsed namespace, so that
+adding a setting is one field in one dataclass: the flag, its help, its default and the docs'
+flag table (``python scripts/flags_doc.py``) follow.
+
+A setting's error names its flag (``--budget must be >= the initial design (18 flights); got
+10``), from the CLI and from Python alike: the message is raised once, with that name, and
+never rewritten. :class:`Settings` is the base that checks every field when the settings are made.
+
+The settings every flying verb shares (where flights run, the progress display) are
+:class:`ExecutorSettings`. The study contract (:mod:`hfsim.studies.core`) builds on this module.
+It imports nothing heavy: ``hfsim VERB --help`` builds every parser from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Callable
+from dataclasses import MISSING, dataclass, field, fields
+from typing import Any
+
+from .cli_args import output_folder, size
+from .errors import check_integer
+
+__all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
+           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY"]
+
+SETTING_KEY = "hfsim.setting"
+"""The key of a field's :class:`Setting` in its ``dataclasses.field`` metadata."""
+
+
+@dataclass(frozen=True)
+class Setting:
+    """What a settings field says about itself: everything its flag and its docs are made from."""
+
+    help: str
+    """The flag's help; ``{default}`` is replaced by the field's default."""
+    flag: str | None = None
+    """The flag (default: ``--`` and the field's name with dashes); None with `positional`."""
+    metavar: str | None = None
+    type: Callable[[str], Any] | None = None
+    """The argparse type: it parses the flag's text and refuses a bad one with the flag's name."""
+    check: Callable[[str, Any], Any] | None = None
+    """``check(flag, value) -> value`` for a Python caller's value (None is never checked)."""
+    unit: str | None = None
+    required: bool = False
+    group: str | None = None
+    """Settings of one group are mutually exclusive on the command line."""
+    positional: bool = False
+    switch: bool = False
+    """A flag without a value (``store_true``)."""
+    const: Any = None
+    """Not None: the flag's value is optional, and this is its value when the flag is written alone."""
+    cli: bool = True
+    """False: a setting of Python callers only (no flag)."""
+
+
+def setting(default: Any = MISSING, *, help: str, flag: str | None = None, metavar: str | None = None,  # noqa: A002
+            type: Callable[[str], Any] | None = None, check: Callable[[str, Any], Any] | None = None,  # noqa: A002
+            unit: str | None = None, required: bool = False, group: str | None = None,
+            positional: bool = False, switch: bool = False, const: Any = None, cli: bool = True):
+    """A settings field: ``runs: int = setting(500, help="Monte Carlo runs (default {default})",
+    type=size("study-runs", 20), check=...)``."""
+    meta = Setting(help=help, flag=flag, metavar=metavar, type=type, check=check, unit=unit, required=required,
+                   group=group, positional=positional, switch=switch, const=const, cli=cli)
+    if switch and default is MISSING:
+        default = False
+    return field(default=default, metadata={SETTING_KEY: meta})
+
+
+def settings_of(cls) -> list[tuple[dataclasses.Field, Setting]]:
+    """The (field, setting) pairs of a settings class (or instance), in declaration order."""
+    return [(f, f.metadata[SETTING_KEY]) for f in fields(cls) if SETTING_KEY in f.metadata]
+
+
+def flag_of(cls, name: str) -> str:
+    """The flag of the field `name` (``fpm_m`` -> ``--fpm``): the name its errors carry."""
+    for f, s in settings_of(cls):
+        if f.name == name:
+            return _flag(f, s)
+    raise KeyError(name)
+
+
+def _flag(f: dataclasses.Field, s: Setting) -> str:
+    if s.positional:
+        return f.name.upper()
+    return s.flag or "--" + f.name.replace("_", "-")
+
+
+def check_settings(settings) -> None:
+    """Run every field's check on its value (a settings class's ``__post_init__`` calls it);
+    a checked value that the check normalises (a whole float to an int) is stored back."""
+    for f, s in settings_of(settings):
+        value = getattr(settings, f.name)
+        if s.check is not None and value is not None:
+            checked = s.check(_flag(f, s), value)
+            if checked is not None and checked is not value:
+                object.__setattr__(settings, f.name, checked)
+
+
+class Settings:
+    """The base of a settings dataclass: its fields are checked when it is made
+    (:func:`check_settings`)."""
+
+    def __post_init__(self):
+        check_settings(self)
+
+
+def _help(f: dataclasses.Field, s: Setting) -> str:
+    default = f.default if f.default is not MISSING else None
+    shown = f"{default:g}" if isinstance(default, float) else default
+    return s.help.replace("{default}", str(shown))
+
+
+def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] = ()) -> None:
+    """Add the flags of the settings class `cls` to `parser`, in its fields' order (a group's
+    flags mutually exclusive), skipping the fields named in `skip`."""
+    groups: dict[str, argparse._MutuallyExclusiveGroup] = {}
+    for f, s in settings_of(cls):
+        if not s.cli or f.name in skip:
+            continue
+        target = parser
+        if s.group is not None:
+            if s.group not in groups:
+                groups[s.group] = parser.add_mutually_exclusive_group()
+            target = groups[s.group]
+        default = None if f.default is MISSING else f.default
+        if s.switch:
+            target.add_argument(_flag(f, s), dest=f.name, action="store_true", help=_help(f, s))
+            continue
+        options: dict[str, Any] = {"help": _help(f, s), "metavar": s.metavar}
+        if s.type is not None:
+            options["type"] = s.type
+        if s.const is not None:
+            options.update(nargs="?", const=s.const)
+        if s.positional:
+            if f.default is not MISSING:
+                options.update(nargs="?", default=default)
+            target.add_argument(f.name, **options)
+        else:
+            target.add_argument(_flag(f, s), dest=f.name, default=default, required=s.required, **options)
+
+
+def from_args(cls, args: argparse.Namespace, **extra):
+    """The settings `cls` of the parsed namespace `args` (its flags' values), with `extra` fields."""
+    values = {f.name: getattr(args, f.name) for f, s in settings_of(cls) if s.cli and hasattr(args, f.name)}
+    values.update(extra)
+    return cls(**values)
+
+
+def out_setting(default: Any = MISSING, *, help: str, required: bool = False, metavar: str = "DIR"):
+    """The output folder of a study (``--out``), checked writable before any work is done."""
+    return setting(default, help=help, metavar=metavar, type=output_folder("--out"), required=required)
+
+
+def _workers(flag: str, value):
+    return check_integer(flag, value, minimum=1, maximum=4096)
+
+
+@dataclass(frozen=True)
+class ExecutorSettings(Settings):
+    """Where a study's flights run, shared by every verb that flies: ``--workers N | --scheduler
+    ADDR | --dask-local N``, ``--runs-per-task K`` and ``--quiet``."""
+
+    workers: int | None = setting(None, help="local worker processes (default: one per core)", metavar="N",
+                                  type=size("workers"), check=_workers, group="where")
+    scheduler: str | None = setting(None, help="address of a Dask scheduler, tcp://HOST:PORT", metavar="ADDR",
+                                    group="where")
+    dask_local: int | None = setting(None, help="start a Dask LocalCluster of N workers", metavar="N",
+                                     type=size("workers"), check=_workers, group="where")
+    runs_per_task: int | None = setting(
+        None, metavar="K", type=size("runs-per-task"),
+        help="runs flown by one task of a worker (default: about 2 s of flying, at most a half of the runs per "
+        "worker of each batch)")
+    quiet: bool = setting(help="no progress display", switch=True)
+
+    def executor(self):
+        """The executor these settings ask for (not started)."""
+        from .campaign.executors import make_executor  # heavy (dask); only when a verb flies
+
+        return make_executor(workers=self.workers, scheduler=self.scheduler, dask_local=self.dask_local,
+                             runs_per_task=self.runs_per_task)
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of :class:`ExecutorSettings`."""
+    add_settings(parser, ExecutorSettings)
+
+
+def executor_from_args(args: argparse.Namespace):
+    """The executor the parsed :class:`ExecutorSettings` flags ask for (not started)."""
+    return from_args(ExecutorSettings, args).executor()
