@@ -23,7 +23,7 @@ imports :mod:`hfsim.analysis.cli`, loads neither pandas nor scipy.
 
 from __future__ import annotations
 
-import importlib
+from ..lazy import lazy_exports
 
 _EXPORTS = {
     "boxes": ("DEFAULT_BOX_DENSITY", "Box", "KnnBoxResult", "PrimResampleResult", "PrimResult", "box_stats",
@@ -39,19 +39,6 @@ _EXPORTS = {
     "validation": ("RegionValidation", "ValidationResult", "validate_dataset", "validate_region",
                    "validation_table", "write_validations"),
 }
-_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+_WHERE, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str):
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module if module.startswith("..") else f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))

@@ -22,22 +22,19 @@ Typical use::
 
 from __future__ import annotations
 
-import importlib
+from ..lazy import lazy_exports
 
 __all__ = [
     "CampaignConfig", "DaskExecutor", "DatasetSpec", "DatasetWriter", "InlineExecutor", "LocalExecutor",
     "OutputConfig", "RunTask", "fly_batches", "fly_tasks", "load_campaign", "make_executor", "run_campaign",
 ]
 
-_LAZY = {
-    "run_campaign": "run", "fly_tasks": "fly", "fly_batches": "fly", "DatasetSpec": "store", "DatasetWriter": "store",
-    "LocalExecutor": "executors", "DaskExecutor": "executors", "InlineExecutor": "executors",
-    "make_executor": "executors", "RunTask": "worker",
-    "CampaignConfig": "config", "OutputConfig": "config", "load_campaign": "config",
+_EXPORTS = {
+    "run": ("run_campaign",),
+    "fly": ("fly_tasks", "fly_batches"),
+    "store": ("DatasetSpec", "DatasetWriter"),
+    "executors": ("LocalExecutor", "DaskExecutor", "InlineExecutor", "make_executor"),
+    "worker": ("RunTask",),
+    "config": ("CampaignConfig", "OutputConfig", "load_campaign"),
 }
-
-
-def __getattr__(name: str):  # import on use: `hfsim --help` must not wait for numpy or pyarrow
-    if name in _LAZY:
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+_WHERE, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)  # on use: --help waits for no numpy

@@ -21,7 +21,7 @@ The names below are imported on first use (PEP 562), so that ``hfsim --help`` lo
 
 from __future__ import annotations
 
-import importlib
+from ...lazy import lazy_exports
 
 _EXPORTS = {
     "active": ("LEARNING_FUNCTIONS", "BoundaryResult", "RoundRecord", "balanced_accuracy", "default_initial",
@@ -33,25 +33,6 @@ _EXPORTS = {
     "region": ("good_region", "read_good_region"),
     "...analysis.surrogate_predictor": ("SurrogatePredictor",),
 }
-_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+_WHERE, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
-__all__ = [
-    "BOUNDARY_KIND", "LEARNING_FUNCTIONS", "BoundaryResult", "BoundaryStudy", "BoundarySurrogate", "RoundRecord",
-    "SurrogatePredictor", "balanced_accuracy", "boundary_study", "default_initial",
-    "fit_surrogate", "good_region", "learn_boundary", "learning_eff", "learning_u", "load_boundary",
-    "predict_points", "probability_interval", "read_good_region", "read_points", "rebuild_surrogate",
-    "run_boundary", "sample_good_region", "write_boundary",
-]
-
-
-def __getattr__(name: str):
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module if module.startswith(".") else f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__all__ = sorted(_WHERE)

@@ -16,7 +16,7 @@ on first use (PEP 562), so that ``hfsim gsa --help`` loads none of numpy, SALib 
 
 from __future__ import annotations
 
-import importlib
+from ...lazy import lazy_exports
 
 _EXPORTS = {
     "designs": ("DESIGN_METHODS", "MORRIS_MIN_TRAJECTORIES", "SOBOL_MIN_N", "GsaDesign", "morris_design",
@@ -29,19 +29,6 @@ _EXPORTS = {
               "run_morris", "run_sobol", "write_gsa"),
     "plots": ("plot_indices",),
 }
-_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+_WHERE, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str):
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))

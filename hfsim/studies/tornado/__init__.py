@@ -23,21 +23,16 @@ are ranked by swing, largest first; a NaN swing (a point whose every flight depa
 
 from __future__ import annotations
 
-import importlib
+from ...lazy import lazy_exports
 
-_LAZY = {
-    "BASELINE_FORMAT": "baseline", "ComparisonRow": "baseline", "StoredTornado": "baseline",
-    "TornadoComparison": "baseline", "compare_tornado": "baseline", "read_baseline": "baseline",
-    "shipped_baseline": "baseline", "write_baseline": "baseline",
-    "ATOL_M": "config", "RTOL": "config", "TornadoConfig": "config", "load_tornado": "config",
-    "TornadoPoint": "design", "tornado_points": "design", "tornado_tasks": "design",
-    "FactorSwing": "result", "TornadoResult": "result", "tornado_from_fpis": "result",
-    "run_tornado": "run", "write_tornado": "run", "plot_tornado": "plots",
+_EXPORTS = {
+    "baseline": ("BASELINE_FORMAT", "ComparisonRow", "StoredTornado", "TornadoComparison", "compare_tornado",
+                 "read_baseline", "shipped_baseline", "write_baseline"),
+    "config": ("ATOL_M", "RTOL", "TornadoConfig", "load_tornado"),
+    "design": ("TornadoPoint", "tornado_points", "tornado_tasks"),
+    "result": ("FactorSwing", "TornadoResult", "tornado_from_fpis"),
+    "run": ("run_tornado", "write_tornado"),
+    "plots": ("plot_tornado",),
 }
-__all__ = sorted(_LAZY)
-
-
-def __getattr__(name: str):  # import on use: `hfsim --help` must not wait for numpy or matplotlib
-    if name in _LAZY:
-        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+_WHERE, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)  # on use: --help waits for no numpy
+__all__ = sorted(_WHERE)
