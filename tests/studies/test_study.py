@@ -8,7 +8,11 @@ import pytest
 from hfsim.campaign.config import load_campaign
 from hfsim.factors import table2_baseline
 from hfsim.studies.paper import PaperSettings, StudySettings
-from hfsim.studies.paper.pipeline import study_tornado
+from hfsim.studies.tornado.config import study_tornado as _study_tornado
+
+
+def study_tornado(settings, config):
+    return _study_tornado(settings.campaign, settings.tornado, config)
 
 CAMPAIGN = """[campaign]
 name = "small"

@@ -43,16 +43,15 @@ from ...files import (
     SUMMARY_MD,
     write_text_atomic,
 )
-from ...resources import read_toml, resolve
 from ..gsa.study import indices_from_data, write_gsa
 from ..tornado import load_tornado, run_tornado, tornado_points, write_tornado
-from ..tornado.config import TornadoConfig, population_tornado
+from ..tornado.config import study_tornado
 from ..validation import run_region_validations
 from .report import write_paper_report
 from .settings import PaperSettings, StudySettings
 from .stages import STAGES, STAGE_TITLES, StageRecord, stage_key
 
-__all__ = ["STAGES", "STAGE_TITLES", "run_paper", "run_study", "study_tornado"]
+__all__ = ["STAGES", "STAGE_TITLES", "run_paper", "run_study"]
 
 log = logging.getLogger(__name__)
 
@@ -76,17 +75,6 @@ def given_data_indices(campaign_dir: Path, indices_from_data):
         log.info("sensitivity: too few runs for HDMR; using RBD-FAST")
         return indices_from_data(campaign_dir, SENSITIVITY_METHODS[1], seed=0, departed="rank")
 """announce(stage number, stage name, what happens: 'running' | 'reused'), for a log."""
-
-
-def study_tornado(settings: StudySettings, config) -> TornadoConfig:
-    """The study's tornado: the named tornado file (`hfsim paper`: Table 2), else the campaign
-    config's ``[tornado]`` section, else the population's medians and 25 %/75 % quantiles."""
-    if settings.tornado is not None:
-        return load_tornado(settings.tornado)
-    path = resolve("campaign", settings.campaign)
-    if "tornado" in read_toml(path, "campaign"):
-        return load_tornado(path)
-    return population_tornado(config)
 
 
 def run_study(out_dir: str | Path, config: str | Path, settings: StudySettings | None = None, executor=None, *,
@@ -119,7 +107,7 @@ def run_paper(
     say = announce or (lambda i, name, what: None)
 
     config = load_campaign(settings.campaign).replace(runs=settings.runs)
-    tornado_config = study_tornado(settings, config)
+    tornado_config = study_tornado(settings.campaign, settings.tornado, config)
     tornado_flights = len(tornado_points(tornado_config)) * tornado_config.flights_per_point
     flights = {"campaign": settings.runs, "tornado": tornado_flights,
                "validation": len(VALIDATED_REGIONS) * settings.validation_runs}

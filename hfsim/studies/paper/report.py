@@ -40,7 +40,9 @@ from ...pilots import settings_from_mapping
 from ...plots import plot_trajectories, save
 from ...scenario import load_scenario
 from ...schema import MANIFEST_NAME
+from ...campaign.config import load_campaign
 from ..robustness.findings import TIE_M, tornado_groups
+from ..tornado.config import level_labels, study_tornado
 from .stages import STAGES
 
 __all__ = ["write_paper_report", "paper_comparison", "golden_numbers"]
@@ -285,10 +287,17 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
 
     counts = runs["status"].value_counts().to_dict()
     why_departed = ", ".join(f"{n} {reason}" for reason, n in _departure_reasons(runs).items())
+    paper = getattr(settings, "campaign", "paper") == "paper"
+    what = ("A reproduction of Yang, Yin, Zhao, Huang and Fu (2014), <i>Human factors quantification via "
+            "boundary identification of flight performance margin</i>, on the JSBSim F-16 with hfsim's pilot model."
+            if paper else f"The study of the campaign config {html.escape(str(campaign_cfg.get('campaign', {}).get('name', '')))!r}"
+            " (hfsim study): the stages of hfsim paper's reproduction of Yang et al. (2014) on its population, "
+            "scenario, aircraft and pilot.")
+    low_label, high_label = level_labels(study_tornado(getattr(settings, "campaign", "paper"),
+                                                       getattr(settings, "tornado", "tornado"),
+                                                       load_campaign(getattr(settings, "campaign", "paper"))))
     parts = ["<h1>hfsim: human factors quantification by the flight performance margin</h1>",
-             "<p>A reproduction of Yang, Yin, Zhao, Huang and Fu (2014), <i>Human factors quantification via "
-             "boundary identification of flight performance margin</i>, on the JSBSim F-16 with hfsim's pilot "
-             f"model. Monte Carlo runs: {len(runs)} ({', '.join(f'{k} {v}' for k, v in sorted(counts.items()))}"
+             f"<p>{what} Monte Carlo runs: {len(runs)} ({', '.join(f'{k} {v}' for k, v in sorted(counts.items()))}"
              + (f"; departures: {html.escape(why_departed)}" if why_departed else "")
              + f"); FPM = {fpm_m:.2f} m, the median FPI (good: FPI &le; FPM).</p>"]
 
@@ -298,13 +307,15 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append(_figure(report_dir, report_dir / "fpi_histogram.png",
                          "Distribution of FPI (RMSE of altitude minus reference from B to D) and the FPM."))
 
-    parts.append("<h2>2. Sensitivity tornado (Table 2, Fig 3)</h2>")
-    parts.append(_figure(report_dir, tornado_dir / "tornado.png", "FPI at each factor's -20 % and +20 % point."))
+    parts.append("<h2>2. Sensitivity tornado (Table 2, Fig 3)</h2>" if paper else
+                 "<h2>2. Sensitivity tornado (Fig 3)</h2>")
+    parts.append(_figure(report_dir, tornado_dir / "tornado.png", f"FPI at each factor's {low_label} and {high_label} "
+                         "point."))
     compact = pd.DataFrame({
         "rank": tornado["rank"],
         "factor": [html.escape(_symbol(f)) for f in tornado["factor"]],
-        "low (-20 %)": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["low_value"])],
-        "high (+20 %)": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["high_value"])],
+        f"low ({low_label})": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["low_value"])],
+        f"high ({high_label})": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["high_value"])],
         **{label: [f"{v:.2f}" for v in tornado[col]] for label, col in (
             ("FPI at low [m]", "fpi_low_m"), ("FPI at baseline [m]", "fpi_baseline_m"),
             ("FPI at high [m]", "fpi_high_m"), ("swing [m]", "swing_m"))}})
@@ -410,7 +421,8 @@ NUMERIC_COLUMNS = frozenset({
     "rank", "FPI at low [m]", "FPI at baseline [m]", "FPI at high [m]", "swing [m]", "score [1]", "95 % interval",
     "p", "p (Holm)", "rank interval", "coverage [1]", "density in sample [1]", "density held out [1]",
     "held out, 95 % interval", "mass [1]", "runs inside", "runs", "good", "good ratio", "95 % Wilson interval",
-    "p vs held out", "low (-20 %)", "high (+20 %)", "wall time [s]"})
+    "p vs held out", "wall time [s]"}) | {f"{level} ({label})" for level, label in (
+    ("low", "-20 %"), ("high", "+20 %"), ("low", "25 % quantile"), ("high", "75 % quantile"))}
 """The report's columns of formatted numbers (right-aligned)."""
 
 

@@ -18,7 +18,8 @@ from ...resources import read_toml, resolve
 from ...seeds import check_seed_value
 from .settings import ATOL_M, RTOL
 
-__all__ = ["ATOL_M", "RTOL", "LEVELS", "TornadoConfig", "load_tornado", "population_tornado", "tidy"]
+__all__ = ["ATOL_M", "RTOL", "LEVELS", "TornadoConfig", "level_labels", "load_tornado", "population_tornado",
+           "study_tornado", "tidy"]
 
 
 ROOT = "tornado"
@@ -189,6 +190,26 @@ def _levels(level: str, value: object) -> dict[str, float] | None:
     if not isinstance(value, Mapping) or set(value) != set(FACTORS):
         raise must_be(name, "a table of every factor's value", value)
     return validate_factor_values(dict(value), field=name)
+
+
+def study_tornado(campaign: str | Path, tornado: str | Path | None, config) -> TornadoConfig:
+    """The tornado of a study of the campaign config `config` (read from `campaign`): the named
+    tornado file (`hfsim paper`: Table 2), else the config's ``[tornado]`` section, else the
+    population's medians and 25 %/75 % quantiles (:func:`population_tornado`)."""
+    if tornado is not None:
+        return load_tornado(tornado)
+    path = resolve("campaign", campaign)
+    if "tornado" in read_toml(path, "campaign"):
+        return load_tornado(path)
+    return population_tornado(config)
+
+
+def level_labels(config: TornadoConfig) -> tuple[str, str]:
+    """What the low and high values are, for a report's headers (``-20 %``, ``25 % quantile``)."""
+    if config.low is not None:
+        return "25 % quantile", "75 % quantile"
+    pct = f"{100 * config.fraction:g} %"
+    return f"-{pct}", f"+{pct}"
 
 
 def population_tornado(campaign) -> TornadoConfig:

@@ -8,6 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ...factors import FACTORS
+from .config import level_labels
 from .result import TornadoResult
 
 __all__ = ["plot_tornado"]
@@ -57,9 +58,10 @@ def plot_tornado(result: TornadoResult, *, ax=None, title: str | None = None):
     ax.grid(axis="x", alpha=0.3)
     mode = ("bias errors: one flight per point" if result.flights_per_point == 1
             else f"noise errors: mean of {result.flights_per_point} flights, 95 % intervals")
-    pct = f"{100 * result.config.fraction:g} %"
-    ax.set_title(title or f"Tornado: each factor at baseline -{pct} and +{pct}, the others at baseline\n({mode})",
-                 fontsize=10)
+    low, high = level_labels(result.config)
+    levels = (f"its population's {low} and {high}" if result.config.low is not None
+              else f"baseline {low} and {high}")
+    ax.set_title(title or f"Tornado: each factor at {levels}, the others at baseline\n({mode})", fontsize=10)
     handles, labels = ax.get_legend_handles_labels()
     order = sorted(range(len(labels)), key=lambda i: ("baseline" not in labels[i], "high" in labels[i]))
     ax.legend([handles[i] for i in order], [labels[i] for i in order], loc="upper center",
