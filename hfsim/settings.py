@@ -58,6 +58,10 @@ class Setting:
     """A flag without a value (``store_true``)."""
     const: Any = None
     """Not None: the flag's value is optional, and this is its value when the flag is written alone."""
+    choices: tuple | None = None
+    """The values the flag accepts (argparse's ``choices``)."""
+    aliases: tuple[str, ...] = ()
+    """Other spellings of the flag (``--box`` for ``--region``)."""
     cli: bool = True
     """False: a setting of Python callers only (no flag)."""
 
@@ -65,11 +69,13 @@ class Setting:
 def setting(default: Any = MISSING, *, help: str, flag: str | None = None, metavar: str | None = None,  # noqa: A002
             type: Callable[[str], Any] | None = None, check: Callable[[str, Any], Any] | None = None,  # noqa: A002
             unit: str | None = None, required: bool = False, group: str | None = None,
-            positional: bool = False, switch: bool = False, const: Any = None, cli: bool = True):
+            positional: bool = False, switch: bool = False, const: Any = None, choices: tuple | None = None,
+            aliases: tuple[str, ...] = (), cli: bool = True):
     """A settings field: ``runs: int = setting(500, help="Monte Carlo runs (default {default})",
     type=size("study-runs", 20), check=...)``."""
     meta = Setting(help=help, flag=flag, metavar=metavar, type=type, check=check, unit=unit, required=required,
-                   group=group, positional=positional, switch=switch, const=const, cli=cli)
+                   group=group, positional=positional, switch=switch, const=const, choices=choices,
+                   aliases=aliases, cli=cli)
     if switch and default is MISSING:
         default = False
     return field(default=default, metadata={SETTING_KEY: meta})
@@ -119,12 +125,13 @@ def _help(f: dataclasses.Field, s: Setting) -> str:
     return s.help.replace("{default}", str(shown))
 
 
-def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] = ()) -> None:
+def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] = (),
+                 only: tuple[str, ...] | None = None) -> None:
     """Add the flags of the settings class `cls` to `parser`, in its fields' order (a group's
-    flags mutually exclusive), skipping the fields named in `skip`."""
+    flags mutually exclusive): those named in `only` (default: all), but those in `skip`."""
     groups: dict[str, argparse._MutuallyExclusiveGroup] = {}
     for f, s in settings_of(cls):
-        if not s.cli or f.name in skip:
+        if not s.cli or f.name in skip or (only is not None and f.name not in only):
             continue
         target = parser
         if s.group is not None:
@@ -132,20 +139,23 @@ def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] 
                 groups[s.group] = parser.add_mutually_exclusive_group()
             target = groups[s.group]
         default = None if f.default is MISSING else f.default
+        names = (_flag(f, s), *s.aliases)
         if s.switch:
-            target.add_argument(_flag(f, s), dest=f.name, action="store_true", help=_help(f, s))
+            target.add_argument(*names, dest=f.name, action="store_true", help=_help(f, s))
             continue
         options: dict[str, Any] = {"help": _help(f, s), "metavar": s.metavar}
         if s.type is not None:
             options["type"] = s.type
         if s.const is not None:
             options.update(nargs="?", const=s.const)
+        if s.choices is not None:
+            options["choices"] = s.choices
         if s.positional:
             if f.default is not MISSING:
                 options.update(nargs="?", default=default)
             target.add_argument(f.name, **options)
         else:
-            target.add_argument(_flag(f, s), dest=f.name, default=default, required=s.required, **options)
+            target.add_argument(*names, dest=f.name, default=default, required=s.required, **options)
 
 
 def from_args(cls, args: argparse.Namespace, **extra):

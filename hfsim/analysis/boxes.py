@@ -66,6 +66,7 @@ from ..factors import FACTOR_NAMES
 from ..files import json_safe, read_json, write_json_atomic
 from ..seeds import check_seed
 from .knn_boundary import check_factors, stratified_subsample
+from .settings import DEFAULT_BOX_DENSITY
 
 if TYPE_CHECKING:  # pandas and the k-NN module are imported on use: `hfsim validate --help` reads Box
     import pandas as pd
@@ -82,8 +83,6 @@ log = logging.getLogger(__name__)
 
 BOX_FORMAT = "hfsim-box"
 DEFAULT_PRIM_MAX_RUNS = 200_000
-DEFAULT_BOX_DENSITY = 0.9
-"""The density the default PRIM box reaches: the largest box of the trajectory at least this good."""
 
 
 @dataclass(frozen=True)

@@ -2,21 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
-from ..cli_args import number, output_folder, refuse_inside, seed_type, size
-from ..errors import must_be
+from ..cli_args import output_folder, refuse_inside
+from ..settings import add_settings, from_args
+from .settings import AnalyzeSettings
 
 __all__ = ["register", "cmd_analyze"]
-
-
-_fpm = number("a finite number >= 0 [m]", lambda v: math.isfinite(v) and v >= 0)
-_fraction = number("a number in (0, 1)", lambda v: 0 < v < 1)
-_density = number("a density in [0, 1]", lambda v: 0 <= v <= 1)
-METRIC_CHOICES = ("tv", "hellinger", "js", "ks")
-"""kde_ranking.METRICS, written here so that ``hfsim analyze --help`` imports no pandas (tested equal)."""
-BOX_DENSITY = 0.9
-"""boxes.DEFAULT_BOX_DENSITY, for the help text (tested equal)."""
 
 
 def register(subparsers) -> None:
@@ -27,29 +17,9 @@ def register(subparsers) -> None:
         "and poor KDEs, map the k-NN boundary of the top factors, and find the good regions: PRIM's box, "
         "an oblique region (PCA-PRIM), with held-out densities and PRIM's reproducibility.",
     )
-    p.add_argument("dataset", metavar="DIR", help="dataset folder (manifest.json + runs/)")
+    add_settings(p, AnalyzeSettings, only=("dataset",))
     p.add_argument("--out", metavar="DIR", required=True, type=output_folder("--out"), help="report folder to write")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--fpm", type=_fpm, metavar="M", help="flight performance margin [m]")
-    g.add_argument("--poor-fraction", type=_fraction, metavar="P",
-                   help="set FPM so that this fraction of runs is poor (default 0.5)")
-    p.add_argument("--metric", choices=METRIC_CHOICES, default="tv", help="distance between the KDEs (default tv)")
-    p.add_argument("--bootstrap", type=size("bootstrap", 10), default=None, metavar="N",
-                   help="bootstrap resamples of the ranking (default 1000, at most 100000)")
-    p.add_argument("--permutations", type=size("permutations", 10), default=None, metavar="N",
-                   help="permutations of the ranking's test (default 2000, at most 1000000)")
-    p.add_argument("--feature-repeats", type=size("feature-repeats", 0), default=10, metavar="N",
-                   help="extra-trees fits of the feature scores (default 10; 0 skips them)")
-    p.add_argument("--box-density", type=_density, default=None, metavar="D",
-                   help="PRIM's density floor: the box of best coverage*density among those with density >= D "
-                   f"(default {BOX_DENSITY:g}: the one default box of analyze, prim_box and paper; 0: no floor)")
-    p.add_argument("--box-index", type=size("box-index"), metavar="I",
-                   help="write the box at step I of PRIM's peeling trajectory (prim_trajectory.csv) instead")
-    p.add_argument("--seed", type=seed_type(), default=0, metavar="S", help="seed of the resampling (default 0)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--allow-nonrandom", action="store_true",
-                   help="analyse a dataset that is not a random sample (a boundary, tornado, ... study, "
-                   "a file design); the report then says its numbers are not the population's")
+    add_settings(p, AnalyzeSettings, skip=("dataset",))
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--verbose", action="store_true", help="log each step")
     p.set_defaults(func=cmd_analyze)
@@ -62,17 +32,14 @@ def cmd_analyze(args) -> int:
     from ..dataset import check_random_sample, read_manifest
 
     refuse_inside("--out", args.out, args.dataset)
-    if args.feature_repeats == 1:
-        raise must_be("--feature-repeats", "0 or an integer >= 2", 1)
-    note = check_random_sample(read_manifest(args.dataset), args.dataset, "hfsim analyze",
-                               allow_nonrandom=args.allow_nonrandom)
+    s = from_args(AnalyzeSettings, args)
+    note = check_random_sample(read_manifest(s.dataset), s.dataset, "hfsim analyze", allow_nonrandom=s.allow_nonrandom)
     result = analyze(
-        args.dataset, fpm_m=args.fpm, poor_fraction=args.poor_fraction, metric=args.metric,
-        **{k: v for k, v in (("n_bootstrap", args.bootstrap), ("n_permutations", args.permutations)) if v is not None},
-        prim_threshold=args.box_density,
-        box_index=args.box_index, feature_repeats=args.feature_repeats, seed=args.seed,
+        s.dataset, fpm_m=s.fpm_m, poor_fraction=s.poor_fraction, metric=s.metric,
+        **{k: v for k, v in (("n_bootstrap", s.n_bootstrap), ("n_permutations", s.n_permutations)) if v is not None},
+        prim_threshold=s.box_density, box_index=s.box_index, feature_repeats=s.feature_repeats, seed=s.seed,
     )
-    files = write_report(result, args.out, figures=not args.no_figures)
+    files = write_report(result, args.out, figures=not s.no_figures)
     if args.quiet:
         return 0
     if note:

@@ -102,6 +102,7 @@ import pandas as pd
 from ..errors import check_integer, check_number, unknown_name
 from ..seeds import check_seed
 from .labels import Labels
+from .settings import METRICS
 
 __all__ = [
     "DEFAULT_N_BOOTSTRAP", "DEFAULT_N_PERMUTATIONS", "METRICS", "RANKING_COLUMNS", "SCORE_LABELS", "FactorDensities",
@@ -110,7 +111,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-METRICS = ("tv", "hellinger", "js", "ks")
 METRIC_LABELS = {
     "tv": "total variation distance",
     "hellinger": "Hellinger distance",

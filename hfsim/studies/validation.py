@@ -19,12 +19,13 @@ import contextlib
 import logging
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..cli_args import fpm, output_folder, refuse_unused, seed_type, size
 from ..errors import ConfigError, check_integer, must_be, unknown_name
 from ..seeds import check_seed_value
-from .core import add_executor_arguments, executor_from_args
+from .core import Settings, add_executor_arguments, add_settings, executor_from_args, from_args, setting
 
 __all__ = ["SAMPLING_MODES", "run_region_validation", "run_region_validations", "validation_spec",
            "validation_tasks", "register"]
@@ -140,6 +141,27 @@ def run_region_validation(original, region, out_dir: str | Path, executor=None, 
 # --- command line: hfsim validate ---------------------------------------------------------------
 
 
+@dataclass(frozen=True, kw_only=True)
+class ValidateSettings(Settings):
+    """``hfsim validate DIR --region FILE --out DIR2``: what is flown inside which region."""
+
+    dataset: str = setting(positional=True, metavar="DIR", help="the original campaign's dataset folder")
+    region: str = setting(required=True, metavar="FILE", aliases=("--box",),
+                          help="region file: box.json, region_oblique.json, region_paper.json (hfsim analyze)")
+    analyze_only: bool = setting(switch=True, help="--out is an existing dataset: fly nothing, only compare")
+    fpm_m: float | None = setting(None, flag="--fpm", metavar="M", unit="m", type=fpm,
+                                  help="FPM [m] (default: the region's)")
+    mode: str = setting("population", choices=SAMPLING_MODES,
+                        help="population: the population restricted to the region (default); uniform: uniform over it")
+    runs: int = setting(300, metavar="N", type=size("study-runs"), help="runs of the validation campaign (default {default})")
+    seed: int | None = setting(None, metavar="S", type=seed_type(), help="seed (default: the original campaign's + 1)")
+    report: str | None = setting(None, metavar="DIR", type=output_folder("--report"),
+                                 help="where to write validations.csv and the figure (default: DIR/report of --out)")
+    allow_nonrandom: bool = setting(switch=True, help="validate against a dataset that is not a random sample of its "
+                                    "population (its in-sample densities are then not the population's; the summary "
+                                    "says so)")
+
+
 def register(subparsers) -> None:
     v = subparsers.add_parser(
         "validate",
@@ -149,24 +171,12 @@ def register(subparsers) -> None:
         "hfsim analyze), then compare its good ratio, with a binomial interval, against the region's "
         "density in sample and held out.",
     )
-    v.add_argument("dataset", metavar="DIR", help="the original campaign's dataset folder")
-    v.add_argument("--region", "--box", dest="region", required=True, metavar="FILE",
-                   help="region file: box.json, region_oblique.json, region_paper.json (hfsim analyze)")
+    add_settings(v, ValidateSettings, only=("dataset", "region"))
     v.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
                    help="validation dataset folder (resumable)")
-    v.add_argument("--analyze-only", action="store_true",
-                   help="--out is an existing dataset: fly nothing, only compare")
-    v.add_argument("--fpm", type=fpm, metavar="M", help="FPM [m] (default: the region's)")
-    v.add_argument("--mode", choices=SAMPLING_MODES, default="population",
-                   help="population: the population restricted to the region (default); uniform: uniform over it")
-    v.add_argument("--runs", type=size("study-runs"), default=300, metavar="N", help="runs of the validation campaign (default 300)")
-    v.add_argument("--seed", type=seed_type(), metavar="S", help="seed (default: the original campaign's + 1)")
-    v.add_argument("--report", metavar="DIR", type=output_folder("--report"),
-                   help="where to write validations.csv and the figure (default: DIR/report of --out)")
+    add_settings(v, ValidateSettings, skip=("dataset", "region", "allow_nonrandom"))
     add_executor_arguments(v)
-    v.add_argument("--allow-nonrandom", action="store_true",
-                   help="validate against a dataset that is not a random sample of its population "
-                   "(its in-sample densities are then not the population's; the summary says so)")
+    add_settings(v, ValidateSettings, only=("allow_nonrandom",))
     v.add_argument("--verbose", action="store_true", help="log each step")
     v.set_defaults(func=cmd_validate)
 
@@ -178,9 +188,10 @@ def cmd_validate(args) -> int:
     if args.analyze_only:
         for dest in ("runs", "seed", "mode", "workers", "scheduler", "dask_local"):
             refuse_unused(args, dest, "with --analyze-only (it flies nothing)")
-    region = read_region(args.region)
-    if region.fpm_m is None and args.fpm is None:
-        raise ConfigError(f"--fpm must be given: region file {args.region!r} carries no FPM")
+    v = from_args(ValidateSettings, args)
+    region = read_region(v.region)
+    if region.fpm_m is None and v.fpm_m is None:
+        raise ConfigError(f"--fpm must be given: region file {v.region!r} carries no FPM")
     out = Path(args.out)
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..dataset import check_random_sample
@@ -188,12 +199,12 @@ def cmd_validate(args) -> int:
     original, _ = _original(args.dataset)  # a bad original dataset is refused before any process starts
     note = check_random_sample(original.manifest, args.dataset, "hfsim validate", allow_nonrandom=args.allow_nonrandom)
     if args.analyze_only:
-        validation = validate_region(region, out, fpm_m=args.fpm)
+        validation = validate_region(region, out, fpm_m=v.fpm_m)
     else:
         with executor_from_args(args) as executor:
-            validation = run_region_validation(args.dataset, region, out, executor, runs=args.runs, seed=args.seed,
-                                               mode=args.mode, fpm_m=args.fpm, quiet=args.quiet)
-    report = Path(args.report) if args.report else out / "report"
+            validation = run_region_validation(v.dataset, region, out, executor, runs=v.runs, seed=v.seed,
+                                               mode=v.mode, fpm_m=v.fpm_m, quiet=args.quiet)
+    report = Path(v.report) if v.report else out / "report"
     files = write_region_validations([validation], report)
     if note:
         with open(files["summary"], "a", encoding="utf-8") as fh:

@@ -106,12 +106,12 @@ def test_box_index_and_quiet(small_dir, tmp_path, capsys):
                     "argument --box-density: must be a density in [0, 1]; got '1.5'")
 
 
-def test_cli_constants_match_the_library():
-    from hfsim.analysis import cli
-    from hfsim.analysis.boxes import DEFAULT_BOX_DENSITY
-    from hfsim.analysis.kde_ranking import METRICS
+def test_cli_constants_are_the_library_s():
+    """One definition (hfsim.analysis.settings) serves the help and the analysis."""
+    from hfsim.analysis import boxes, kde_ranking, settings
 
-    assert cli.METRIC_CHOICES == METRICS and cli.BOX_DENSITY == DEFAULT_BOX_DENSITY
+    assert kde_ranking.METRICS is settings.METRICS and boxes.DEFAULT_BOX_DENSITY == settings.DEFAULT_BOX_DENSITY
+    assert settings.AnalyzeSettings.__dataclass_fields__["metric"].metadata["hfsim.setting"].choices is settings.METRICS
 
 
 def test_no_structure_is_not_an_error(null_runs, tmp_path, capsys):
