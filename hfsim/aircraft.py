@@ -23,10 +23,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import check_file_name, check_number, must_be, unknown_name
-from .resources import read_toml, resolve
+from .errors import ConfigError, UnknownNameError, check_file_name, check_number, check_table, must_be, unknown_name
+from .resources import read_toml, resolve, shipped_folder
 
-__all__ = ["Signal", "AircraftSpec", "ComposedModel", "load_aircraft", "compose", "cache_dir", "input_files"]
+__all__ = ["Signal", "AircraftSpec", "ComposedModel", "load_aircraft", "compose", "cache_dir", "input_files",
+           "stock_models", "default_scenario_of", "SYSTEM_SETTINGS", "TRIM_MODES"]
 
 log = logging.getLogger(__name__)
 
@@ -44,8 +45,41 @@ _ENVELOPE_KEYS = (
     "alpha_min_deg", "alpha_max_deg", "max_abs_pitch_deg", "max_abs_roll_deg", "min_altitude_m",
     "nz_min_g", "nz_max_g",
 )
-_SECTIONS = ("aircraft", "signals", "commands", "tunables", "envelope")
-_AIRCRAFT_KEYS = ("name", "description", "jsbsim_model", "systems", "remove_from_stock", "dt_s", "properties")
+_OPTIONAL_ENVELOPE_KEYS = ("min_airspeed_mps",)
+# Airframe settings of hfsim's shipped systems: TOML section -> key -> (JSBSim property, factor from
+# the key's SI unit to the property's unit, system file that declares it). A key left out keeps the
+# value its system file declares (the F-16's; docs/guide/aircraft.md lists them).
+SYSTEM_SETTINGS: dict[str, dict[str, tuple[str, float, str]]] = {
+    "sas": {
+        "alpha_gain_deg_per_deg": ("hfsim/sas/alpha-gain-deg_deg", 1.0, "hfsim_pitch_sas"),
+        "pitch_rate_gain_deg_per_deg_s": ("hfsim/sas/pitch-rate-gain-deg_degps", 1.0, "hfsim_pitch_sas"),
+        "elevator_rate_limit_deg_s": ("hfsim/sas/elevator-rate-limit-deg_sec", 1.0, "hfsim_pitch_sas"),
+    },
+    "wing_leveler": {
+        "bank_gain_norm_per_deg": ("hfsim/wl/bank-gain-per-deg", 1.0, "hfsim_wing_leveler"),
+        "roll_rate_gain_norm_per_deg_s": ("hfsim/wl/roll-rate-gain-per-degps", 1.0, "hfsim_wing_leveler"),
+    },
+    "altitude_hold": {
+        "altitude_gain_deg_per_m": ("hfsim/ap/altitude-gain-deg_ft", 0.3048, "hfsim_altitude_hold"),
+        "climb_rate_gain_deg_per_m_s": ("hfsim/ap/climb-rate-gain-deg_fps", 0.3048, "hfsim_altitude_hold"),
+        "pitch_kp_deg_per_deg": ("hfsim/ap/pitch-kp-deg_deg", 1.0, "hfsim_altitude_hold"),
+        "pitch_ki_deg_per_deg_s": ("hfsim/ap/pitch-ki-deg_degs", 1.0, "hfsim_altitude_hold"),
+    },
+    "autothrottle": {
+        "kp_norm_per_m_s": ("hfsim/at/kp-per-fps", 0.3048, "hfsim_autothrottle"),
+        "ki_norm_per_m": ("hfsim/at/ki-per-ft", 0.3048, "hfsim_autothrottle"),
+    },
+}
+_ELEVATOR_KEYS = ("elevator_range_deg", "elevator_scale_deg")
+TRIM_MODES = {"full": 1, "longitudinal": 0}
+"""``[trim] mode`` -> JSBSim's trim type (do_trim)."""
+_TRIM_KEYS = ("mode", "elevator_warning_fraction")
+_TUNED_FOR_KEYS = ("jsbsim_model", "altitude_m", "airspeed_mps")
+_PLANT_KEYS = ("gain", "zeros", "poles", "delay_s")
+_SECTIONS = ("aircraft", "signals", "commands", "tunables", "envelope", "trim", "pilot", "pitch_plant",
+             *SYSTEM_SETTINGS)
+_AIRCRAFT_KEYS = ("name", "description", "jsbsim_model", "systems", "remove_from_stock", "dt_s", "properties",
+                  "default_scenario", "tuned_for")
 _SIGNAL_KEYS = ("property", "scale")
 
 
@@ -79,6 +113,34 @@ class AircraftSpec:
     tunables: Mapping[str, str]
     envelope: Mapping[str, float]
     source: Path
+    default_scenario: str = "paper"
+    """The scenario a campaign, fly, tornado or identify that names this aircraft and no scenario
+    flies: a shipped name, or an absolute path (resolved relative to the aircraft file)."""
+    tuned_for: Mapping[str, object] = None  # type: ignore[assignment]
+    """What the SAS and the pilot gains were tuned on: ``jsbsim_model`` and, where given, the
+    trim point (``altitude_m``, ``airspeed_mps``). Absent: ``{"jsbsim_model": "f16"}``."""
+    settings: tuple[tuple[str, float], ...] = ()
+    """JSBSim properties of hfsim's systems set when the model loads (the [sas], [wing_leveler],
+    [altitude_hold], [autothrottle] and elevator keys), in the property's unit."""
+    elevator_range_deg: tuple[float, float] = (-25.0, 25.0)
+    """The elevator's travel, trailing edge up (nose up, negative) to down; the SAS clips to it. [deg]"""
+    elevator_scale_deg: tuple[float, float] = (-25.0, 25.0)
+    """The deflection the stock model gives a normalised elevator command of -1 and of +1. [deg]"""
+    trim_mode: str = "full"
+    elevator_warning_fraction: float = 0.8
+    """A trim elevator beyond this fraction of its side of elevator_range_deg warns."""
+    pilot_defaults: Mapping[str, Mapping[str, object]] = None  # type: ignore[assignment]
+    """Each pilot family's default settings on this airframe (``[pilot.<model>]``)."""
+    pitch_plant: Mapping[str, object] | None = None
+    """The identified hand-elevator-to-pitch plant (``[pitch_plant]``), for ``gain_rule =
+    "phase_margin"``; None: the F-16's."""
+    system_sources: tuple[tuple[str, str], ...] = ()
+    """(system name, where it was found: ``shipped`` or the user's folder)."""
+
+    @property
+    def untuned(self) -> bool:
+        """The gains and SAS were tuned on another JSBSim airframe."""
+        return self.tuned_for.get("jsbsim_model") != self.jsbsim_model
 
 
 def _signal_table(table: object, field: str, required: tuple[str, ...]) -> dict[str, Signal]:
@@ -103,6 +165,155 @@ def _signal_table(table: object, field: str, required: tuple[str, ...]) -> dict[
     return out
 
 
+def stock_models() -> list[str]:
+    """The airframes of the installed jsbsim package (folders of aircraft/ with <name>/<name>.xml)."""
+    folder = _stock_root() / "aircraft"
+    return sorted(p.name for p in folder.iterdir() if (p / f"{p.name}.xml").is_file())
+
+
+def _check_jsbsim_model(model: str) -> None:
+    from importlib.util import find_spec
+
+    if find_spec("jsbsim") is None:  # reading the file needs no JSBSim; composing it reports this
+        return
+    if (_stock_root() / "aircraft" / model / f"{model}.xml").is_file():
+        return
+    import difflib
+
+    known = stock_models()
+    close = difflib.get_close_matches(model, known, n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise ConfigError(f"unknown JSBSim aircraft in aircraft.jsbsim_model {model!r}; {hint}"
+                      f"the jsbsim package has: {', '.join(known)}")
+
+
+def _resolve_systems(names: object, toml_path: Path) -> tuple[list[Path], tuple[tuple[str, str], ...]]:
+    """Each system file: from the aircraft file's own ``systems/`` folder first, then hfsim's
+    shipped ``aircraft/systems/``. A user's file that shadows a shipped name is logged."""
+    if not isinstance(names, list):
+        raise must_be("aircraft.systems", "a list of system names", names)
+    own = toml_path.parent.resolve() / "systems"
+    shipped = shipped_folder("aircraft").resolve() / "systems"
+    places = [own] if own == shipped else [own, shipped]
+    systems, sources = [], []
+    for sys_name in names:
+        check_file_name("aircraft.systems", sys_name)
+        found = next((d / f"{sys_name}.xml" for d in places if (d / f"{sys_name}.xml").is_file()), None)
+        if found is None:
+            known = sorted({p.stem for d in places if d.is_dir() for p in d.glob("*.xml")})
+            error = unknown_name("system in aircraft.systems", str(sys_name), known)
+            raise UnknownNameError(f"{error} (searched {', '.join(str(d) for d in places)})")
+        where = "shipped" if found.parent == shipped else str(found.parent)
+        if where != "shipped" and (shipped / found.name).is_file():
+            log.warning("aircraft %s: system %s from %s shadows the shipped one", toml_path.name, sys_name, where)
+        else:
+            log.info("aircraft %s: system %s from %s", toml_path.name, sys_name, found)
+        systems.append(found)
+        sources.append((str(sys_name), where))
+    return systems, tuple(sources)
+
+
+def _pair(field: str, value: object) -> tuple[float, float]:
+    """[min, max] with min < 0 < max (a single number x stands for [-x, x]). [deg]"""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = [-abs(value), abs(value)]
+    if not isinstance(value, list) or len(value) != 2:
+        raise must_be(field, "[min, max] in degrees, min < 0 < max", value)
+    low, high = (float(check_number(field, v, unit="deg")) for v in value)
+    if not low < 0.0 < high:
+        raise must_be(field, "[min, max] in degrees, min < 0 < max", value)
+    return low, high
+
+
+def _system_settings(data: Mapping, systems: list[str]):
+    """The properties the [sas], [wing_leveler], [altitude_hold], [autothrottle] sections set."""
+    out: list[tuple[str, float]] = []
+    sas = check_table("sas", data.get("sas", {}))
+    elevator_range = _pair("sas.elevator_range_deg", sas.get("elevator_range_deg", 25.0))
+    elevator_scale = _pair("sas.elevator_scale_deg", sas.get("elevator_scale_deg", list(elevator_range)))
+    for section, keys in SYSTEM_SETTINGS.items():
+        table = check_table(section, data.get(section, {}))
+        allowed = (*keys, *_ELEVATOR_KEYS) if section == "sas" else tuple(keys)
+        for key, value in table.items():
+            if key not in allowed:
+                raise unknown_name(f"key in [{section}]", str(key), allowed)
+            if key in _ELEVATOR_KEYS:
+                continue
+            prop, factor, system = keys[key]
+            if system not in systems:
+                raise must_be(f"{section}.{key}", f"absent: the aircraft has no system {system!r}", value)
+            out.append((prop, float(check_number(f"{section}.{key}", value)) * factor))
+    if "hfsim_pitch_sas" in systems:
+        out += [("hfsim/sas/elevator-min-deg", elevator_range[0]), ("hfsim/sas/elevator-max-deg", elevator_range[1]),
+                ("hfsim/sas/elevator-norm-per-deg-up", -1.0 / elevator_scale[0]),
+                ("hfsim/sas/elevator-norm-per-deg-down", 1.0 / elevator_scale[1])]
+    return tuple(out), elevator_range, elevator_scale
+
+
+def _default_scenario(value: object, toml_path: Path) -> str:
+    """A shipped scenario's name stays a name; a path is taken from the aircraft file's folder."""
+    if not isinstance(value, str) or not value.strip():
+        raise must_be("aircraft.default_scenario", "a scenario name or a path to its TOML", value)
+    if value.endswith(".toml") or "/" in value or "\\" in value:
+        path = Path(value).expanduser()
+        if not path.is_absolute():
+            path = toml_path.parent / path
+        return str(path.resolve())
+    return value
+
+
+def _tuned_for(value: object) -> dict[str, object]:
+    if isinstance(value, str) and value:
+        return {"jsbsim_model": value}
+    table = check_table("aircraft.tuned_for", value)
+    for key in table:
+        if key not in _TUNED_FOR_KEYS:
+            raise unknown_name("key in aircraft.tuned_for", str(key), _TUNED_FOR_KEYS)
+    if not isinstance(table.get("jsbsim_model"), str):
+        raise must_be("aircraft.tuned_for.jsbsim_model", "the JSBSim airframe the gains were tuned on",
+                      table.get("jsbsim_model"))
+    for key in ("altitude_m", "airspeed_mps"):
+        if key in table:
+            table[key] = float(check_number(f"aircraft.tuned_for.{key}", table[key], low=0))
+    return table
+
+
+def _pilot_defaults(table: object) -> dict[str, dict[str, object]]:
+    """``[pilot.<model>]`` tables, each checked as that family's settings."""
+    from .pilots import MODELS, settings_from_mapping
+
+    table = check_table("pilot", table)
+    out = {}
+    for model, settings in table.items():
+        if model not in MODELS:
+            raise unknown_name("pilot model in [pilot]", str(model), MODELS)
+        settings = check_table(f"pilot.{model}", settings)
+        if "model" in settings:
+            raise must_be(f"pilot.{model}.model", "absent (the table's name is the model)", settings["model"])
+        settings_from_mapping({"model": model, **settings}, field=f"pilot.{model}")
+        out[model] = settings
+    return out
+
+
+def _pitch_plant(table: object) -> dict[str, object] | None:
+    if table is None:
+        return None
+    table = check_table("pitch_plant", table)
+    for key in table:
+        if key not in _PLANT_KEYS:
+            raise unknown_name("key in [pitch_plant]", str(key), _PLANT_KEYS)
+    out = {"gain": float(check_number("pitch_plant.gain", table.get("gain"))),
+           "delay_s": float(check_number("pitch_plant.delay_s", table.get("delay_s", 0.0), low=0, unit="s"))}
+    for key in ("zeros", "poles"):
+        values = table.get(key, [])
+        if not isinstance(values, list):
+            raise must_be(f"pitch_plant.{key}", "a list of real numbers [rad/s]", values)
+        out[key] = tuple(float(check_number(f"pitch_plant.{key}", v, high=0)) for v in values)
+    if not out["poles"]:
+        raise must_be("pitch_plant.poles", "a non-empty list", [])
+    return out
+
+
 def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
     """Read and validate an aircraft definition, by name (``f16``) or by path."""
     path = resolve("aircraft", name_or_path)
@@ -121,18 +332,9 @@ def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
     if not isinstance(model, str) or not model:
         raise must_be("aircraft.jsbsim_model", "the name of a JSBSim aircraft", model)
     check_file_name("aircraft.jsbsim_model", model)  # a folder of JSBSim's aircraft/
+    _check_jsbsim_model(model)
     dt_s = check_number("aircraft.dt_s", head.get("dt_s", 1.0 / 120.0), low=0, low_open=True, high=0.05, unit="s")
-    systems_dir = path.parent / "systems"
-    systems = []
-    if not isinstance(head.get("systems", []), list):
-        raise must_be("aircraft.systems", "a list of system names", head.get("systems"))
-    for sys_name in head.get("systems", []):
-        check_file_name("aircraft.systems", sys_name)
-        sys_path = systems_dir / f"{sys_name}.xml"
-        if not sys_path.is_file():
-            known = [p.stem for p in systems_dir.glob("*.xml")]
-            raise unknown_name("system in aircraft.systems", str(sys_name), known)
-        systems.append(sys_path)
+    systems, sources = _resolve_systems(head.get("systems", []), path)
     removed = head.get("remove_from_stock", [])
     if not isinstance(removed, list) or not all(isinstance(n, str) and n for n in removed):
         raise must_be("aircraft.remove_from_stock", "a list of names of stock channels, components or systems",
@@ -146,16 +348,28 @@ def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
     if not isinstance(envelope, Mapping):
         raise must_be("envelope", "a table", envelope)
     for key in envelope:
-        if key not in _ENVELOPE_KEYS:
-            raise unknown_name("key in [envelope]", str(key), _ENVELOPE_KEYS)
+        if key not in _ENVELOPE_KEYS + _OPTIONAL_ENVELOPE_KEYS:
+            raise unknown_name("key in [envelope]", str(key), _ENVELOPE_KEYS + _OPTIONAL_ENVELOPE_KEYS)
     for key in _ENVELOPE_KEYS:
         check_number(f"envelope.{key}", envelope.get(key))
+    if "min_airspeed_mps" in envelope:
+        check_number("envelope.min_airspeed_mps", envelope["min_airspeed_mps"], low=0, unit="m/s")
     if not envelope["nz_min_g"] < 1.0 < envelope["nz_max_g"]:
         raise must_be("envelope.nz_max_g", "> 1 > envelope.nz_min_g (level flight is +1 g)",
                       (envelope["nz_min_g"], envelope["nz_max_g"]))
     tunables = data.get("tunables", {})
     if not isinstance(tunables, Mapping) or not all(isinstance(v, str) for v in tunables.values()):
         raise must_be("tunables", "a table of name = 'jsbsim/property'", tunables)
+    settings, elevator_range, elevator_scale = _system_settings(data, [p.stem for p in systems])
+    trim = check_table("trim", data.get("trim", {}))
+    for key in trim:
+        if key not in _TRIM_KEYS:
+            raise unknown_name("key in [trim]", str(key), _TRIM_KEYS)
+    trim_mode = trim.get("mode", "full")
+    if trim_mode not in TRIM_MODES:
+        raise unknown_name("mode in trim.mode", str(trim_mode), TRIM_MODES)
+    warn_fraction = check_number("trim.elevator_warning_fraction", trim.get("elevator_warning_fraction", 0.8),
+                                 low=0, high=1, low_open=True)
     return AircraftSpec(
         name=str(name),
         description=str(head.get("description", "")),
@@ -167,9 +381,24 @@ def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
         signals=_signal_table(data.get("signals"), "signals", _REQUIRED_SIGNALS),
         commands=_signal_table(data.get("commands"), "commands", _REQUIRED_COMMANDS),
         tunables=dict(tunables),
-        envelope={k: float(envelope[k]) for k in _ENVELOPE_KEYS},
+        envelope={k: float(envelope[k]) for k in (*_ENVELOPE_KEYS, *_OPTIONAL_ENVELOPE_KEYS) if k in envelope},
         source=path,
+        default_scenario=_default_scenario(head.get("default_scenario", "paper"), path),
+        tuned_for=_tuned_for(head.get("tuned_for", "f16")),
+        settings=settings,
+        elevator_range_deg=elevator_range,
+        elevator_scale_deg=elevator_scale,
+        trim_mode=trim_mode,
+        elevator_warning_fraction=warn_fraction,
+        pilot_defaults=_pilot_defaults(data.get("pilot", {})),
+        pitch_plant=_pitch_plant(data.get("pitch_plant")),
+        system_sources=sources,
     )
+
+
+def default_scenario_of(aircraft: str | Path) -> str:
+    """The scenario a command that names `aircraft` and no scenario flies (``default_scenario``)."""
+    return load_aircraft(aircraft).default_scenario
 
 
 @dataclass(frozen=True)
@@ -190,9 +419,14 @@ def cache_dir() -> Path:
 
 
 def _stock_root() -> Path:
-    import jsbsim  # only this module and hfsim.sim know JSBSim
+    """The installed jsbsim package's root folder (found without importing it: only this module
+    and hfsim.sim know JSBSim)."""
+    from importlib.util import find_spec
 
-    return Path(jsbsim.get_default_root_dir())
+    spec = find_spec("jsbsim")
+    if spec is None or spec.origin is None:
+        raise ConfigError("the jsbsim package is not installed: pip install 'jsbsim>=1.3.3,<1.4'")
+    return Path(spec.origin).parent
 
 
 def _stock_elements(root: ET.Element) -> dict[str, tuple[ET.Element, ET.Element]]:
@@ -275,29 +509,48 @@ def _composed_xml(stock_xml: Path, systems: tuple[Path, ...], removed: tuple[str
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)
 
 
+def _stock_files(stock_dir: Path, model: str) -> list[Path]:
+    """Every file of the stock airframe's folder besides its model XML (tops and sub-folders:
+    ``Systems/``, an autopilot file such as the c172x's ``c172ap.xml``, reset files), sorted."""
+    main = stock_dir / f"{model}.xml"
+    return sorted(p for p in stock_dir.rglob("*") if p.is_file() and p != main and "__pycache__" not in p.parts)
+
+
+def _system_label(spec: AircraftSpec, sys_path: Path) -> str:
+    where = dict(spec.system_sources).get(sys_path.stem, "shipped")
+    return f"system {sys_path.name}" + ("" if where == "shipped" else f" from {where}")
+
+
 def input_files(spec: AircraftSpec) -> dict[str, Path]:
-    """Every file the composed model is made of: the aircraft TOML, hfsim's XML systems and the
-    stock JSBSim airframe. (Their contents are what a dataset's manifest hashes.)"""
+    """Every file the composed model is made of: the aircraft TOML, hfsim's XML systems (labelled
+    with the folder they came from where that is not hfsim's shipped one), the stock JSBSim
+    airframe and every other file of its folder. (Their contents are what a dataset's manifest
+    hashes.)"""
     files = {f"aircraft {spec.source.name}": spec.source}
     for sys_path in spec.systems:
-        files[f"system {sys_path.name}"] = sys_path
-    stock_xml = _stock_root() / "aircraft" / spec.jsbsim_model / f"{spec.jsbsim_model}.xml"
-    files[f"JSBSim model {spec.jsbsim_model}.xml"] = stock_xml
+        files[_system_label(spec, sys_path)] = sys_path
+    stock_dir = _stock_root() / "aircraft" / spec.jsbsim_model
+    files[f"JSBSim model {spec.jsbsim_model}.xml"] = stock_dir / f"{spec.jsbsim_model}.xml"
+    for path in _stock_files(stock_dir, spec.jsbsim_model):
+        files[f"JSBSim file {spec.jsbsim_model}/{path.relative_to(stock_dir).as_posix()}"] = path
     return files
 
 
 def compose(spec: AircraftSpec) -> ComposedModel:
-    """Compose (or find in the cache) the JSBSim model of `spec`."""
+    """Compose (or find in the cache) the JSBSim model of `spec`: the composed XML beside a link
+    to every other file of the stock airframe's folder, hfsim's systems in its ``Systems/``."""
     stock = _stock_root()
     stock_dir = stock / "aircraft" / spec.jsbsim_model
     stock_xml = stock_dir / f"{spec.jsbsim_model}.xml"
     if not stock_xml.is_file():
-        known = [p.name for p in (stock / "aircraft").iterdir() if (p / f"{p.name}.xml").is_file()]
-        raise unknown_name("JSBSim aircraft in aircraft.jsbsim_model", spec.jsbsim_model, known)
+        _check_jsbsim_model(spec.jsbsim_model)
     xml = _composed_xml(stock_xml, spec.systems, spec.remove_from_stock)
+    stock_files = _stock_files(stock_dir, spec.jsbsim_model)
     digest = hashlib.sha256(xml)
     for sys_path in spec.systems:
         digest.update(sys_path.name.encode() + b"\0" + sys_path.read_bytes())
+    for path in stock_files:
+        digest.update(path.relative_to(stock_dir).as_posix().encode() + b"\0" + path.read_bytes())
     digest.update(str(stock).encode())
     model = f"hfsim_{spec.name}"
     key = f"{model}-{digest.hexdigest()[:16]}"
@@ -312,12 +565,15 @@ def compose(spec: AircraftSpec) -> ComposedModel:
         aircraft_dir = tmp / "aircraft" / model
         (aircraft_dir / "Systems").mkdir(parents=True)
         (aircraft_dir / f"{model}.xml").write_bytes(xml)
-        stock_systems = stock_dir / "Systems"
-        if stock_systems.is_dir():
-            for f in stock_systems.iterdir():
-                (aircraft_dir / "Systems" / f.name).symlink_to(f)
+        for f in stock_files:
+            link = aircraft_dir / f.relative_to(stock_dir)
+            link.parent.mkdir(parents=True, exist_ok=True)
+            link.symlink_to(f)
         for sys_path in spec.systems:
-            shutil.copyfile(sys_path, aircraft_dir / "Systems" / sys_path.name)
+            target = aircraft_dir / "Systems" / sys_path.name
+            if target.is_symlink():  # a stock system of the same name: hfsim's is the one used
+                target.unlink()
+            shutil.copyfile(sys_path, target)
         for sub in ("engine", "systems"):
             (tmp / sub).symlink_to(stock / sub, target_is_directory=True)
         try:

@@ -28,7 +28,7 @@ from .errors import check_number, unknown_name
 from .factors import validate_factor_values
 from .performance import flight_performance_index
 from .pilot import PilotEvent, PilotSettings
-from .pilots import is_continuous, make_agent, settings_from_mapping
+from .pilots import is_continuous, make_agent, settings_for
 from .scenario import Scenario, load_scenario
 from .schema import STATUS_DEPARTED, STATUS_OK
 from .sim import Sim, TrimPoint
@@ -102,6 +102,8 @@ def _departure(state: Mapping[str, float], envelope: Mapping[str, float]) -> str
         return f"load factor {state['nz_min_g']:+.1f} g < {envelope['nz_min_g']:+g} g (structural limit)"
     if state["altitude_m"] < envelope["min_altitude_m"]:
         return f"altitude {state['altitude_m']:.0f} m < floor {envelope['min_altitude_m']:g} m"
+    if "min_airspeed_mps" in envelope and state["airspeed_mps"] < envelope["min_airspeed_mps"]:
+        return f"airspeed {state['airspeed_mps']:.1f} m/s < {envelope['min_airspeed_mps']:g} m/s"
     return None
 
 
@@ -140,7 +142,7 @@ class Flyer:
     ):
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         self.aircraft = aircraft if isinstance(aircraft, AircraftSpec) else load_aircraft(aircraft)
-        self.pilot = pilot or PilotSettings()
+        self.pilot = pilot or settings_for(self.aircraft, None)
         self.tunables = dict(tunables or {})
         for key, value in self.tunables.items():
             if key not in self.aircraft.tunables:
@@ -209,7 +211,8 @@ class Flyer:
         n_max = end_step // every + 1
         signals = self.signals
         columns = {name: np.empty(n_max) for name in ("time_s", *signals)}
-        watched = ("altitude_m", "pitch_rad", "roll_rad", "alpha_rad", "nz_min_g", "nz_max_g")
+        watched = ("altitude_m", "pitch_rad", "roll_rad", "alpha_rad", "nz_min_g", "nz_max_g",
+                   *(("airspeed_mps",) if "min_airspeed_mps" in ac.envelope else ()))
         readers = {name: sim.reader(name) for name in dict.fromkeys((*signals, *watched))}
 
         def ceil_step(t_s: float) -> int | float:
@@ -321,11 +324,12 @@ def flight_inputs(
     def digest(path: Path) -> str:
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
+    spec = load_aircraft(aircraft)
     scenario_path = resolve("scenario", scenario)
     out = {f"scenario {scenario_path.name}": digest(scenario_path)}
-    for label, path in input_files(load_aircraft(aircraft)).items():
+    for label, path in input_files(spec).items():
         out[label] = digest(path)
-    settings = settings_from_mapping(pilot, field="pilot").to_dict()
+    settings = settings_for(spec, pilot, field="pilot").to_dict()
     out["pilot settings"] = json.dumps(settings, sort_keys=True)
     for dist, version in package_versions("jsbsim").items():
         out[dist] = version

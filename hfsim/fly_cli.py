@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     for name, factor in FACTORS.items():
         p.add_argument(_flag(name), type=real, default=None, metavar=factor.unit.upper(),
                        help=f"{factor.label} {factor.symbol} [{factor.unit}] (default {factor.baseline:g})")
-    p.add_argument("--scenario", default="paper", help="scenario name or TOML path (default paper)")
+    p.add_argument("--scenario", default=None,
+                   help="scenario name or TOML path (default the aircraft's default_scenario: paper for the f16)")
     p.add_argument("--aircraft", default="f16", help="aircraft name or TOML path (default f16)")
     p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
                    help="pilot family (default discrete, the paper's; see docs/pilots.md)")
@@ -79,8 +80,9 @@ def _factor_values(args) -> dict[str, float]:
 
 
 def run(args) -> int:
+    from .aircraft import load_aircraft
     from .flight import Flyer
-    from .pilots import settings_from_mapping
+    from .pilots import settings_for
 
     if args.from_dir is not None or args.run_id is not None:
         for dest in (*FACTORS, "scenario", "aircraft", "pilot_model", "error_mode", "law", "seed"):
@@ -92,8 +94,9 @@ def run(args) -> int:
     if args.law and args.pilot_model not in (None, "discrete"):
         raise must_be("--law", f"absent with --pilot-model {args.pilot_model} (a setting of the discrete pilot)",
                       args.law)
-    settings = settings_from_mapping(overrides, field="pilot")
-    flyer = Flyer(args.scenario, args.aircraft, settings, verbose=args.jsbsim_messages)
+    aircraft = load_aircraft(args.aircraft)
+    settings = settings_for(aircraft, overrides, field="pilot")
+    flyer = Flyer(args.scenario or aircraft.default_scenario, aircraft, settings, verbose=args.jsbsim_messages)
     result = flyer.fly(factors, seed=args.seed)
     out = Path(args.out)
     title = ", ".join(f"{FACTORS[k].symbol}={v:g}" for k, v in factors.items())

@@ -13,8 +13,8 @@ import math
 import os
 from dataclasses import dataclass
 
-from .aircraft import AircraftSpec, ComposedModel, compose
-from .errors import TrimError, unknown_name
+from .aircraft import TRIM_MODES, AircraftSpec, ComposedModel, compose
+from .errors import ConfigError, TrimError, unknown_name
 from .units import FT_PER_M
 
 __all__ = ["Sim", "TrimPoint"]
@@ -88,6 +88,12 @@ class Sim:
                 raise TrimError(f"aircraft {aircraft.name!r}: JSBSim has no property {prop!r}")
             return n
 
+        for prop, _ in aircraft.properties:
+            if pm.get_node(prop, False) is None:
+                raise ConfigError(f"aircraft {aircraft.name!r}: aircraft.properties {prop!r} is not a property "
+                                  f"of JSBSim model {aircraft.jsbsim_model!r} (remove it from {aircraft.source.name})")
+        for prop, value in aircraft.settings:  # the airframe's values of hfsim's system settings
+            node(prop).set_double_value(value)
         self._read = {k: (node(s.property).get_double_value, s.scale) for k, s in aircraft.signals.items()}
         self._write = {k: (node(s.property).set_double_value, s.scale) for k, s in aircraft.commands.items()}
         for name, value in (tunables or {}).items():
@@ -156,11 +162,13 @@ class Sim:
         for prop, value in self.aircraft.properties:  # run_ic may reset some of them
             fdm[prop] = value
         try:
-            fdm.do_trim(1)  # full longitudinal trim; success is raising nothing
+            fdm.do_trim(TRIM_MODES[self.aircraft.trim_mode])  # success is raising nothing
         except Exception as exc:  # jsbsim.TrimFailureError, or a generic RuntimeError
+            reason = " ".join(str(exc).split()) or type(exc).__name__
             raise TrimError(
-                f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, "
-                f"{airspeed_mps:g} m/s: {exc}"
+                f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, {airspeed_mps:g} m/s "
+                f"({self.aircraft.trim_mode} trim): {reason}; hint: choose a trim point inside "
+                f"the airframe's envelope (the scenario's [trim]), or set [trim] mode in {self.aircraft.source.name}"
             ) from None
         point = TrimPoint(
             altitude_m=self.read("altitude_m"),

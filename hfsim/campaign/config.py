@@ -57,7 +57,8 @@ __all__ = [
 ROOT = "campaign"
 """Prefix of every field name in errors: the file is the ``campaign``."""
 
-_CAMPAIGN_DEFAULTS = {"scenario": "paper", "aircraft": "f16", "design": "mc"}
+_CAMPAIGN_DEFAULTS = {"aircraft": "f16", "design": "mc"}
+"""A campaign without ``scenario`` flies its aircraft's ``default_scenario``."""
 _CAMPAIGN_KEYS = ("name", "scenario", "aircraft", "runs", "seed", "design", "design_file")
 MAX_RUNS = 10_000_000
 """The most runs a campaign may ask for (a design is held in memory: 10^7 runs is 480 MB)."""
@@ -127,7 +128,12 @@ class CampaignConfig:
         for key in head:
             if key not in _CAMPAIGN_KEYS:
                 raise unknown_name(f"key in [{ROOT}]", str(key), _CAMPAIGN_KEYS)
+        given = set(head)
         head = {**_CAMPAIGN_DEFAULTS, **head}
+        if "scenario" not in given:  # the aircraft's own scenario (paper for the f16)
+            from ..aircraft import default_scenario_of
+
+            head["scenario"] = default_scenario_of(check_name(f"{ROOT}.aircraft", head["aircraft"]))
         if "name" not in head and default_name is not None:
             head["name"] = default_name
         name = check_name(f"{ROOT}.name", head.get("name"))

@@ -45,11 +45,13 @@ FlyerFactory = Callable[[str, str, "Mapping[str, object] | None"], object]
 
 def jsbsim_flyer(scenario: str, aircraft: str, pilot: Mapping[str, object] | None, *, signals=None):
     """The default flyer factory: ``hfsim.flight.Flyer`` with the campaign's pilot settings."""
+    from ..aircraft import load_aircraft
     from ..flight import Flyer
-    from ..pilots import settings_from_mapping
+    from ..pilots import settings_for
 
-    settings = None if pilot is None else settings_from_mapping(pilot, field="campaign.pilot")
-    return Flyer(scenario=scenario, aircraft=aircraft, pilot=settings, signals=signals)
+    spec = load_aircraft(aircraft)
+    settings = settings_for(spec, pilot, field="campaign.pilot")
+    return Flyer(scenario=scenario, aircraft=spec, pilot=settings, signals=signals)
 
 
 @dataclass(frozen=True)

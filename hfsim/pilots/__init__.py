@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from ..errors import check_table, must_be, unknown_name
 
 __all__ = ["MODELS", "DEFAULT_MODEL", "model_of", "settings_from_mapping", "checked_table",
-           "settings_dict", "setting_names", "make_agent", "is_continuous"]
+           "settings_dict", "setting_names", "make_agent", "is_continuous", "settings_for"]
 
 MODELS = ("discrete", "crossover", "precision")
 DEFAULT_MODEL = "discrete"
@@ -72,6 +72,26 @@ def settings_from_mapping(table: Mapping[str, object] | None, field: str = "pilo
                 raise must_be(f"{field}.{key}", f"absent under {field}.model = {model!r} "
                               f"(a setting of the {other!r} pilot)", rest[key])
     return module.settings_from_mapping(rest, field)
+
+
+def settings_for(aircraft, table: Mapping[str, object] | None, field: str = "pilot"):
+    """The effective settings of a flight on `aircraft` (an :class:`~hfsim.aircraft.AircraftSpec`):
+    the family's defaults, overridden by the aircraft file's ``[pilot.<model>]``, overridden by
+    `table` (a campaign's or variant's ``[pilot]``). A continuous family gets the aircraft's
+    identified ``[pitch_plant]`` for its ``phase_margin`` rule."""
+    from dataclasses import replace
+
+    model = model_of(table, field)
+    base = dict((getattr(aircraft, "pilot_defaults", None) or {}).get(model, {}))
+    merged = {**base, **{k: v for k, v in (table or {}).items() if k != "model"}}
+    if merged or model != DEFAULT_MODEL:
+        merged["model"] = model
+    settings = settings_from_mapping(merged or None, field)
+    plant = getattr(aircraft, "pitch_plant", None)
+    if plant is not None and model != DEFAULT_MODEL:
+        settings = replace(settings, pitch_plant=(plant["gain"], tuple(plant["zeros"]), tuple(plant["poles"]),
+                                                  plant["delay_s"]))
+    return settings
 
 
 def checked_table(table: object, field: str = "pilot") -> dict[str, object] | None:

@@ -89,22 +89,35 @@ class ContinuousSettings:
     """Hand authority: |hand elevator| <= this. [deg]"""
     hand_rate_limit_deg_s: float = math.inf
     """Hand rate limit. [deg/s]"""
+    pitch_plant: tuple | None = None
+    """The airframe's identified pitch plant (its aircraft file's ``[pitch_plant]``, as
+    ``(gain, zeros, poles, delay_s)``) that ``phase_margin`` uses; None: the F-16's. Not a
+    ``[pilot]`` key: the aircraft sets it."""
 
     def __post_init__(self):
         _check(self, "pilot")
 
     def to_dict(self) -> dict[str, object]:
         """Plain data for the manifest; with the ``phase_margin`` rule, the plant it uses too."""
-        d = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()}
+        d = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()
+             if k != "pitch_plant"}
         if self.gain_rule == "phase_margin":
-            from .plant import F16_PITCH_PLANT
-
-            d["pitch_plant"] = asdict(F16_PITCH_PLANT)
+            d["pitch_plant"] = asdict(self.plant())
         return d
+
+    def plant(self):
+        """The pitch plant the ``phase_margin`` rule uses."""
+        from .plant import F16_PITCH_PLANT, PitchPlant
+
+        if self.pitch_plant is None:
+            return F16_PITCH_PLANT
+        gain, zeros, poles, delay_s = self.pitch_plant
+        return PitchPlant(gain=gain, zeros=tuple(zeros), poles=tuple(poles), delay_s=delay_s)
 
 
 SHARED_SETTING_NAMES = tuple(f.name for f in fields(ContinuousSettings)
-                             if f.name not in ("model", "lead_time_constant_s", "lag_time_constant_s"))
+                             if f.name not in ("model", "lead_time_constant_s", "lag_time_constant_s",
+                                               "pitch_plant"))
 
 
 def _check(s: ContinuousSettings, field: str) -> None:

@@ -55,5 +55,5 @@ def effective_settings(settings, factors):
     """The settings a flight flies: with ``gain_rule = "phase_margin"`` K set for its T_RT."""
     if settings.gain_rule == "fixed":
         return settings
-    gain = phase_margin_gain(settings, float(factors["reaction_time_s"]))
+    gain = phase_margin_gain(settings, float(factors["reaction_time_s"]), settings.plant())
     return replace(settings, gain_rule="fixed", pitch_gain_deg_per_deg=gain)

@@ -41,14 +41,15 @@ def median_factors(population=None) -> dict[str, float]:
 
 
 def _setup(config, pilot_model: str | None, analytic: bool):
+    from ...aircraft import load_aircraft
     from ...campaign.config import as_campaign
-    from ...pilots import settings_from_mapping
+    from ...pilots import settings_for
 
     cfg = as_campaign(config)
     table = dict(cfg.pilot or {})
     if pilot_model is not None and pilot_model != table.get("model", "discrete"):
         table = {"model": pilot_model}
-    settings = settings_from_mapping(table, field="pilot")
+    settings = settings_for(load_aircraft(cfg.aircraft), table, field="pilot")
     model = getattr(settings, "model", "discrete")
     if analytic and model != "discrete":
         raise must_be("--analytic", "used with the discrete pilot only", f"pilot model {model!r}")

@@ -28,7 +28,7 @@ ROOT = "tornado"
 
 _SECTIONS = ("tornado", "baseline", "pilot")
 _TORNADO_KEYS = ("name", "scenario", "aircraft", "fraction", "replicates", "seed")
-_DEFAULTS = {"scenario": "paper", "aircraft": "f16", "fraction": 0.2, "replicates": 20, "seed": 2014}
+_DEFAULTS = {"aircraft": "f16", "fraction": 0.2, "replicates": 20, "seed": 2014}
 LEVELS = ("low", "baseline", "high")
 MAX_REPLICATES = 100_000
 """The most flights per point (13 points: 1.3 million flights)."""
@@ -77,7 +77,12 @@ class TornadoConfig:
         for key in head:
             if key not in _TORNADO_KEYS:
                 raise unknown_name(f"key in [{ROOT}]", str(key), _TORNADO_KEYS)
+        given = set(head)
         head = {**_DEFAULTS, **head}
+        if "scenario" not in given:  # the aircraft's own scenario (paper for the f16)
+            from ...aircraft import default_scenario_of
+
+            head["scenario"] = default_scenario_of(check_name(f"{ROOT}.aircraft", head["aircraft"]))
         if "name" not in head:
             head["name"] = default_name or ROOT
         return cls(
