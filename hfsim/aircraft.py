@@ -307,8 +307,15 @@ def _pitch_plant(table: object) -> dict[str, object] | None:
     for key in ("zeros", "poles"):
         values = table.get(key, [])
         if not isinstance(values, list):
-            raise must_be(f"pitch_plant.{key}", "a list of real numbers [rad/s]", values)
-        out[key] = tuple(float(check_number(f"pitch_plant.{key}", v, high=0)) for v in values)
+            raise must_be(f"pitch_plant.{key}", "a list of real numbers or [re, im] pairs [rad/s]", values)
+        roots: list = []
+        for v in values:
+            if isinstance(v, list) and len(v) == 2:  # a complex pair re +- j im
+                re, im = (float(check_number(f"pitch_plant.{key}", x)) for x in v)
+                roots += [complex(re, im), complex(re, -im)]
+            else:
+                roots.append(float(check_number(f"pitch_plant.{key}", v)))
+        out[key] = tuple(roots)
     if not out["poles"]:
         raise must_be("pitch_plant.poles", "a non-empty list", [])
     return out

@@ -31,6 +31,7 @@ COMMAND_MODULES = (
     "hfsim.studies.robustness.cli",
     "hfsim.studies.paper.cli",
     "hfsim.studies.identify.cli",
+    "hfsim.studies.aircraft_check.cli",
 )
 
 

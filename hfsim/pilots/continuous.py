@@ -102,7 +102,8 @@ class ContinuousSettings:
         d = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()
              if k != "pitch_plant"}
         if self.gain_rule == "phase_margin":
-            d["pitch_plant"] = asdict(self.plant())
+            d["pitch_plant"] = {k: [[x.real, x.imag] if isinstance(x, complex) else x for x in v]
+                                if isinstance(v, tuple) else v for k, v in asdict(self.plant()).items()}
         return d
 
     def plant(self):
