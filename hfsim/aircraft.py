@@ -27,7 +27,8 @@ from .errors import ConfigError, UnknownNameError, check_file_name, check_number
 from .resources import read_toml, resolve, shipped_folder
 
 __all__ = ["Signal", "AircraftSpec", "ComposedModel", "load_aircraft", "compose", "cache_dir", "input_files",
-           "stock_models", "default_scenario_of", "SYSTEM_SETTINGS", "TRIM_MODES"]
+           "stock_models", "default_scenario_of", "SYSTEM_SETTINGS", "TRIM_MODES", "tuning_warnings",
+           "warn_if_untuned", "TuningWarning"]
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +80,7 @@ _PLANT_KEYS = ("gain", "zeros", "poles", "delay_s")
 _SECTIONS = ("aircraft", "signals", "commands", "tunables", "envelope", "trim", "pilot", "pitch_plant",
              *SYSTEM_SETTINGS)
 _AIRCRAFT_KEYS = ("name", "description", "jsbsim_model", "systems", "remove_from_stock", "dt_s", "properties",
-                  "default_scenario", "tuned_for")
+                  "default_scenario", "tuned_for", "reuse_executive")
 _SIGNAL_KEYS = ("property", "scale")
 
 
@@ -136,6 +137,10 @@ class AircraftSpec:
     "phase_margin"``; None: the F-16's."""
     system_sources: tuple[tuple[str, str], ...] = ()
     """(system name, where it was found: ``shipped`` or the user's folder)."""
+    reuse_executive: bool = True
+    """A Flyer resets one JSBSim executive between flights (bit for bit a new one on the F-16, the
+    737: tested); false loads the model afresh for each flight, where JSBSim's reset leaves a state
+    behind (the C172P's piston engine)."""
 
     @property
     def untuned(self) -> bool:
@@ -211,6 +216,12 @@ def _resolve_systems(names: object, toml_path: Path) -> tuple[list[Path], tuple[
         systems.append(found)
         sources.append((str(sys_name), where))
     return systems, tuple(sources)
+
+
+def _flag(field: str, value: object) -> bool:
+    if not isinstance(value, bool):
+        raise must_be(field, "true or false", value)
+    return value
 
 
 def _pair(field: str, value: object) -> tuple[float, float]:
@@ -400,7 +411,47 @@ def load_aircraft(name_or_path: str | Path) -> AircraftSpec:
         pilot_defaults=_pilot_defaults(data.get("pilot", {})),
         pitch_plant=_pitch_plant(data.get("pitch_plant")),
         system_sources=sources,
+        reuse_executive=_flag("aircraft.reuse_executive", head.get("reuse_executive", True)),
     )
+
+
+TRIM_POINT_TOLERANCE = {"altitude_m": 500.0, "airspeed_fraction": 0.1}
+"""``tuned_for`` matches a trim point within 500 m of altitude and 10 % of airspeed."""
+
+
+def tuning_warnings(spec: AircraftSpec, sc) -> list[str]:
+    """Whether `spec` flies settings tuned for another airframe, or for a trim point far from the
+    scenario `sc`'s (:class:`~hfsim.scenario.Scenario`), as warnings."""
+    tuned = spec.tuned_for
+    if tuned.get("jsbsim_model") != spec.jsbsim_model:
+        return [f"aircraft {spec.name!r} (JSBSim {spec.jsbsim_model!r}) flies SAS and pilot gains tuned for "
+                f"{tuned.get('jsbsim_model')!r} (tuned_for in {spec.source.name}): its numbers say little about "
+                "this airframe; tune it by the rule of docs/guide/aircraft.md"]
+    far = []
+    if "altitude_m" in tuned and abs(tuned["altitude_m"] - sc.altitude_m) > TRIM_POINT_TOLERANCE["altitude_m"]:
+        far.append(f"{tuned['altitude_m']:g} m, not {sc.altitude_m:g} m")
+    if "airspeed_mps" in tuned and abs(tuned["airspeed_mps"] - sc.airspeed_mps) > (
+            TRIM_POINT_TOLERANCE["airspeed_fraction"] * tuned["airspeed_mps"]):
+        far.append(f"{tuned['airspeed_mps']:g} m/s, not {sc.airspeed_mps:g} m/s")
+    if far:
+        return [f"aircraft {spec.name!r} was tuned at another trim point ({'; '.join(far)}; scenario "
+                f"{sc.name!r}): its gains may not suit this one"]
+    return []
+
+
+
+
+class TuningWarning(UserWarning):
+    """An airframe flies settings tuned for another airframe or trim point."""
+
+
+def warn_if_untuned(spec: AircraftSpec, sc) -> None:
+    """Issue :func:`tuning_warnings` as a :class:`TuningWarning` (Python shows each once per
+    process; the command line prints it on one line on stderr, even with --quiet)."""
+    import warnings
+
+    for text in tuning_warnings(spec, sc):
+        warnings.warn(text, TuningWarning, stacklevel=2)
 
 
 def default_scenario_of(aircraft: str | Path) -> str:

@@ -14,6 +14,7 @@ import logging
 import signal
 import sys
 import threading
+import warnings
 
 from . import __version__
 from .errors import HfsimError, Terminated
@@ -114,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if getattr(args, "verbose", False) else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    warnings.formatwarning = _one_line_warning  # a library warning (an untuned airframe): one line on stderr
     if threading.current_thread() is threading.main_thread():  # SIGTERM is stopped like Ctrl-C
         signal.signal(signal.SIGTERM, _terminated)
     try:
@@ -128,6 +130,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{args.verb}: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    return f"hfsim: warning: {message}\n"
 
 
 def _terminated(signum, frame):

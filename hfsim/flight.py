@@ -158,7 +158,7 @@ class Flyer:
 
     def _ready_sim(self) -> Sim:
         """The executive for the next flight: the kept one, reset, or a new one."""
-        if self._sim is not None:
+        if self._sim is not None and self.aircraft.reuse_executive:
             self._sim.reset()
             return self._sim
         if self._model is None:

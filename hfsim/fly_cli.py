@@ -80,7 +80,7 @@ def _factor_values(args) -> dict[str, float]:
 
 
 def run(args) -> int:
-    from .aircraft import load_aircraft
+    from .aircraft import load_aircraft, warn_if_untuned
     from .flight import Flyer
     from .pilots import settings_for
 
@@ -97,6 +97,7 @@ def run(args) -> int:
     aircraft = load_aircraft(args.aircraft)
     settings = settings_for(aircraft, overrides, field="pilot")
     flyer = Flyer(args.scenario or aircraft.default_scenario, aircraft, settings, verbose=args.jsbsim_messages)
+    warn_if_untuned(aircraft, flyer.scenario)
     result = flyer.fly(factors, seed=args.seed)
     out = Path(args.out)
     title = ", ".join(f"{FACTORS[k].symbol}={v:g}" for k, v in factors.items())

@@ -92,14 +92,17 @@ class Sim:
             if pm.get_node(prop, False) is None:
                 raise ConfigError(f"aircraft {aircraft.name!r}: aircraft.properties {prop!r} is not a property "
                                   f"of JSBSim model {aircraft.jsbsim_model!r} (remove it from {aircraft.source.name})")
-        for prop, value in aircraft.settings:  # the airframe's values of hfsim's system settings
-            node(prop).set_double_value(value)
         self._read = {k: (node(s.property).get_double_value, s.scale) for k, s in aircraft.signals.items()}
         self._write = {k: (node(s.property).set_double_value, s.scale) for k, s in aircraft.commands.items()}
+        # the airframe's values of hfsim's system settings, then the study's tunables: JSBSim's
+        # reset puts every declared property back to its system file's value, so reset() sets them again
+        self._fixed = [(node(prop).set_double_value, value) for prop, value in aircraft.settings]
         for name, value in (tunables or {}).items():
             if name not in aircraft.tunables:
                 raise unknown_name("tunable", name, aircraft.tunables)
-            node(aircraft.tunables[name]).set_double_value(float(value))
+            self._fixed.append((node(aircraft.tunables[name]).set_double_value, float(value)))
+        for put, value in self._fixed:
+            put(value)
         self._run = fdm.run
         self.step_count = 0
         self._initial_commands = {name: self.read_command(name) for name in self._write}
@@ -109,6 +112,8 @@ class Sim:
         command at the value its system file declares. A reset executive flies bit for bit as a
         new one (tested), without loading the model again."""
         self._fdm.reset_to_initial_conditions(0)
+        for put, value in self._fixed:
+            put(value)
         for name, value in self._initial_commands.items():
             put, _ = self._write[name]
             put(value)

@@ -278,11 +278,12 @@ def check_names(config: CampaignConfig) -> None:
     neither the scenario files nor JSBSim; :func:`hfsim.campaign.run.run_campaign` calls it
     before it writes anything.
     """
-    from ..aircraft import load_aircraft
+    from ..aircraft import load_aircraft, warn_if_untuned
     from ..scenario import load_scenario
 
-    load_scenario(config.scenario)
+    scenario = load_scenario(config.scenario)
     aircraft = load_aircraft(config.aircraft)
+    warn_if_untuned(aircraft, scenario)
     for name in config.output.trajectory_signals or ():
         if name not in aircraft.signals and name != "reference_altitude_m":
             raise unknown_name(f"signal in {ROOT}.output.trajectory_signals (aircraft {aircraft.name!r})",

@@ -34,14 +34,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ...aircraft import AircraftSpec, load_aircraft
+from ...aircraft import AircraftSpec, load_aircraft, tuning_warnings
 from ...errors import TrimError
 from ...scenario import Scenario, load_scenario
 from ...units import DEG_PER_RAD
 from ..identify.estimate import PRIMES, Multisine
 
 __all__ = ["StepResponse", "fly_step", "fit_short_period", "pitch_bandwidth", "fit_pitch_plant",
-           "tuning_warnings", "elevator_warning", "check_aircraft"]
+           "elevator_warning", "check_aircraft"]
 
 log = logging.getLogger(__name__)
 
@@ -61,8 +61,6 @@ def _holding_pilot():
     return settings_from_mapping({"model": "crossover", "pitch_gain_deg_per_deg": HOLDING_GAIN_DEG_PER_DEG})
 
 
-TRIM_POINT_TOLERANCE = {"altitude_m": 500.0, "airspeed_fraction": 0.1}
-"""``tuned_for`` matches a trim point within 500 m of altitude and 10 % of airspeed."""
 
 
 @dataclass(frozen=True)
@@ -222,25 +220,6 @@ def fit_pitch_plant(w: np.ndarray, plant: np.ndarray, w_min_rad_s: float = 0.5,
     return {"gain": float(gain), "zeros": [float(-z)], "poles": poles, "delay_s": float(delay),
             "fit_max_error_db": float(np.max(np.abs(e.real)) * 20.0 / math.log(10.0)),
             "fit_max_error_deg": float(np.max(np.abs(np.degrees(np.angle(np.exp(1j * e.imag))))))}
-
-
-def tuning_warnings(spec: AircraftSpec, sc: Scenario) -> list[str]:
-    """Whether this airframe flies settings tuned for another airframe or trim point (no JSBSim)."""
-    tuned = spec.tuned_for
-    if tuned.get("jsbsim_model") != spec.jsbsim_model:
-        return [f"aircraft {spec.name!r} (JSBSim {spec.jsbsim_model!r}) flies SAS and pilot gains tuned for "
-                f"{tuned.get('jsbsim_model')!r} (tuned_for in {spec.source.name}): its numbers say little about "
-                "this airframe; tune it by the rule of docs/guide/aircraft.md"]
-    far = []
-    if "altitude_m" in tuned and abs(tuned["altitude_m"] - sc.altitude_m) > TRIM_POINT_TOLERANCE["altitude_m"]:
-        far.append(f"{tuned['altitude_m']:g} m, not {sc.altitude_m:g} m")
-    if "airspeed_mps" in tuned and abs(tuned["airspeed_mps"] - sc.airspeed_mps) > (
-            TRIM_POINT_TOLERANCE["airspeed_fraction"] * tuned["airspeed_mps"]):
-        far.append(f"{tuned['airspeed_mps']:g} m/s, not {sc.airspeed_mps:g} m/s")
-    if far:
-        return [f"aircraft {spec.name!r} was tuned at another trim point ({', '.join(far)}; scenario "
-                f"{sc.name!r}): its gains may not suit this one"]
-    return []
 
 
 def elevator_warning(spec: AircraftSpec, trim_elevator_deg: float) -> str | None:

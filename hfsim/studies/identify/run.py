@@ -41,7 +41,8 @@ def median_factors(population=None) -> dict[str, float]:
 
 
 def _setup(config, pilot_model: str | None, analytic: bool):
-    from ...aircraft import load_aircraft
+    from ...aircraft import load_aircraft, warn_if_untuned
+    from ...scenario import load_scenario
     from ...campaign.config import as_campaign
     from ...pilots import settings_for
 
@@ -49,7 +50,9 @@ def _setup(config, pilot_model: str | None, analytic: bool):
     table = dict(cfg.pilot or {})
     if pilot_model is not None and pilot_model != table.get("model", "discrete"):
         table = {"model": pilot_model}
-    settings = settings_for(load_aircraft(cfg.aircraft), table, field="pilot")
+    aircraft = load_aircraft(cfg.aircraft)
+    warn_if_untuned(aircraft, load_scenario(cfg.scenario))
+    settings = settings_for(aircraft, table, field="pilot")
     model = getattr(settings, "model", "discrete")
     if analytic and model != "discrete":
         raise must_be("--analytic", "used with the discrete pilot only", f"pilot model {model!r}")

@@ -63,11 +63,10 @@ def run_tornado(
     if not isinstance(config, TornadoConfig):
         config = load_tornado(config)
     if flyer_factory is None:
-        from ...aircraft import load_aircraft
+        from ...aircraft import load_aircraft, warn_if_untuned
         from ...scenario import load_scenario
 
-        load_scenario(config.scenario)
-        load_aircraft(config.aircraft)
+        warn_if_untuned(load_aircraft(config.aircraft), load_scenario(config.scenario))
     tasks = tornado_tasks(config, flyer_factory=flyer_factory)
     own = executor is None
     executor = LocalExecutor() if own else executor
