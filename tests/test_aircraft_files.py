@@ -81,6 +81,10 @@ def test_a_campaign_naming_an_aircraft_and_no_scenario_flies_its_default_scenari
     f16 = CampaignConfig.from_dict({"campaign": {"name": "t", "runs": 3, "seed": 1}})
     assert f16.scenario == "paper"
     assert f16.config_hash() == CampaignConfig.from_dict({"campaign": {"name": "t", "scenario": "paper", "runs": 3, "seed": 1}}).config_hash()
+    from hfsim.studies.tornado.config import TornadoConfig
+
+    assert TornadoConfig.from_dict({"tornado": {"aircraft": "b737"}}).scenario == "b737_cruise"
+    assert TornadoConfig.from_dict({"tornado": {}}).scenario == "paper"
     # a user's default_scenario is a path relative to the aircraft file
     scenario = tmp_path / "ac" / "low.toml"
     path = _user_copy(tmp_path / "ac", edit=lambda t: t.replace('"c172p_cruise"', '"low.toml"'))
@@ -220,3 +224,38 @@ def test_a_reused_executive_keeps_the_airframes_settings_and_the_tunables():
         reused = Flyer("b737_cruise", "b737", tunables=tunables)
         reused.fly(first, seed=1)
         assert reused.fly(again, seed=2).fpi_m == Flyer("b737_cruise", "b737", tunables=tunables).fly(again, seed=2).fpi_m
+
+
+@pytest.mark.jsbsim
+def test_a_dataset_flown_before_airframes_as_data_is_readable_and_its_resume_refused_in_one_line(tmp_path):
+    """A dataset whose manifest has the inputs of the commit before this change (the F-16's TOML
+    and pitch SAS of then, no stock-folder files): its rows read; resuming it names what changed."""
+    import hashlib
+    import json
+    import subprocess
+
+    from hfsim.campaign import InlineExecutor
+    from hfsim.campaign.config import load_campaign
+    from hfsim.campaign.run import run_campaign
+    from hfsim.dataset import canonical_hash, read_runs
+
+    config = load_campaign("paper").replace(runs=2)
+    out = run_campaign(config, tmp_path / "d", InlineExecutor(), quiet=True)
+    manifest_path = out / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    old = {k: v for k, v in manifest["inputs"].items() if not k.startswith("JSBSim file ")}
+    root = Path(__file__).resolve().parent.parent
+    for label, path in (("aircraft f16.toml", "aircraft/f16.toml"),
+                        ("system hfsim_pitch_sas.xml", "aircraft/systems/hfsim_pitch_sas.xml")):
+        then = subprocess.run(["git", "-C", str(root), "show", f"4de2b67:{path}"], capture_output=True)
+        if then.returncode != 0:
+            pytest.skip("not a git checkout with the commit before this change")
+        old[label] = hashlib.sha256(then.stdout).hexdigest()
+    manifest["inputs"], manifest["inputs_hash"] = old, canonical_hash(old)
+    manifest_path.write_text(json.dumps(manifest))
+    assert len(read_runs(out)) == 2
+    with pytest.raises(ConfigError) as info:
+        run_campaign(config, out, InlineExecutor(), quiet=True)
+    text = str(info.value)
+    assert "was flown with other inputs than these (JSBSim file f16/Systems/hook.xml was absent, is " in text
+    assert "\n" not in text

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PitchPlant", "F16_PITCH_PLANT"]
+__all__ = ["PitchPlant", "F16_PITCH_PLANT", "plant_of"]
 
 
 @dataclass(frozen=True)
@@ -43,3 +43,13 @@ F16_PITCH_PLANT = PitchPlant(gain=-25.4, zeros=(-1.355,), poles=(0.0, -5.23, -12
 """The SAS F-16's hand-elevator-to-pitch plant at the paper's trim point (3000 m, 263 m/s),
 fitted over 0.16-14 rad/s (docs/pilots.md); tests/studies/test_identify.py checks it against flights (T3)."""
 
+
+
+def plant_of(aircraft) -> PitchPlant:
+    """An airframe's identified pitch plant (its aircraft file's ``[pitch_plant]``); the F-16's
+    where the file has none."""
+    table = getattr(aircraft, "pitch_plant", None)
+    if table is None:
+        return F16_PITCH_PLANT
+    return PitchPlant(gain=table["gain"], zeros=tuple(table["zeros"]), poles=tuple(table["poles"]),
+                      delay_s=table["delay_s"])

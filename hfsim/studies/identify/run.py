@@ -73,15 +73,18 @@ def identify(config, out: Path, factors: dict[str, float], *, pilot_model: str |
 
 
 def _identify_one(cfg, settings, model, values, out: Path, analytic: bool, figure: bool, seed=None):
+    from ...aircraft import load_aircraft
+    from ...pilots.plant import plant_of
     from .analytic import describing_function_margins, scan_spectral_radius
 
+    plant = plant_of(load_aircraft(cfg.aircraft))  # the airframe's identified plant (the F-16's by default)
     summary: dict[str, object] = {"pilot_model": model, "factors": values, "pilot_settings": settings.to_dict()}
     if model == "discrete":
         summary["scan_spectral_radius"] = scan_spectral_radius(values["dwell_time_s"], values["reaction_time_s"],
-                                                               settings=settings)
+                                                               settings=settings, plant=plant)
     if analytic:
         summary.update({k: _num(v) for k, v in describing_function_margins(
-            values["dwell_time_s"], values["reaction_time_s"], settings=settings).items()})
+            values["dwell_time_s"], values["reaction_time_s"], settings=settings, plant=plant).items()})
         summary["method"] = "analytic (scan cycle monodromy; describing function)"
     else:
         from .plots import plot_bode
