@@ -13,8 +13,8 @@ import math
 import os
 from dataclasses import dataclass
 
-from .aircraft import AircraftSpec, ComposedModel, compose
-from .errors import TrimError, unknown_name
+from .aircraft import TRIM_MODES, AircraftSpec, ComposedModel, compose
+from .errors import ConfigError, TrimError, unknown_name
 from .units import FT_PER_M
 
 __all__ = ["Sim", "TrimPoint"]
@@ -88,12 +88,21 @@ class Sim:
                 raise TrimError(f"aircraft {aircraft.name!r}: JSBSim has no property {prop!r}")
             return n
 
+        for prop, _ in aircraft.properties:
+            if pm.get_node(prop, False) is None:
+                raise ConfigError(f"aircraft {aircraft.name!r}: aircraft.properties {prop!r} is not a property "
+                                  f"of JSBSim model {aircraft.jsbsim_model!r} (remove it from {aircraft.source.name})")
         self._read = {k: (node(s.property).get_double_value, s.scale) for k, s in aircraft.signals.items()}
         self._write = {k: (node(s.property).set_double_value, s.scale) for k, s in aircraft.commands.items()}
+        # the airframe's values of hfsim's system settings, then the study's tunables: JSBSim's
+        # reset puts every declared property back to its system file's value, so reset() sets them again
+        self._fixed = [(node(prop).set_double_value, value) for prop, value in aircraft.settings]
         for name, value in (tunables or {}).items():
             if name not in aircraft.tunables:
                 raise unknown_name("tunable", name, aircraft.tunables)
-            node(aircraft.tunables[name]).set_double_value(float(value))
+            self._fixed.append((node(aircraft.tunables[name]).set_double_value, float(value)))
+        for put, value in self._fixed:
+            put(value)
         self._run = fdm.run
         self.step_count = 0
         self._initial_commands = {name: self.read_command(name) for name in self._write}
@@ -103,6 +112,8 @@ class Sim:
         command at the value its system file declares. A reset executive flies bit for bit as a
         new one (tested), without loading the model again."""
         self._fdm.reset_to_initial_conditions(0)
+        for put, value in self._fixed:
+            put(value)
         for name, value in self._initial_commands.items():
             put, _ = self._write[name]
             put(value)
@@ -156,11 +167,13 @@ class Sim:
         for prop, value in self.aircraft.properties:  # run_ic may reset some of them
             fdm[prop] = value
         try:
-            fdm.do_trim(1)  # full longitudinal trim; success is raising nothing
+            fdm.do_trim(TRIM_MODES[self.aircraft.trim_mode])  # success is raising nothing
         except Exception as exc:  # jsbsim.TrimFailureError, or a generic RuntimeError
+            reason = " ".join(str(exc).split()) or type(exc).__name__
             raise TrimError(
-                f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, "
-                f"{airspeed_mps:g} m/s: {exc}"
+                f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, {airspeed_mps:g} m/s "
+                f"({self.aircraft.trim_mode} trim): {reason}; hint: choose a trim point inside "
+                f"the airframe's envelope (the scenario's [trim]), or set [trim] mode in {self.aircraft.source.name}"
             ) from None
         point = TrimPoint(
             altitude_m=self.read("altitude_m"),

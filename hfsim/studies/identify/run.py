@@ -41,14 +41,18 @@ def median_factors(population=None) -> dict[str, float]:
 
 
 def _setup(config, pilot_model: str | None, analytic: bool):
+    from ...aircraft import load_aircraft, warn_if_untuned
+    from ...scenario import load_scenario
     from ...campaign.config import as_campaign
-    from ...pilots import settings_from_mapping
+    from ...pilots import settings_for
 
     cfg = as_campaign(config)
     table = dict(cfg.pilot or {})
     if pilot_model is not None and pilot_model != table.get("model", "discrete"):
         table = {"model": pilot_model}
-    settings = settings_from_mapping(table, field="pilot")
+    aircraft = load_aircraft(cfg.aircraft)
+    warn_if_untuned(aircraft, load_scenario(cfg.scenario))
+    settings = settings_for(aircraft, table, field="pilot")
     model = getattr(settings, "model", "discrete")
     if analytic and model != "discrete":
         raise must_be("--analytic", "used with the discrete pilot only", f"pilot model {model!r}")
@@ -69,15 +73,18 @@ def identify(config, out: Path, factors: dict[str, float], *, pilot_model: str |
 
 
 def _identify_one(cfg, settings, model, values, out: Path, analytic: bool, figure: bool, seed=None):
+    from ...aircraft import load_aircraft
+    from ...pilots.plant import plant_of
     from .analytic import describing_function_margins, scan_spectral_radius
 
+    plant = plant_of(load_aircraft(cfg.aircraft))  # the airframe's identified plant (the F-16's by default)
     summary: dict[str, object] = {"pilot_model": model, "factors": values, "pilot_settings": settings.to_dict()}
     if model == "discrete":
         summary["scan_spectral_radius"] = scan_spectral_radius(values["dwell_time_s"], values["reaction_time_s"],
-                                                               settings=settings)
+                                                               settings=settings, plant=plant)
     if analytic:
         summary.update({k: _num(v) for k, v in describing_function_margins(
-            values["dwell_time_s"], values["reaction_time_s"], settings=settings).items()})
+            values["dwell_time_s"], values["reaction_time_s"], settings=settings, plant=plant).items()})
         summary["method"] = "analytic (scan cycle monodromy; describing function)"
     else:
         from .plots import plot_bode
