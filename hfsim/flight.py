@@ -15,6 +15,7 @@ records them as ``nz_min_g`` and ``nz_max_g``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping
@@ -32,6 +33,7 @@ from .pilots import is_continuous, make_agent, settings_from_mapping
 from .scenario import Scenario, load_scenario
 from .schema import STATUS_DEPARTED, STATUS_OK
 from .sim import Sim, TrimPoint
+from .tasks import compute_metrics
 from .units import DEG_PER_RAD
 
 __all__ = ["FlightResult", "Flyer", "fly", "flight_inputs", "TRAJECTORY_SIGNALS"]
@@ -70,6 +72,8 @@ class FlightResult:
     sampled at fpi_sample_rate_hz."""
     events: tuple[PilotEvent, ...] = field(repr=False)
     wall_time_s: float = 0.0
+    metrics: Mapping[str, float] = field(default_factory=dict)
+    """The scenario's extra per-run metrics (``[metrics]``), by column name."""
 
     def trajectory_frame(self):
         import pandas as pd
@@ -103,6 +107,56 @@ def _departure(state: Mapping[str, float], envelope: Mapping[str, float]) -> str
     if state["altitude_m"] < envelope["min_altitude_m"]:
         return f"altitude {state['altitude_m']:.0f} m < floor {envelope['min_altitude_m']:g} m"
     return None
+
+
+def turbulence_seed(seed) -> int:
+    """JSBSim's turbulence seed of a run: a stream of the run's seed of its own, so the pilot's
+    noise draws stay as they were. [1]"""
+    from .seeds import child_state
+
+    return child_state(0 if seed is None else seed, 1) % 2**31
+
+
+class _GlideslopePlant:
+    """What the pilot reads on an approach: the aircraft, plus the glideslope indicator."""
+
+    def __init__(self, sim: Sim, glide, along):
+        self.sim, self.glide, self.along = sim, glide, along
+
+    def read(self, name: str) -> float:
+        if name == "glideslope_deviation_m":
+            return float(self.glide.deviation_m(self.sim.read("altitude_m"), self.along()))
+        return self.sim.read(name)
+
+    def write(self, name: str, value: float) -> None:
+        self.sim.write(name, value)
+
+
+def _task_pilot(settings, sc: Scenario):
+    """The pilot's settings for the task: on a glideslope the discrete pilot's altimeter gives way
+    to the glideslope indicator in its scan (unless the scan names the indicator already)."""
+    if sc.glidepath is None or is_continuous(settings):
+        return settings
+    scan = settings.scan_sequence
+    if "glideslope" in scan:
+        return settings
+    return dataclasses.replace(settings, scan_sequence=tuple("glideslope" if q == "altimeter" else q for q in scan))
+
+
+def _metrics(sc: Scenario, trajectory: Mapping[str, np.ndarray], window: np.ndarray, trim: TrimPoint) -> dict:
+    if not sc.metrics:
+        return {}
+    dots = None
+    if sc.glidepath is not None:
+        dots = sc.glidepath.deviation_dots(trajectory["altitude_m"], trajectory["along_track_m"])
+    pitch_error = None
+    if "pitch_rad" in trajectory:
+        pitch_error = trajectory["pitch_rad"] - trim.pitch_rad - np.array(
+            [sc.reference_flight_path_rad(t) for t in trajectory["time_s"]]) if sc.glidepath is None else (
+            trajectory["pitch_rad"] - trim.pitch_rad)
+    return compute_metrics(sc.metrics, window=window, time_s=trajectory["time_s"],
+                           deviation_m=trajectory["altitude_m"] - trajectory["reference_altitude_m"],
+                           deviation_dots=dots, pitch_error_rad=pitch_error, period_s=1.0 / sc.fpi_sample_rate_hz)
 
 
 class Flyer:
@@ -186,7 +240,18 @@ class Flyer:
 
     def _fly_on(self, sim: Sim, factors: dict[str, float], seed, wall_start: float) -> FlightResult:
         sc, ac = self.scenario, self.aircraft
-        trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg)
+        glide = sc.glidepath
+        atmosphere = sc.atmosphere
+        if atmosphere.still and glide is None:
+            trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg)
+        else:
+            sim.calm()
+            trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg, flight_path_deg=sc.trim_flight_path_deg,
+                            terrain_elevation_m=None if glide is None else glide.threshold_elevation_m,
+                            headwind_mps=atmosphere.headwind_mps)
+        if atmosphere.stochastic:
+            sim.set_turbulence(atmosphere.turbulence, atmosphere.severity_index, atmosphere.wind_at_20ft_mps,
+                               turbulence_seed(seed))
 
         continuous = is_continuous(self.pilot)  # it steps the aircraft itself (hfsim.pilots)
         if not continuous:
@@ -199,8 +264,21 @@ class Flyer:
         sim.write("autothrottle_engaged", 1.0)
         self._reset_load_factor(sim)  # the trim's iterations swing it through any value
 
-        def expectation(t_s: float) -> tuple[float, float]:
-            return sc.reference_altitude_m(t_s), trim.pitch_rad + sc.reference_flight_path_rad(t_s)
+        along = sim.along_track_reader(sc.heading_deg) if glide is not None else None
+        if glide is not None:  # an approach holds its indicated (equivalent) airspeed, not its true one
+            sigma = sim.density_ratio_reader()
+            sigma_a = sigma()
+        if glide is None:
+            def expectation(t_s: float) -> tuple[float, float]:
+                return sc.reference_altitude_m(t_s), trim.pitch_rad + sc.reference_flight_path_rad(t_s)
+            plant = sim
+        else:  # the reference is where the aircraft is, not when: the path below or above it now
+            def expectation(t_s: float) -> tuple[float, float]:
+                return float(glide.path_altitude_m(along())), trim.pitch_rad
+            plant = _GlideslopePlant(sim, glide, along)
+            x_end_m = glide.position_at_height_m(sc.fpi_window_end_height_m)
+        pilot_settings = _task_pilot(self.pilot, sc)
+        gust_step = math.inf
 
         dt = sim.dt_s
         end_step = round(sc.end_time_s / dt)
@@ -209,6 +287,11 @@ class Flyer:
         n_max = end_step // every + 1
         signals = self.signals
         columns = {name: np.empty(n_max) for name in ("time_s", *signals)}
+        if glide is not None:
+            columns["along_track_m"] = np.empty(n_max)
+        if atmosphere.gust_up_mps:
+            gust_step = max(0, math.ceil(atmosphere.gust_start_s / dt - 1e-9))
+        reached_end = False
         watched = ("altitude_m", "pitch_rad", "roll_rad", "alpha_rad", "nz_min_g", "nz_max_g")
         readers = {name: sim.reader(name) for name in dict.fromkeys((*signals, *watched))}
 
@@ -225,28 +308,39 @@ class Flyer:
                 columns["time_s"][n] = step * dt
                 for name in signals:
                     columns[name][n] = state[name]
+                if glide is not None:
+                    x_m = columns["along_track_m"][n] = along()
+                    sim.write("autothrottle_speed_target_mps", sc.airspeed_mps * math.sqrt(sigma_a / sigma()))
+                    if pilot is None:  # the hold follows the path until B
+                        sim.write("altitude_hold_target_m", float(glide.path_altitude_m(x_m)))
                 n += 1
                 next_sample += every
                 reason = _departure(state, ac.envelope)
                 if reason:
                     break
+                if glide is not None and x_m >= x_end_m:
+                    reached_end = True
+                    break
+            if step >= gust_step:
+                sim.start_gust(atmosphere.gust_up_mps, atmosphere.gust_ramp_s, atmosphere.gust_hold_s)
+                gust_step = math.inf
             if step == handover_step and pilot is None:
                 take_over_deg = sim.read("pilot_elevator_command_deg")
                 sim.write("pilot_elevator_command_deg", take_over_deg)
                 sim.write("altitude_hold_engaged", 0.0)
                 if "altitude_hold_active" in ac.commands:  # nothing reads the hold from here on
                     sim.write("altitude_hold_active", 0.0)
-                pilot = make_agent(self.pilot, factors, expectation, step * dt, take_over_deg, seed,
+                pilot = make_agent(pilot_settings, factors, expectation, step * dt, take_over_deg, seed,
                                    scenario=sc, dt_s=dt)
                 sim.write("elevator_motor_error_deg", 0.0)  # until the pilot's first action
                 self._reset_load_factor(sim)  # the extremes count from B
                 next_pilot = ceil_step(pilot.next_event_time_s)
             while pilot is not None and step == next_pilot:
-                pilot.handle(pilot.next_event_time_s, sim)
+                pilot.handle(pilot.next_event_time_s, plant)
                 next_pilot = ceil_step(pilot.next_event_time_s)
             if step >= end_step:
                 break
-            target = min(next_sample, next_pilot, end_step)
+            target = min(next_sample, next_pilot, end_step, gust_step)
             if pilot is None:
                 target = min(target, handover_step)
             if not (pilot.run_steps(sim, target - step) if continuous and pilot else sim.run_steps(target - step)):
@@ -255,22 +349,42 @@ class Flyer:
                 break
             step = target
 
+        if glide is not None and reason is None and not reached_end:
+            reason = (f"did not reach {sc.fpi_window_end_height_m:g} m above the threshold within "
+                      f"glideslope.time_limit_s = {glide.time_limit_s:g} s")
         time_s = columns["time_s"][:n].copy()
-        trajectory = {"time_s": time_s, "reference_altitude_m": sc.reference_altitude_m(time_s)}
+        if glide is None:
+            trajectory = {"time_s": time_s, "reference_altitude_m": sc.reference_altitude_m(time_s)}
+        else:
+            x_m = columns["along_track_m"][:n].copy()
+            trajectory = {"time_s": time_s, "reference_altitude_m": glide.path_altitude_m(x_m)}
         trajectory.update({name: columns[name][:n].copy() for name in signals})
         after_b = trajectory["time_s"] >= sc.handover_time_s - 1e-9
         err = trajectory["altitude_m"][after_b] - trajectory["reference_altitude_m"][after_b]
         max_err = float(np.max(np.abs(err))) if err.size else 0.0
+        window = after_b
+        if glide is not None:
+            trajectory["along_track_m"] = x_m
+            path_height_m = trajectory["reference_altitude_m"] - glide.threshold_elevation_m
+            window = after_b & (path_height_m <= sc.fpi_window_start_height_m) & (
+                path_height_m >= sc.fpi_window_end_height_m - 1e-9)
+        elif sc.fpi_window_start_s is not None:
+            window = (time_s >= sc.fpi_window_start_s - 1e-9) & (time_s <= sc.fpi_window_end_s + 1e-9)
+        metrics: dict[str, float] = {}
         if reason is None:
             status = STATUS_OK
             fpi = flight_performance_index(
-                trajectory["altitude_m"][after_b], trajectory["reference_altitude_m"][after_b], sc.fpi_formula
+                trajectory["altitude_m"][window], trajectory["reference_altitude_m"][window], sc.fpi_formula
             )
+            metrics = _metrics(sc, trajectory, window, trim)
         else:
             status, fpi = STATUS_DEPARTED, math.nan
+            metrics = {m.name: math.nan for m in sc.metrics}
             if not math.isfinite(max_err):
                 max_err = math.nan
             self._sim = None  # a diverged executive is not reused
+        if atmosphere.turbulence == "tustin":
+            self._sim = None  # JSBSim's Tustin filters turn NaN through a reset: a new executive next time
         return FlightResult(
             status=status,
             reason=reason,
@@ -286,6 +400,7 @@ class Flyer:
             trajectory=trajectory,
             events=tuple(pilot.events) if pilot else (),
             wall_time_s=time.perf_counter() - wall_start,
+            metrics=metrics,
         )
 
 

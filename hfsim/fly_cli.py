@@ -57,6 +57,8 @@ def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
     phases = {"B": scenario.handover_time_s,
               "C": scenario.handover_time_s + scenario.climb_duration_s,
               "D": scenario.end_time_s}
+    if scenario.glidepath is not None:  # an approach has no C, and ends at its window's end
+        phases = {"B": scenario.handover_time_s}
     save(plot_flight(result.trajectory, result.events, title=title, phases_s=phases), out_dir / "flight.png", dpi=110)
     summary = {
         "status": result.status,
@@ -68,6 +70,7 @@ def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
         "n_actions": result.n_actions,
         "factors": dict(result.factors),
         "wall_time_s": result.wall_time_s,
+        **dict(result.metrics),
     }
     (out_dir / "flight.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

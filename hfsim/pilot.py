@@ -59,11 +59,16 @@ INDICATORS: dict[str, tuple[str, ...]] = {
     "attitude": ("pitch_rad", "roll_rad"),
     "altimeter": ("altitude_m",),
     "airspeed": ("airspeed_mps",),
+    "glideslope": ("glideslope_deviation_m",),
 }
-"""Indicator -> the states the pilot reads from it."""
+"""Indicator -> the states the pilot reads from it. The glideslope indicator (a ``glideslope``
+task) shows the deviation from the glide path; the pilot reads it as a height above (+) or below
+the path, in metres (the needle's dots times the beam's height per dot at the present distance),
+with the altitude observation error e_h added, and uses it where the altimeter's error h - h_exp
+would be (Eqs 6 and 8)."""
 
 PAPER_SCAN_SEQUENCE = ("attitude", "altimeter", "attitude", "airspeed", "attitude")
-_DECISION_INDICATORS = frozenset({"attitude", "altimeter"})
+_DECISION_INDICATORS = frozenset({"attitude", "altimeter", "glideslope"})
 _LAWS = ("as_printed", "integral")
 _ERROR_MODES = ("bias", "noise")
 _ALTITUDE_ERROR_AT = ("now", "reading")
@@ -239,6 +244,7 @@ class PilotAgent:
         self.perceived: dict[str, float] = {}
         self._altimeter_time_s = start_time_s
         self._error_at_reading = settings.altitude_error_at == "reading"
+        self._glideslope = "glideslope" in settings.scan_sequence
         self.elevator_command_deg = float(initial_elevator_deg)
         self._last_action_time_s = start_time_s
         self._pitch_integral_deg_s = 0.0
@@ -249,7 +255,8 @@ class PilotAgent:
 
     # --- errors ------------------------------------------------------------------------------
     def _observation_error(self, state: str) -> float:
-        size = {"pitch_rad": self._pitch_error_rad, "altitude_m": self._altitude_error_m}.get(state, 0.0)
+        size = {"pitch_rad": self._pitch_error_rad, "altitude_m": self._altitude_error_m,
+                "glideslope_deviation_m": self._altitude_error_m}.get(state, 0.0)
         if self._noise and size != 0.0:
             return float(self._rng.normal(0.0, abs(size)))
         return size
@@ -296,6 +303,8 @@ class PilotAgent:
     def altitude_error_m(self, now_s: float) -> float | None:
         """Last perceived altitude minus the expected altitude (None before a reading): the
         reference now, or at the time of that reading (``altitude_error_at``)."""
+        if self._glideslope:
+            return self.perceived.get("glideslope_deviation_m")
         if "altitude_m" not in self.perceived:
             return None
         expected_m, _ = self.reference(self._altimeter_time_s if self._error_at_reading else now_s)

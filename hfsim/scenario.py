@@ -22,9 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .atmosphere import ATMOSPHERE_KEYS, Atmosphere, atmosphere_from_table
 from .errors import check_number, must_be, unknown_name
 from .performance import FPI_FORMULAS
 from .resources import read_toml, resolve
+from .tasks import GLIDESLOPE_KEYS, TASK_KINDS, Glidepath, MetricSpec, check_worse, glidepath_from_table, metric_specs
 
 __all__ = ["Scenario", "load_scenario", "FPI_FORMULAS"]
 
@@ -36,7 +38,22 @@ SCENARIO_KEYS = {
     "trim": ("altitude_m", "airspeed_mps", "heading_deg"),
     "timeline": ("handover_time_s", "climb_duration_s", "level_duration_s"),
     "reference": ("shape", "climb_m"),
-    "performance": ("fpi_sample_rate_hz", "fpi_formula"),
+    "performance": ("fpi_sample_rate_hz", "fpi_formula", "fpi_worse", "fpi_window_start_s", "fpi_window_end_s",
+                    "fpi_window_start_height_m", "fpi_window_end_height_m"),
+    "task": ("kind",),
+    "glideslope": GLIDESLOPE_KEYS,
+    "atmosphere": ATMOSPHERE_KEYS,
+    "metrics": (),
+}
+_FREE_KEYS = ("metrics",)
+"""Sections whose keys are names checked by their own reader (metric names)."""
+_KIND_KEYS = {  # keys a task kind refuses: the glide path sets them
+    "glideslope": {"trim": ("altitude_m",), "timeline": ("climb_duration_s", "level_duration_s"),
+                   "reference": ("shape", "climb_m"), "performance": ("fpi_window_start_s", "fpi_window_end_s")},
+    "altitude_change": {"glideslope": GLIDESLOPE_KEYS,
+                        "performance": ("fpi_window_start_height_m", "fpi_window_end_height_m")},
+    "pitch_disturbance": {"glideslope": GLIDESLOPE_KEYS, "reference": ("shape", "climb_m"),
+                          "performance": ("fpi_window_start_height_m", "fpi_window_end_height_m")},
 }
 MAX_PHASE_S = 3600.0
 """The longest a phase (A to B, B to C, C to D) may last: an hour of flight. [s]"""
@@ -65,11 +82,37 @@ class Scenario:
     fpi_sample_rate_hz: float
     fpi_formula: str
     description: str = ""
+    kind: str = "altitude_change"
+    """The task: ``altitude_change``, ``glideslope`` or ``pitch_disturbance`` (:mod:`hfsim.tasks`)."""
+    glidepath: Glidepath | None = None
+    atmosphere: Atmosphere = Atmosphere()
+    metrics: tuple[MetricSpec, ...] = ()
+    """Extra per-run metrics, each a column of the runs table."""
+    fpi_worse: str = "higher"
+    fpi_window_start_s: float | None = None
+    """Start of the FPI window (None: B). [s]"""
+    fpi_window_end_s: float | None = None
+    """End of the FPI window (None: D). [s]"""
+    fpi_window_start_height_m: float = 300.0
+    """Glideslope: the FPI window starts where the path is this high above the threshold. [m]"""
+    fpi_window_end_height_m: float = 60.0
+    """Glideslope: ... and ends (with the flight) where it is this high. [m]"""
 
     @property
     def end_time_s(self) -> float:
-        """Time of D. [s]"""
+        """Time of D (a glideslope: the time limit; the flight ends at the window's end). [s]"""
+        if self.glidepath is not None:
+            return self.glidepath.time_limit_s
         return self.handover_time_s + self.climb_duration_s + self.level_duration_s
+
+    @property
+    def trim_flight_path_deg(self) -> float:
+        """Flight-path angle of the trim at A: 0, or down the glide path. [deg]"""
+        return -self.glidepath.path_angle_deg if self.glidepath is not None else 0.0
+
+    def metric_columns(self) -> dict[str, dict[str, object]]:
+        """The extra columns of the runs table: name -> {worse, unit[, band]}."""
+        return {m.name: m.to_dict() for m in self.metrics}
 
     def reference_altitude_m(self, time_s):
         """The reference altitude (the hold altitude before B), for a time or an array. [m]"""
@@ -83,7 +126,9 @@ class Scenario:
         return self.altitude_m + self.climb_m * frac
 
     def reference_climb_rate_mps(self, time_s: float) -> float:
-        """Climb rate of the reference. [m/s]"""
+        """Climb rate of the reference (on a glide path: its descent at the trim airspeed). [m/s]"""
+        if self.glidepath is not None:
+            return -self.airspeed_mps * math.sin(self.glidepath.path_angle_deg * math.pi / 180.0)
         t = time_s - self.handover_time_s
         if t <= 0.0 or t >= self.climb_duration_s:
             return 0.0
@@ -108,7 +153,24 @@ class Scenario:
             "reference": {"shape": self.shape, "climb_m": self.climb_m},
             "performance": {"fpi_sample_rate_hz": self.fpi_sample_rate_hz,
                             "fpi_formula": self.fpi_formula},
+            **self._task_dict(),
         }
+
+    def _task_dict(self) -> dict:
+        """What a task kind, an atmosphere or metrics add (nothing for the paper's scenario)."""
+        out: dict = {}
+        if self.kind != "altitude_change":
+            out["task"] = {"kind": self.kind}
+        if self.glidepath is not None:
+            g = self.glidepath
+            out["glideslope"] = {"threshold_distance_m": g.threshold_distance_m,
+                                 "threshold_elevation_m": g.threshold_elevation_m,
+                                 "path_angle_deg": g.path_angle_deg, "time_limit_s": g.time_limit_s}
+        if not self.atmosphere.still:
+            out["atmosphere"] = self.atmosphere.to_dict()
+        if self.metrics:
+            out["metrics"] = self.metric_columns()
+        return out
 
 
 def _table(data: Mapping, key: str) -> Mapping:
@@ -126,9 +188,18 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
             raise unknown_name("section in the scenario file", str(key), SCENARIO_KEYS)
     tables = {name: _table(data, name) for name in SCENARIO_KEYS}
     for name, table in tables.items():
+        if name in _FREE_KEYS:
+            continue
         for key in table:
             if key not in SCENARIO_KEYS[name]:
                 raise unknown_name(f"key in [{name}]", str(key), SCENARIO_KEYS[name])
+    kind = tables["task"].get("kind", "altitude_change")
+    if not isinstance(kind, str) or kind not in TASK_KINDS:
+        raise unknown_name("task kind in task.kind", str(kind), TASK_KINDS)
+    for name, keys in _KIND_KEYS[kind].items():
+        for key in keys:
+            if key in tables[name]:
+                raise must_be(f"{name}.{key}", f"absent under task.kind = {kind!r}", tables[name][key])
     head, trim, timeline = tables["scenario"], tables["trim"], tables["timeline"]
     ref, perf = tables["reference"], tables["performance"]
     shape = ref.get("shape", "cosine")
@@ -138,13 +209,18 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
     if formula not in FPI_FORMULAS:
         raise unknown_name("formula in performance.fpi_formula", str(formula), FPI_FORMULAS)
     phase = dict(high=MAX_PHASE_S, unit="s")
-    return Scenario(
+    glidepath = glidepath_from_table(tables["glideslope"]) if kind == "glideslope" else None
+    default_altitude_m = 3000.0
+    if glidepath is not None:
+        default_altitude_m = glidepath.threshold_elevation_m + glidepath.start_height_m
+    default_handover_s = {"altitude_change": 10.0, "glideslope": 2.0, "pitch_disturbance": 5.0}[kind]
+    scenario = Scenario(
         name=str(head.get("name", default_name)),
         description=str(head.get("description", "")),
-        altitude_m=_number(trim, "altitude_m", "trim", 3000.0, low=0, low_open=True, high=20_000, unit="m"),
+        altitude_m=_number(trim, "altitude_m", "trim", default_altitude_m, low=0, low_open=True, high=20_000, unit="m"),
         airspeed_mps=_number(trim, "airspeed_mps", "trim", 263.0, low=0, low_open=True, high=700, unit="m/s"),
         heading_deg=_number(trim, "heading_deg", "trim", 0.0, low=-360, high=360, unit="deg"),
-        handover_time_s=_number(timeline, "handover_time_s", "timeline", 10.0, low=0, **phase),
+        handover_time_s=_number(timeline, "handover_time_s", "timeline", default_handover_s, low=0, **phase),
         climb_duration_s=_number(timeline, "climb_duration_s", "timeline", 30.0, low=0, low_open=True, **phase),
         level_duration_s=_number(timeline, "level_duration_s", "timeline", 30.0, low=0, **phase),
         climb_m=_number(ref, "climb_m", "reference", 100.0, low=-10_000, high=10_000, unit="m"),
@@ -152,7 +228,34 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
         fpi_sample_rate_hz=_number(perf, "fpi_sample_rate_hz", "performance", 10.0, low=0, low_open=True,
                                    high=120, unit="Hz"),
         fpi_formula=str(formula),
+        kind=kind,
+        glidepath=glidepath,
+        atmosphere=atmosphere_from_table(tables["atmosphere"]),
+        metrics=metric_specs(tables["metrics"], kind),
+        fpi_worse=check_worse("performance.fpi_worse", perf.get("fpi_worse", "higher")),
     )
+    return _with_window(scenario, perf)
+
+
+def _with_window(sc: Scenario, perf: Mapping) -> Scenario:
+    """The FPI window, checked against the flight: it must lie inside it."""
+    import dataclasses
+
+    if sc.glidepath is not None:
+        top = sc.glidepath.start_height_m
+        start = _number(perf, "fpi_window_start_height_m", "performance", min(300.0, top), low=0,
+                        high=top, unit="m (the path's height above the threshold at A)")
+        end = _number(perf, "fpi_window_end_height_m", "performance", min(60.0, start), low=0,
+                      high=start, unit="m (at most the window's start height)")
+        return dataclasses.replace(sc, fpi_window_start_height_m=start, fpi_window_end_height_m=end)
+    if "fpi_window_start_s" not in perf and "fpi_window_end_s" not in perf:
+        return sc
+    end_flight = sc.end_time_s
+    start = _number(perf, "fpi_window_start_s", "performance", sc.handover_time_s, low=sc.handover_time_s,
+                    high=end_flight, unit="s (within the pilot's part of the flight, B to D)")
+    end = _number(perf, "fpi_window_end_s", "performance", end_flight, low=start, low_open=True,
+                  high=end_flight, unit="s (after the window's start and by the end of the flight, D)")
+    return dataclasses.replace(sc, fpi_window_start_s=start, fpi_window_end_s=end)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

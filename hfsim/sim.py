@@ -142,12 +142,22 @@ class Sim:
         return self.step_count * self.dt_s
 
     # --- trim and stepping --------------------------------------------------------------------
-    def trim(self, altitude_m: float, airspeed_mps: float, heading_deg: float = 0.0) -> TrimPoint:
-        """Trim in straight and level flight; raise TrimError if JSBSim cannot."""
+    def trim(self, altitude_m: float, airspeed_mps: float, heading_deg: float = 0.0, *,
+             flight_path_deg: float = 0.0, terrain_elevation_m: float | None = None,
+             headwind_mps: float = 0.0) -> TrimPoint:
+        """Trim in straight flight, level or on a flight path of `flight_path_deg` (negative: a
+        descent) into a steady `headwind_mps`, over terrain at `terrain_elevation_m` (default
+        JSBSim's 0); raise TrimError if JSBSim cannot. Level flight is JSBSim's full trim; a
+        descent its longitudinal trim (wings level: the full trim fails on the lateral axes in a
+        descent on some headings), the wing leveler then holding the wings."""
         fdm = self._fdm
+        if terrain_elevation_m is not None:
+            fdm["ic/terrain-elevation-ft"] = terrain_elevation_m * FT_PER_M
+        if headwind_mps or self._winds:
+            self._set_wind(headwind_mps, heading_deg)
         fdm["ic/h-sl-ft"] = altitude_m * FT_PER_M
         fdm["ic/vt-fps"] = airspeed_mps * FT_PER_M
-        fdm["ic/gamma-deg"] = 0.0
+        fdm["ic/gamma-deg"] = flight_path_deg
         fdm["ic/psi-true-deg"] = heading_deg
         for prop, value in self.aircraft.properties:
             fdm[prop] = value
@@ -156,7 +166,7 @@ class Sim:
         for prop, value in self.aircraft.properties:  # run_ic may reset some of them
             fdm[prop] = value
         try:
-            fdm.do_trim(1)  # full longitudinal trim; success is raising nothing
+            fdm.do_trim(1 if flight_path_deg == 0.0 else 0)  # success is raising nothing
         except Exception as exc:  # jsbsim.TrimFailureError, or a generic RuntimeError
             raise TrimError(
                 f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, "
@@ -173,6 +183,65 @@ class Sim:
         if not all(math.isfinite(v) for v in vars(point).values()):
             raise TrimError(f"JSBSim's trim of {self.aircraft.name!r} gave a non-finite state")
         return point
+
+    # --- the atmosphere (hfsim.atmosphere) -----------------------------------------------------
+    _TURBULENCE_TYPES = {"none": 0, "milspec": 3, "tustin": 4}  # JSBSim's FGWinds tType
+    _CALM = ("atmosphere/turbulence/milspec/severity", "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
+             "atmosphere/turb-type", "atmosphere/turb-north-fps", "atmosphere/turb-east-fps",
+             "atmosphere/turb-down-fps", "atmosphere/cosine-gust/magnitude-ft_sec")
+    _winds = False
+
+    def _set_wind(self, headwind_mps: float, heading_deg: float) -> None:
+        """A steady wind from ahead (negative: from behind), in JSBSim's atmosphere and its initial
+        conditions alike, so that the trim flies in it."""
+        psi = math.radians(heading_deg)
+        fps = headwind_mps * FT_PER_M
+        for prefix in ("atmosphere/wind-", "ic/vw-"):
+            self._fdm[prefix + "north-fps"] = -fps * math.cos(psi)
+            self._fdm[prefix + "east-fps"] = -fps * math.sin(psi)
+            self._fdm[prefix + "down-fps"] = 0.0
+        self._winds = headwind_mps != 0.0
+
+    def calm(self) -> None:
+        """No turbulence and no gust, as a new executive has them (before a trim)."""
+        if not hasattr(self, "_calm_values"):
+            self._calm_values = {p: self._fdm[p] for p in self._CALM}
+        for prop, value in self._calm_values.items():
+            self._fdm[prop] = value
+
+    def set_turbulence(self, model: str, severity_index: int, wind_at_20ft_mps: float, seed: int) -> None:
+        """Turn on JSBSim's turbulence `model` (after the trim), its generator seeded by `seed`."""
+        fdm = self._fdm
+        fdm["simulation/randomseed"] = int(seed)
+        fdm["atmosphere/turb-type"] = self._TURBULENCE_TYPES[model]
+        fdm["atmosphere/turbulence/milspec/severity"] = int(severity_index)
+        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = wind_at_20ft_mps * FT_PER_M
+
+    def start_gust(self, up_mps: float, ramp_s: float, hold_s: float) -> None:
+        """Start JSBSim's one-minus-cosine gust, vertical (positive up), now."""
+        fdm = self._fdm
+        fdm["atmosphere/cosine-gust/frame"] = 3  # the local (north-east-down) frame
+        fdm["atmosphere/cosine-gust/X-velocity-ft_sec"] = 0.0
+        fdm["atmosphere/cosine-gust/Y-velocity-ft_sec"] = 0.0
+        fdm["atmosphere/cosine-gust/Z-velocity-ft_sec"] = -1.0 if up_mps >= 0 else 1.0
+        fdm["atmosphere/cosine-gust/magnitude-ft_sec"] = abs(up_mps) * FT_PER_M
+        fdm["atmosphere/cosine-gust/startup-duration-sec"] = ramp_s
+        fdm["atmosphere/cosine-gust/steady-duration-sec"] = hold_s
+        fdm["atmosphere/cosine-gust/end-duration-sec"] = ramp_s
+        fdm["atmosphere/cosine-gust/start"] = 1
+
+    def along_track_reader(self, heading_deg: float):
+        """A zero-argument function: the distance flown from the trim point along `heading_deg`. [m]"""
+        psi = math.radians(heading_deg)
+        north = self._fdm.get_property_manager().get_node("position/distance-from-start-lat-mt", False)
+        east = self._fdm.get_property_manager().get_node("position/distance-from-start-lon-mt", False)
+        c, s = math.cos(psi), math.sin(psi)
+        get_n, get_e = north.get_double_value, east.get_double_value
+        return lambda: get_n() * c + get_e() * s
+
+    def density_ratio_reader(self):
+        """A zero-argument function: the air density over its sea-level value, rho/rho_0. [1]"""
+        return self._fdm.get_property_manager().get_node("atmosphere/sigma", False).get_double_value
 
     def run_steps(self, n: int) -> bool:
         """Advance `n` JSBSim steps; False if JSBSim stopped (its run() returned False)."""

@@ -16,7 +16,7 @@ from .config import CampaignConfig, check_names, load_campaign
 from .executors import LocalExecutor
 from .fly import fly_tasks
 from .progress import CampaignProgress
-from .store import DatasetSpec, DatasetWriter, inputs_of
+from .store import DatasetSpec, DatasetWriter, flight_metrics, inputs_of
 from .worker import FlightSpec, FlyerFactory, RunTask
 
 __all__ = ["run_campaign", "campaign_tasks", "campaign_spec", "flight_spec"]
@@ -44,8 +44,11 @@ def campaign_spec(config: CampaignConfig, flyer_factory: FlyerFactory | None = N
     inputs = inputs_of(flight)
     if config.design_file is not None:
         inputs[f"design file {Path(config.design_file).name}"] = config.design_file_sha256()
+    metrics = flight_metrics(flight)
     return DatasetSpec(kind, config.name, config.to_dict(), flight, inputs, runs_total=config.runs,
-                       seed=config.seed, columns=dict(columns or {}))
+                       seed=config.seed, columns={**{m: "float64" for m in metrics}, **dict(columns or {})},
+                       metrics=metrics)
+
 
 
 def campaign_tasks(

@@ -284,6 +284,8 @@ class DatasetSpec:
     seed: int | None = None
     columns: dict = field(default_factory=dict, hash=False)
     """The study's own columns of the runs table: name -> arrow type (``int64``, ``float64``, ``string``)."""
+    metrics: dict = field(default_factory=dict, hash=False)
+    """The scenario's extra metric columns: name -> {worse, unit[, band]} (in the manifest when any)."""
 
     def __post_init__(self):
         for name, typ in self.columns.items():
@@ -294,6 +296,11 @@ class DatasetSpec:
 
     @classmethod
     def for_flight(cls, kind: str, name: str, config: Mapping, flight: FlightSpec, **kwargs) -> DatasetSpec:
+        """The spec of a dataset of `flight`s, with the scenario's metric columns (``[metrics]``)."""
+        metrics = flight_metrics(flight)
+        if metrics:
+            kwargs["columns"] = {**{m: "float64" for m in metrics}, **kwargs.get("columns", {})}
+            kwargs["metrics"] = metrics
         return cls(kind, name, dict(config), flight, inputs_of(flight), **kwargs)
 
     @property
@@ -303,6 +310,16 @@ class DatasetSpec:
     @property
     def inputs_hash(self) -> str:
         return canonical_hash(self.inputs)
+
+
+def flight_metrics(flight: FlightSpec) -> dict[str, dict[str, object]]:
+    """The extra per-run metrics of the flight's scenario: column -> {worse, unit[, band]}
+    (none for a test's flyer)."""
+    if flight.fake:
+        return {}
+    from ..scenario import load_scenario
+
+    return load_scenario(flight.scenario).metric_columns()
 
 
 def inputs_of(flight: FlightSpec) -> dict[str, str]:
@@ -498,6 +515,7 @@ class DatasetWriter:
             "seed": spec.seed,
             "runs_total": spec.runs_total,
             "columns": spec.columns,
+            **({"metrics": spec.metrics} if spec.metrics else {}),
             "started_at": _now(),
             "ended_at": None,
             "complete": False,

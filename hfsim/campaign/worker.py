@@ -235,6 +235,7 @@ def fly_task(task: RunTask) -> RunOutcome:
             nz_max_g=float(getattr(result, "nz_max_g", math.nan)),
             wall_time_s=wall_time_s,
         )
+        row.update({name: float(value) for name, value in getattr(result, "metrics", {}).items()})
         trajectory = None
         if task.spec.trajectories:
             kept = {k: result.trajectory[k] for k in trajectory_columns(task.spec.signals) if k != "run_id"}
