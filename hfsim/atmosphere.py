@@ -1,4 +1,4 @@
-"""The scenario's ``[atmosphere]``: turbulence, a steady head or tail wind, and a gust.
+"""The scenario's ``[atmosphere]``: turbulence and a gust.
 
 Everything flies through JSBSim's own models (:meth:`hfsim.sim.Sim.set_atmosphere`); this module
 only reads and checks the section, and knows no JSBSim property.
@@ -9,8 +9,10 @@ only reads and checks the section, and knows no JSBSim property.
   ``severe`` = 6, 10^-5, as JSBSim's FGWinds documentation maps them) or index 1 to 7, and
   ``wind_at_20ft_mps``, the mean wind 20 ft above the ground that sets the intensity below
   1000 ft (JSBSim blends the two between 1000 and 2000 ft above the ground).
-* ``headwind_mps``: a steady wind along the track, positive from ahead (a tail wind is
-  negative). A crosswind is refused: a pitch-only pilot cannot correct the drift.
+* A steady wind is not in this round: JSBSim's initial conditions do not trim at the requested
+  airspeed in a wind (``ic/vw-mag-fps`` and ``ic/vw-dir-deg`` change the trimmed airspeed by twice
+  the wind), so ``headwind_mps`` is refused until a trim in wind is worked out and tested. A
+  crosswind is refused for good: a pitch-only pilot cannot correct the drift.
 * ``gust_up_mps`` from ``gust_start_s``: JSBSim's one-minus-cosine gust, vertical (positive up),
   ramping in over ``gust_ramp_s``, held ``gust_hold_s``, ramping out over ``gust_ramp_s``.
 
@@ -30,7 +32,7 @@ __all__ = ["Atmosphere", "TURBULENCE_MODELS", "SEVERITIES", "ATMOSPHERE_KEYS", "
 TURBULENCE_MODELS = ("none", "milspec", "tustin")
 SEVERITIES = {"light": 3, "moderate": 4, "severe": 6}
 """Severity name -> JSBSim's probability-of-exceedance index (FGWinds: 10^-2, 10^-3, 10^-5)."""
-ATMOSPHERE_KEYS = ("turbulence", "severity", "wind_at_20ft_mps", "headwind_mps", "crosswind_mps",
+ATMOSPHERE_KEYS = ("turbulence", "severity", "wind_at_20ft_mps", "crosswind_mps",
                    "gust_up_mps", "gust_start_s", "gust_ramp_s", "gust_hold_s")
 
 
@@ -43,8 +45,6 @@ class Atmosphere:
     """JSBSim's probability-of-exceedance index, 0 (none) to 7. [1]"""
     wind_at_20ft_mps: float = 0.0
     """Mean wind 20 ft above the ground, which sets the turbulence below 1000 ft. [m/s]"""
-    headwind_mps: float = 0.0
-    """Steady wind along the track, positive from ahead. [m/s]"""
     gust_up_mps: float = 0.0
     """Peak of the vertical one-minus-cosine gust, positive up. [m/s]"""
     gust_start_s: float = 0.0
@@ -58,11 +58,11 @@ class Atmosphere:
 
     @property
     def still(self) -> bool:
-        return not self.stochastic and self.headwind_mps == 0.0 and self.gust_up_mps == 0.0
+        return not self.stochastic and self.gust_up_mps == 0.0
 
     def to_dict(self) -> dict[str, object]:
         return {"turbulence": self.turbulence, "severity": self.severity_index,
-                "wind_at_20ft_mps": self.wind_at_20ft_mps, "headwind_mps": self.headwind_mps,
+                "wind_at_20ft_mps": self.wind_at_20ft_mps,
                 "gust_up_mps": self.gust_up_mps, "gust_start_s": self.gust_start_s,
                 "gust_ramp_s": self.gust_ramp_s, "gust_hold_s": self.gust_hold_s}
 
@@ -70,8 +70,7 @@ class Atmosphere:
 def atmosphere_from_table(table: Mapping, field: str = "atmosphere") -> Atmosphere:
     """Check a scenario's ``[atmosphere]`` table; every mistake is one line naming the key."""
     if table.get("crosswind_mps", 0) != 0:
-        raise must_be(f"{field}.crosswind_mps", "absent or 0 (a pitch-only pilot cannot correct drift: "
-                      "use headwind_mps)", table["crosswind_mps"])
+        raise must_be(f"{field}.crosswind_mps", "absent or 0 (a pitch-only pilot cannot correct the drift)", table["crosswind_mps"])
     model = table.get("turbulence", "none")
     if not isinstance(model, str) or model not in TURBULENCE_MODELS:
         raise unknown_name(f"turbulence model in {field}.turbulence", str(model), TURBULENCE_MODELS)
@@ -90,7 +89,6 @@ def atmosphere_from_table(table: Mapping, field: str = "atmosphere") -> Atmosphe
         turbulence=model,
         severity_index=int(severity),
         wind_at_20ft_mps=number("wind_at_20ft_mps", 0.0, low=0, high=50, unit="m/s"),
-        headwind_mps=number("headwind_mps", 0.0, low=-50, high=50, unit="m/s"),
         gust_up_mps=number("gust_up_mps", 0.0, low=-30, high=30, unit="m/s"),
         gust_start_s=number("gust_start_s", 0.0, low=0, high=3600, unit="s"),
         gust_ramp_s=number("gust_ramp_s", 1.0, low=0, low_open=True, high=600, unit="s"),

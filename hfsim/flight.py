@@ -247,8 +247,7 @@ class Flyer:
         else:
             sim.calm()
             trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg, flight_path_deg=sc.trim_flight_path_deg,
-                            terrain_elevation_m=None if glide is None else glide.threshold_elevation_m,
-                            headwind_mps=atmosphere.headwind_mps)
+                            terrain_elevation_m=None if glide is None else glide.threshold_elevation_m)
         if atmosphere.stochastic:
             sim.set_turbulence(atmosphere.turbulence, atmosphere.severity_index, atmosphere.wind_at_20ft_mps,
                                turbulence_seed(seed))

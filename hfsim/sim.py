@@ -143,18 +143,15 @@ class Sim:
 
     # --- trim and stepping --------------------------------------------------------------------
     def trim(self, altitude_m: float, airspeed_mps: float, heading_deg: float = 0.0, *,
-             flight_path_deg: float = 0.0, terrain_elevation_m: float | None = None,
-             headwind_mps: float = 0.0) -> TrimPoint:
+             flight_path_deg: float = 0.0, terrain_elevation_m: float | None = None) -> TrimPoint:
         """Trim in straight flight, level or on a flight path of `flight_path_deg` (negative: a
-        descent) into a steady `headwind_mps`, over terrain at `terrain_elevation_m` (default
-        JSBSim's 0); raise TrimError if JSBSim cannot. Level flight is JSBSim's full trim; a
+        descent), over terrain at `terrain_elevation_m` (default JSBSim's 0); raise TrimError if
+        JSBSim cannot. Level flight is JSBSim's full trim; a
         descent its longitudinal trim (wings level: the full trim fails on the lateral axes in a
         descent on some headings), the wing leveler then holding the wings."""
         fdm = self._fdm
         if terrain_elevation_m is not None:
             fdm["ic/terrain-elevation-ft"] = terrain_elevation_m * FT_PER_M
-        if headwind_mps or self._winds:
-            self._set_wind(headwind_mps, heading_deg)
         fdm["ic/h-sl-ft"] = altitude_m * FT_PER_M
         fdm["ic/vt-fps"] = airspeed_mps * FT_PER_M
         fdm["ic/gamma-deg"] = flight_path_deg
@@ -189,18 +186,6 @@ class Sim:
     _CALM = ("atmosphere/turbulence/milspec/severity", "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
              "atmosphere/turb-type", "atmosphere/turb-north-fps", "atmosphere/turb-east-fps",
              "atmosphere/turb-down-fps", "atmosphere/cosine-gust/magnitude-ft_sec")
-    _winds = False
-
-    def _set_wind(self, headwind_mps: float, heading_deg: float) -> None:
-        """A steady wind from ahead (negative: from behind), in JSBSim's atmosphere and its initial
-        conditions alike, so that the trim flies in it."""
-        psi = math.radians(heading_deg)
-        fps = headwind_mps * FT_PER_M
-        for prefix in ("atmosphere/wind-", "ic/vw-"):
-            self._fdm[prefix + "north-fps"] = -fps * math.cos(psi)
-            self._fdm[prefix + "east-fps"] = -fps * math.sin(psi)
-            self._fdm[prefix + "down-fps"] = 0.0
-        self._winds = headwind_mps != 0.0
 
     def calm(self) -> None:
         """No turbulence and no gust, as a new executive has them (before a trim)."""

@@ -64,7 +64,7 @@ def _table(result) -> str:
         label = f"{row.symbol} {row.factor}"
         lines.append(f"{row.rank:>4}  {label:<34}{row.low_value:>8g}{row.high_value:>8g}"
                      f"{row.fpi_low_m:>10.3f}{row.fpi_baseline_m:>9.3f}{row.fpi_high_m:>9.3f}{row.swing_m:>8.3f}")
-    mode = (f"{result.flights_per_point} flights per point (noise errors)"
+    mode = (f"{result.flights_per_point} flights per point (noise errors or turbulence)"
             if result.flights_per_point > 1 else "one flight per point (bias errors)")
     lines.append(f"{len(frame) * 2 + 1} points, {mode}, {result.wall_time_s:.1f} s")
     return "\n".join(lines)

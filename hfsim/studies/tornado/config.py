@@ -111,9 +111,17 @@ class TornadoConfig:
         return str((self.pilot or {}).get("error_mode", "bias"))
 
     @property
+    def stochastic_atmosphere(self) -> bool:
+        """True where the scenario's ``[atmosphere]`` has turbulence (each flight a random draw)."""
+        from ...scenario import load_scenario
+
+        return load_scenario(self.scenario).atmosphere.stochastic
+
+    @property
     def flights_per_point(self) -> int:
-        """R with noise errors, 1 with bias errors (a bias flight is deterministic)."""
-        return self.replicates if self.error_mode == "noise" else 1
+        """R with noise errors or a turbulent atmosphere, 1 otherwise (a bias flight in still or
+        steady air is deterministic)."""
+        return self.replicates if self.error_mode == "noise" or self.stochastic_atmosphere else 1
 
     def values(self, name: str) -> dict[str, float]:
         """The low, baseline and high value of one factor. [see glossary]"""

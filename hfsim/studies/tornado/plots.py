@@ -57,7 +57,7 @@ def plot_tornado(result: TornadoResult, *, ax=None, title: str | None = None):
     ax.set_xlim(lo - pad, hi + pad)
     ax.grid(axis="x", alpha=0.3)
     mode = ("bias errors: one flight per point" if result.flights_per_point == 1
-            else f"noise errors: mean of {result.flights_per_point} flights, 95 % intervals")
+            else f"noise errors or turbulence: mean of {result.flights_per_point} flights, 95 % intervals")
     pct = f"{100 * result.config.fraction:g} %"
     ax.set_title(title or f"Tornado: each factor at baseline -{pct} and +{pct}, the others at baseline\n({mode})",
                  fontsize=10)
