@@ -18,7 +18,7 @@ from .errors import ConfigError, DatasetError, must_be
 __all__ = [
     "BOX_JSON", "BOX_KNN_JSON", "FEATURE_SCORES_CSV", "REGION_PAPER_JSON", "REGIONS_CSV", "INDEX_HTML", "KNN_JSON", "PRIM_RESAMPLE_CSV",
     "PRIM_TRAJECTORY_CSV", "RANKING_CSV", "REGION_OBLIQUE_JSON", "STAGES_JSON", "SUMMARY_JSON",
-    "SUMMARY_MD", "TORNADO_CSV", "TORNADO_PNG", "VALIDATIONS_CSV", "INDICES_CSV", "FINDINGS_CSV",
+    "SUMMARY_MD", "ANALYSIS_JSON", "TORNADO_CSV", "TORNADO_PNG", "VALIDATIONS_CSV", "INDICES_CSV", "FINDINGS_CSV",
     "MODEL_JSON", "INDICES_JSON", "INDICES_PNG", "PRIM_TRAJECTORY_PNG", "factor_columns", "json_safe", "read_json", "read_table", "read_toml",
     "write_atomic", "write_failed", "write_json_atomic", "write_parquet_atomic", "write_text_atomic",
 ]
@@ -35,6 +35,8 @@ PRIM_TRAJECTORY_CSV = "prim_trajectory.csv"
 PRIM_RESAMPLE_CSV = "prim_resample.csv"
 FEATURE_SCORES_CSV = "feature_scores.csv"
 SUMMARY_MD = "summary.md"
+ANALYSIS_JSON = "analysis.json"
+"""What the analysis labelled on (column, direction, unit, FPM) and its label counts."""
 PRIM_TRAJECTORY_PNG = "prim_trajectory.png"
 # hfsim tornado
 TORNADO_CSV = "tornado.csv"

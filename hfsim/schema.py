@@ -63,6 +63,11 @@ RUN_COLUMNS: dict[str, tuple[str, str, str]] = {
     "attempt": ("int32", "", "1, or 2 when the run was retried after its worker died."),
 }
 
+METRIC_DIRECTIONS = {"fpi_m": "higher", "max_abs_altitude_error_m": "higher", "nz_max_g": "higher",
+                     "nz_min_g": "lower"}
+"""The run columns good and poor can be labelled on, by which way is worse; a scenario's extra
+metrics (``[metrics]``) add theirs in the manifest's ``metrics``."""
+
 TRAJECTORY_COLUMNS: dict[str, tuple[str, str, str]] = {
     "run_id": ("int64", "", "Run the sample belongs to."),
     "time_s": ("float64", "s", "Time since A."),
@@ -88,8 +93,23 @@ def trajectory_columns(signals: tuple[str, ...] | None = None) -> dict[str, tupl
     return out
 
 
-_SUFFIX_UNITS = {"_m": "m", "_s": "s", "_rad": "rad", "_deg": "deg", "_mps": "m/s", "_g": "g", "_db": "dB",
+_SUFFIX_UNITS = {"_dots": "dots", "_m": "m", "_s": "s", "_rad": "rad", "_deg": "deg", "_mps": "m/s", "_g": "g", "_db": "dB",
                  "_rad_s": "rad/s", "_deg_s": "deg/s", "_norm": "1", "_n": "N"}
+
+
+def metric_direction(manifest, column: str) -> str | None:
+    """``higher`` or ``lower`` (which way `column` is worse) for a metric column of a dataset with
+    `manifest`, None where the column is no metric."""
+    recorded = (manifest or {}).get("metrics") or {}
+    if isinstance(recorded, dict) and isinstance(recorded.get(column), dict):
+        return str(recorded[column].get("worse", "higher"))
+    return METRIC_DIRECTIONS.get(column)
+
+
+def metric_columns(manifest) -> tuple[str, ...]:
+    """Every metric column a dataset with `manifest` can be labelled on."""
+    recorded = (manifest or {}).get("metrics") or {}
+    return (*METRIC_DIRECTIONS, *(recorded if isinstance(recorded, dict) else ()))
 
 
 def unit_of(name: str) -> str:

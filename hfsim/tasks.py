@@ -27,13 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import check_number, must_be, unknown_name
-from .units import DEG_PER_RAD, RAD_PER_DEG
+from .units import DEG_PER_DOT, DEG_PER_RAD, RAD_PER_DEG
 
 __all__ = ["TASK_KINDS", "DOT_DEG", "Glidepath", "MetricSpec", "METRICS", "metric_specs",
            "compute_metrics", "WORSE"]
 
 TASK_KINDS = ("altitude_change", "glideslope", "pitch_disturbance")
-DOT_DEG = 0.35
+DOT_DEG = DEG_PER_DOT
 """One dot of glideslope deviation: 0.35 deg of angular error, so the indicator's 2-dot full
 scale is 0.7 deg (the ICAO Annex 10 glide path sector of +-0.7 deg for a 3 deg path, about 0.12
 of the path angle per dot). [deg]"""

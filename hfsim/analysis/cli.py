@@ -30,9 +30,12 @@ def register(subparsers) -> None:
     p.add_argument("dataset", metavar="DIR", help="dataset folder (manifest.json + runs/)")
     p.add_argument("--out", metavar="DIR", required=True, type=output_folder("--out"), help="report folder to write")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--fpm", type=_fpm, metavar="M", help="flight performance margin [m]")
+    g.add_argument("--fpm", type=_fpm, metavar="M", help="flight performance margin [m; in the --label-column's unit]")
     g.add_argument("--poor-fraction", type=_fraction, metavar="P",
                    help="set FPM so that this fraction of runs is poor (default 0.5)")
+    p.add_argument("--label-column", metavar="COLUMN", default="fpi_m",
+                   help="label good and poor on this metric column of the runs table, by its direction "
+                   "(default fpi_m; --fpm is then in its unit); the region files record it for hfsim validate")
     p.add_argument("--metric", choices=METRIC_CHOICES, default="tv", help="distance between the KDEs (default tv)")
     p.add_argument("--bootstrap", type=size("bootstrap", 10), default=None, metavar="N",
                    help="bootstrap resamples of the ranking (default 1000, at most 100000)")
@@ -63,13 +66,18 @@ def cmd_analyze(args) -> int:
     refuse_inside("--out", args.out, args.dataset)
     if args.feature_repeats == 1:
         raise must_be("--feature-repeats", "0 or an integer >= 2", 1)
-    note = check_random_sample(read_manifest(args.dataset), args.dataset, "hfsim analyze",
-                               allow_nonrandom=args.allow_nonrandom)
+    manifest = read_manifest(args.dataset)
+    note = check_random_sample(manifest, args.dataset, "hfsim analyze", allow_nonrandom=args.allow_nonrandom)
+    if args.label_column != "fpi_m":
+        from .labels import check_label_column
+
+        check_label_column(manifest, args.label_column)
     result = analyze(
         args.dataset, fpm_m=args.fpm, poor_fraction=args.poor_fraction, metric=args.metric,
         **{k: v for k, v in (("n_bootstrap", args.bootstrap), ("n_permutations", args.permutations)) if v is not None},
         prim_threshold=args.box_density,
         box_index=args.box_index, feature_repeats=args.feature_repeats, seed=args.seed,
+        label_column=args.label_column,
     )
     files = write_report(result, args.out, figures=not args.no_figures)
     if args.quiet:
@@ -79,7 +87,7 @@ def cmd_analyze(args) -> int:
     lab, ranking = result.labels, result.ranking.to_frame()
     top = ranking.iloc[0]
     significant = ranking["significant"].astype(bool) if "significant" in ranking.columns else None
-    print(f"FPM {lab.fpm_m:.4g} m: {lab.n_good} good, {lab.n_poor} poor, {lab.n_failed} failed (left out)")
+    print(f"{'' if lab.column == 'fpi_m' else lab.column + ' '}FPM {lab.fpm_m:.4g} {lab.unit}: {lab.n_good} good, {lab.n_poor} poor, {lab.n_failed} failed (left out)")
     if significant is not None and not significant.any():
         print("no factor is significant")
     from .kde_ranking import format_p_value

@@ -18,10 +18,10 @@ import numpy as np
 import pandas as pd
 
 from ..errors import check_number, must_be
-from ..schema import STATUS_DEPARTED, STATUS_FAILED, STATUS_OK
+from ..schema import STATUS_DEPARTED, STATUS_FAILED, STATUS_OK, metric_columns, metric_direction, unit_of
 from ..dataset import Dataset, dataset_error, status_counts
 
-__all__ = ["Labels", "label_runs", "DEFAULT_POOR_FRACTION"]
+__all__ = ["Labels", "label_runs", "DEFAULT_POOR_FRACTION", "check_label_column"]
 
 DEFAULT_POOR_FRACTION = 0.5
 
@@ -40,6 +40,14 @@ class Labels:
     n_failed: int
     """Runs left out because they failed."""
     failed_run_ids: tuple[int, ...] = field(repr=False)
+    column: str = "fpi_m"
+    """The metric column labelled on (``hfsim analyze --label-column``); FPM is in its unit."""
+    worse: str = "higher"
+    """Which way the column is worse: good is <= FPM (``higher``) or >= FPM (``lower``)."""
+
+    @property
+    def unit(self) -> str:
+        return unit_of(self.column)
 
     @property
     def factors(self) -> tuple[str, ...]:
@@ -67,6 +75,7 @@ class Labels:
 
     def summary(self) -> dict:
         return {
+            **({} if self.column == "fpi_m" else {"label_column": self.column, "worse": self.worse}),
             "fpm_m": self.fpm_m,
             "poor_fraction_requested": self.poor_fraction,
             "n_runs": int(len(self.dataset.runs)),
@@ -78,7 +87,7 @@ class Labels:
         }
 
     def to_frame(self) -> pd.DataFrame:
-        cols = ["run_id", *self.factors, "fpi_m", "status", "good"]
+        cols = ["run_id", *self.factors, *dict.fromkeys(["fpi_m", self.column]), "status", "good"]
         return self.runs[cols].copy()
 
 
@@ -90,10 +99,26 @@ def _check_fraction(poor_fraction: object) -> float:
     return check_number("poor_fraction", poor_fraction, low=0.0, high=1.0, low_open=True, high_open=True)
 
 
-def fpm_at_poor_fraction(runs: pd.DataFrame, poor_fraction: float) -> float:
+def check_label_column(manifest, column: str, field: str = "--label-column") -> str:
+    """Which way `column` is worse (``higher`` or ``lower``); one line if it names no metric column."""
+    worse = metric_direction(manifest, column)
+    if worse is None:
+        raise must_be(field, "a metric column of the runs table (" + ", ".join(metric_columns(manifest)) + ")",
+                      column)
+    return worse
+
+
+def fpm_at_poor_fraction(runs: pd.DataFrame, poor_fraction: float, column: str = "fpi_m",
+                         worse: str = "higher") -> float:
     """FPM such that `poor_fraction` of the non-failed runs are poor (departed ones count poor). [m]"""
     usable = runs[runs["status"] != STATUS_FAILED]
-    fpi = usable["fpi_m"].to_numpy(float)
+    values = usable[column].to_numpy(float)
+    if worse == "lower":  # good is high: the same quantile of the negated column
+        return -_fpm_at(usable, -values, poor_fraction, floor=False)
+    return _fpm_at(usable, values, poor_fraction, floor=column == "fpi_m")
+
+
+def _fpm_at(usable: pd.DataFrame, fpi: np.ndarray, poor_fraction: float, floor: bool) -> float:
     ok = (usable["status"] == STATUS_OK).to_numpy() & np.isfinite(fpi)
     # departed runs (and ok runs without an FPI) are poor: they sort above every finite FPI
     keyed = np.where(ok, fpi, np.inf)
@@ -106,7 +131,7 @@ def fpm_at_poor_fraction(runs: pd.DataFrame, poor_fraction: float) -> float:
         raise dataset_error(
             "poor_fraction", f">= the departed fraction {n_bad / keyed.size:.3g}", poor_fraction
         )
-    return max(fpm, 0.0)
+    return max(fpm, 0.0) if floor else fpm
 
 
 def label_runs(
@@ -115,13 +140,18 @@ def label_runs(
     fpm_m: float | None = None,
     poor_fraction: float | None = None,
     allow_one_class: bool = False,
+    column: str = "fpi_m",
 ) -> Labels:
     """Label runs good/poor by Eq 12 with margin `fpm_m` [m] or at the quantile `poor_fraction`.
 
     Give at most one of them; with neither, ``poor_fraction = 0.5``. Raises `DatasetError` when
     either class is empty (unless `allow_one_class`, as for a validation campaign), `ConfigError`
-    for a negative or NaN FPM.
+    for a negative or NaN FPM. `column` labels on another metric column of the runs table, by its
+    direction (the manifest's or ``schema.METRIC_DIRECTIONS``): FPM is then in its unit, and
+    may be negative.
     """
+    if column != "fpi_m":
+        return _label_on(dataset, column, fpm_m, poor_fraction, allow_one_class)
     if fpm_m is not None and poor_fraction is not None:
         raise must_be("fpm_m and poor_fraction", "not both given", (fpm_m, poor_fraction))
     runs = dataset.runs
@@ -150,3 +180,35 @@ def label_runs(
         raise dataset_error(f"poor runs in {where}", "at least 1 (lower the FPM)", 0)
     failed_ids = tuple(int(i) for i in runs.loc[failed, "run_id"])
     return Labels(dataset, fpm, poor_fraction if fpm_m is None else None, usable, len(failed_ids), failed_ids)
+
+
+def _label_on(dataset: Dataset, column: str, fpm: float | None, poor_fraction: float | None,
+              allow_one_class: bool) -> Labels:
+    """label_runs on a metric column other than fpi_m: good is ok, finite and on the good side of FPM."""
+    worse = check_label_column(dataset.manifest, column)
+    runs = dataset.runs
+    if column not in runs.columns:
+        raise dataset_error(f"runs table of {str(dataset.path)!r}", f"with the column {column!r}", "none")
+    if fpm is not None and poor_fraction is not None:
+        raise must_be("fpm_m and poor_fraction", "not both given", (fpm, poor_fraction))
+    if fpm is not None:
+        fpm = check_number("fpm", fpm, unit=unit_of(column))
+    else:
+        poor_fraction = _check_fraction(DEFAULT_POOR_FRACTION if poor_fraction is None else poor_fraction)
+        fpm = fpm_at_poor_fraction(runs, poor_fraction, column, worse)
+    failed = (runs["status"] == STATUS_FAILED).to_numpy()
+    usable = runs.loc[~failed].copy()
+    usable = usable.loc[np.isfinite(usable[list(dataset.factors)].to_numpy(float)).all(axis=1)].copy()
+    values = usable[column].to_numpy(float)
+    with np.errstate(invalid="ignore"):
+        side = values <= fpm if worse == "higher" else values >= fpm
+    good = (usable["status"] == STATUS_OK).to_numpy() & np.isfinite(values) & side
+    usable["good"] = good
+    usable = usable.reset_index(drop=True)
+    where = f"dataset {str(dataset.path)!r} at {column} = {fpm:g}"
+    if not good.any() and not (allow_one_class and len(usable)):
+        raise dataset_error(f"good runs in {where}", "at least 1 (move the FPM)", 0)
+    if good.all() and not allow_one_class:
+        raise dataset_error(f"poor runs in {where}", "at least 1 (move the FPM)", 0)
+    failed_ids = tuple(int(i) for i in runs.loc[failed, "run_id"])
+    return Labels(dataset, float(fpm), poor_fraction, usable, len(failed_ids), failed_ids, column, worse)

@@ -216,6 +216,9 @@ class Region:
     surrogate: Mapping[str, object] | None = field(default=None, repr=False)
     """A model restriction, P(good) >= level under a boundary study's surrogate: the data of a
     :class:`~hfsim.analysis.surrogate_predictor.SurrogatePredictor` (None: no such restriction)."""
+    label_column: str = "fpi_m"
+    """The metric column its labels were on (``hfsim analyze --label-column``); its FPM is in that
+    column's unit, and ``hfsim validate`` labels on the same column."""
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.strip():
@@ -334,7 +337,7 @@ class Region:
 
     def with_stats(self, labels: Labels, *, held_out: Mapping | None = None) -> "Region":
         """The region with its in-sample stats over `labels` (and `held_out` where given)."""
-        return replace(self, stats=region_stats(self, labels), fpm_m=labels.fpm_m,
+        return replace(self, stats=region_stats(self, labels), fpm_m=labels.fpm_m, label_column=labels.column,
                        held_out=dict(held_out) if held_out is not None else dict(self.held_out))
 
     def with_held_out(self, held_out: Mapping) -> "Region":
@@ -361,7 +364,12 @@ class Region:
             "held_out": dict(self.held_out),
             "settings": dict(self.settings),
             **({"surrogate": dict(self.surrogate)} if self.surrogate is not None else {}),
+            **self._label_column_dict(),
         })
+
+    def _label_column_dict(self) -> dict:
+        """``label_column`` for the file where it is not fpi_m (files of fpi_m labels stay as they were)."""
+        return {} if self.label_column == "fpi_m" else {"label_column": self.label_column}
 
     def to_box(self) -> Box:
         """The region as a `Box` (only for a region without half-spaces or surrogate)."""
@@ -377,7 +385,7 @@ class Region:
         too (a region without half-spaces), with ``name``, ``restrictions`` and ``held_out`` added."""
         if format == BOX_FORMAT:
             data = json_safe({**self.to_box().to_dict(), "name": self.name, "restrictions": self.restrictions(),
-                                "held_out": dict(self.held_out)})
+                                "held_out": dict(self.held_out), **self._label_column_dict()})
         elif format == REGION_FORMAT:
             data = self.to_dict()
         else:
@@ -391,7 +399,8 @@ class Region:
         fmt = data.get("format")
         if fmt == BOX_FORMAT:
             box = Box.from_dict(data, where=where)
-            return as_region(box, name=data.get("name"), held_out=_table(f"{where}.held_out", data.get("held_out")))
+            region = as_region(box, name=data.get("name"), held_out=_table(f"{where}.held_out", data.get("held_out")))
+            return replace(region, label_column=_label_column(data, where))
         if fmt != REGION_FORMAT:
             raise must_be(f"{where}.format", f"{REGION_FORMAT!r} or {BOX_FORMAT!r}", fmt)
         limits, restricted = {}, {}
@@ -425,7 +434,14 @@ class Region:
         tables = {key: _table(f"{where}.{key}", data.get(key)) for key in ("stats", "held_out", "settings")}
         return cls(str(name), limits, restricted, spaces, extent, str(data.get("method", "manual")), fpm,
                    _from_json(tables["stats"]), _from_json(tables["held_out"]), tables["settings"],
-                   None if surrogate is None else dict(surrogate))
+                   None if surrogate is None else dict(surrogate), _label_column(data, where))
+
+
+def _label_column(data: Mapping, where: str) -> str:
+    column = data.get("label_column", "fpi_m")
+    if not isinstance(column, str) or not column:
+        raise must_be(f"{where}.label_column", "a column name", column)
+    return column
 
 
 def _table(field: str, value) -> dict:

@@ -136,6 +136,7 @@ def analyze(
     held_out_folds: int = 5,
     feature_repeats: int = 10,
     seed: int | np.random.SeedSequence | None = 0,
+    label_column: str = "fpi_m",
 ) -> AnalysisResult:
     """Run every analysis step on a dataset folder (or a loaded `Dataset`).
 
@@ -148,11 +149,11 @@ def analyze(
     n_top = check_integer("n_top", n_top, minimum=2)
     seconds = {}
     t = time.perf_counter()
-    ds = dataset if isinstance(dataset, Dataset) else load_dataset(dataset)
-    labels = label_runs(ds, fpm_m=fpm_m, poor_fraction=poor_fraction)
+    ds = dataset if isinstance(dataset, Dataset) else load_dataset(dataset, columns=(label_column,))
+    labels = label_runs(ds, fpm_m=fpm_m, poor_fraction=poor_fraction, column=label_column)
     smaller = min(labels.n_good, labels.n_poor)
     if smaller < CV_FOLDS:
-        how = f"FPM {labels.fpm_m:.4g} m"
+        how = f"FPM {labels.fpm_m:.4g} {labels.unit}"
         raise DatasetError(
             f"the smaller class has {smaller} run(s) ({labels.n_good} good, {labels.n_poor} poor at {how}); the "
             f"analysis needs at least {CV_FOLDS} of each: fly more runs, or move the margin with --fpm M or "
@@ -315,7 +316,8 @@ def _summary(result: AnalysisResult, figures: list[str]) -> str:
         *([] if is_random_sample(lab.dataset.manifest) else [
             f"**Not a random sample**: {NONRANDOM_NOTE.format(where=str(lab.dataset.path), what=sample_kind(lab.dataset.manifest))}.", ""]),
         "## Labels (Eq 12)",
-        f"- FPM = {lab.fpm_m:.4g} m ({how}).",
+        f"- FPM = {lab.fpm_m:.4g} m ({how})." if lab.column == "fpi_m" else
+        f"- Labelled on `{lab.column}` (worse {lab.worse}): FPM = {lab.fpm_m:.4g} {lab.unit} ({how}).",
         f"- {s['n_runs']} runs: {s['n_good']} good, {s['n_poor']} poor (of which {s['n_departed']} departed), "
         f"{s['n_failed']} failed and left out.",
         "",
@@ -495,6 +497,10 @@ def write_report(result: AnalysisResult, out_dir: str | Path, *, figures: bool =
             names.append(name)
     f["summary"].write_text(_summary(result, names))
     written["summary"] = f["summary"]
+    write_json_atomic(json_safe({"dataset": str(result.labels.dataset.path), "label_column": result.labels.column,
+                                 "worse": result.labels.worse, "unit": result.labels.unit,
+                                 **result.labels.summary()}), out / files.ANALYSIS_JSON)
+    written["analysis"] = out / files.ANALYSIS_JSON
     return written
 
 

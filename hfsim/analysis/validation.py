@@ -134,11 +134,11 @@ def validate_region(
         elif isinstance(validation, Dataset):
             ds = validation
         else:
-            ds = load_dataset(validation)
+            ds = load_dataset(validation, columns=(region.label_column,))
         for name in region.factors:
             if name not in ds.runs.columns:
                 raise unknown_name(f"factor of dataset {str(ds.path)!r}", name, ds.factors)
-        labels = label_runs(ds, fpm_m=fpm, allow_one_class=True)
+        labels = label_runs(ds, fpm_m=fpm, allow_one_class=True, column=region.label_column)
     inside = region.contains(labels.runs)
     outside = int((~inside).sum())
     if outside:
