@@ -147,68 +147,45 @@ def label_runs(
     Give at most one of them; with neither, ``poor_fraction = 0.5``. Raises `DatasetError` when
     either class is empty (unless `allow_one_class`, as for a validation campaign), `ConfigError`
     for a negative or NaN FPM. `column` labels on another metric column of the runs table, by its
-    direction (the manifest's or ``schema.METRIC_DIRECTIONS``): FPM is then in its unit, and
-    may be negative.
+    direction (the manifest's or ``schema.METRIC_DIRECTIONS``): FPM is then in its unit.
     """
-    if column != "fpi_m":
-        return _label_on(dataset, column, fpm_m, poor_fraction, allow_one_class)
     if fpm_m is not None and poor_fraction is not None:
         raise must_be("fpm_m and poor_fraction", "not both given", (fpm_m, poor_fraction))
     runs = dataset.runs
+    worse = "higher"
+    if column != "fpi_m":
+        worse = check_label_column(dataset.manifest, column)
+        if column not in runs.columns:
+            raise dataset_error(f"runs table of {str(dataset.path)!r}", f"with the column {column!r}", "none")
     counts = status_counts(runs)
     if fpm_m is not None:
-        fpm = _check_fpm(fpm_m)
+        fpm = _check_fpm(fpm_m) if column == "fpi_m" else check_number("fpm", fpm_m, unit=unit_of(column))
     else:
         poor_fraction = _check_fraction(DEFAULT_POOR_FRACTION if poor_fraction is None else poor_fraction)
         if counts[STATUS_OK] + counts[STATUS_DEPARTED] == 0:
             raise dataset_error(f"dataset {str(dataset.path)!r}", "with runs that did not fail", "all failed")
-        fpm = fpm_at_poor_fraction(runs, poor_fraction)
+        fpm = fpm_at_poor_fraction(runs, poor_fraction, column, worse)
     failed = (runs["status"] == STATUS_FAILED).to_numpy()
     usable = runs.loc[~failed].copy()
-    fpi = usable["fpi_m"].to_numpy(float)
+    fpi = usable[column].to_numpy(float)
     finite_factors = np.isfinite(usable[list(dataset.factors)].to_numpy(float)).all(axis=1)
     usable = usable.loc[finite_factors].copy()
     fpi = fpi[finite_factors]
     with np.errstate(invalid="ignore"):
-        good = (usable["status"] == STATUS_OK).to_numpy() & (fpi >= 0) & (fpi <= fpm)
+        if column == "fpi_m":
+            side = (fpi >= 0) & (fpi <= fpm)
+        else:  # NaN is on neither side
+            side = np.isfinite(fpi) & ((fpi <= fpm) if worse == "higher" else (fpi >= fpm))
+        good = (usable["status"] == STATUS_OK).to_numpy() & side
     usable["good"] = good
     usable = usable.reset_index(drop=True)
-    where = f"dataset {str(dataset.path)!r} at fpm_m={fpm:g}"
+    where = f"dataset {str(dataset.path)!r} at " + (f"fpm_m={fpm:g}" if column == "fpi_m" else f"{column} = {fpm:g}")
     if not good.any() and not (allow_one_class and len(usable)):
-        raise dataset_error(f"good runs in {where}", "at least 1 (raise the FPM)", 0)
+        raise dataset_error(f"good runs in {where}", "at least 1 (raise the FPM)" if worse == "higher"
+                            else "at least 1 (lower the FPM)", 0)
     if good.all() and not allow_one_class:
-        raise dataset_error(f"poor runs in {where}", "at least 1 (lower the FPM)", 0)
+        raise dataset_error(f"poor runs in {where}", "at least 1 (lower the FPM)" if worse == "higher"
+                            else "at least 1 (raise the FPM)", 0)
     failed_ids = tuple(int(i) for i in runs.loc[failed, "run_id"])
-    return Labels(dataset, fpm, poor_fraction if fpm_m is None else None, usable, len(failed_ids), failed_ids)
-
-
-def _label_on(dataset: Dataset, column: str, fpm: float | None, poor_fraction: float | None,
-              allow_one_class: bool) -> Labels:
-    """label_runs on a metric column other than fpi_m: good is ok, finite and on the good side of FPM."""
-    worse = check_label_column(dataset.manifest, column)
-    runs = dataset.runs
-    if column not in runs.columns:
-        raise dataset_error(f"runs table of {str(dataset.path)!r}", f"with the column {column!r}", "none")
-    if fpm is not None and poor_fraction is not None:
-        raise must_be("fpm_m and poor_fraction", "not both given", (fpm, poor_fraction))
-    if fpm is not None:
-        fpm = check_number("fpm", fpm, unit=unit_of(column))
-    else:
-        poor_fraction = _check_fraction(DEFAULT_POOR_FRACTION if poor_fraction is None else poor_fraction)
-        fpm = fpm_at_poor_fraction(runs, poor_fraction, column, worse)
-    failed = (runs["status"] == STATUS_FAILED).to_numpy()
-    usable = runs.loc[~failed].copy()
-    usable = usable.loc[np.isfinite(usable[list(dataset.factors)].to_numpy(float)).all(axis=1)].copy()
-    values = usable[column].to_numpy(float)
-    with np.errstate(invalid="ignore"):
-        side = values <= fpm if worse == "higher" else values >= fpm
-    good = (usable["status"] == STATUS_OK).to_numpy() & np.isfinite(values) & side
-    usable["good"] = good
-    usable = usable.reset_index(drop=True)
-    where = f"dataset {str(dataset.path)!r} at {column} = {fpm:g}"
-    if not good.any() and not (allow_one_class and len(usable)):
-        raise dataset_error(f"good runs in {where}", "at least 1 (move the FPM)", 0)
-    if good.all() and not allow_one_class:
-        raise dataset_error(f"poor runs in {where}", "at least 1 (move the FPM)", 0)
-    failed_ids = tuple(int(i) for i in runs.loc[failed, "run_id"])
-    return Labels(dataset, float(fpm), poor_fraction, usable, len(failed_ids), failed_ids, column, worse)
+    return Labels(dataset, float(fpm) if column != "fpi_m" else fpm, poor_fraction if fpm_m is None else None,
+                  usable, len(failed_ids), failed_ids, column, worse)

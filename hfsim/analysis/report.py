@@ -210,7 +210,7 @@ def analyze(
     if box is not None:
         held = {**held_out_stats(sub, fit_box, folds=held_out_folds, seed=seeds[4]), "n_runs": len(sub.runs)}
         region = as_region(box, name="prim", held_out=held)
-        regions["prim"] = replace(region, settings={**region.settings, "box": how})
+        regions["prim"] = replace(region, settings={**region.settings, "box": how}, label_column=labels.column)
     resample = prim_resample(sub, prim, n=n_resamples, seed=seeds[5]) if n_resamples else None
     seconds["prim_resample_and_held_out"] = time.perf_counter() - t
 

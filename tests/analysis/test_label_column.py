@@ -59,3 +59,38 @@ def test_region_files_carry_the_column(tmp_path):
         assert back.label_column == "glideslope_rms_dots"
     plain = Region("prim", {"dwell_time_s": (0.1, 0.5)}, fpm_m=3.0)
     assert "label_column" not in plain.to_dict()  # files of FPI labels stay as they were
+
+
+@pytest.mark.slow
+def test_analyze_on_a_recorded_metric_then_validate_on_the_same_column(tmp_path):
+    """A real approach campaign (JSBSim, Parquet): analyze on glideslope_rms_dots; hfsim validate
+    labels its campaign on the same column (here the original dataset, --analyze-only)."""
+    import json
+
+    from cli_helpers import assert_one_line_error, run_hfsim
+
+    from hfsim.campaign.config import load_campaign
+    from hfsim.campaign.run import run_campaign
+    from hfsim.dataset import read_runs
+
+    data = tmp_path / "approach"
+    run_campaign(load_campaign("approach").replace(runs=40), data, quiet=True)
+    out = tmp_path / "analysis"
+    proc = run_hfsim("analyze", data, "--out", out, "--label-column", "glideslope_rms_dots", "--bootstrap", 50,
+                     "--permutations", 50, "--feature-repeats", 0, "--no-figures", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    recorded = json.loads((out / "analysis.json").read_text())
+    assert (recorded["label_column"], recorded["worse"], recorded["unit"]) == ("glideslope_rms_dots", "higher", "dots")
+    box = json.loads((out / "box.json").read_text())
+    assert box["label_column"] == "glideslope_rms_dots"
+    proc = run_hfsim("validate", data, "--region", out / "box.json", "--out", data, "--analyze-only",
+                     "--report", tmp_path / "report", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    row = pd.read_csv(tmp_path / "report" / "validations.csv").iloc[0]
+    runs = read_runs(data).to_pandas()
+    region = read_region(out / "box.json")
+    inside = runs[region.contains(runs)]
+    good = (inside["status"] == "ok") & (inside["glideslope_rms_dots"] <= box["fpm_m"])
+    assert (int(row["runs"]), int(row["good"])) == (len(inside), int(good.sum()))
+    assert_one_line_error(run_hfsim("analyze", data, "--out", tmp_path / "bad", "--label-column", "run_id"),
+                          "--label-column must be a metric column of the runs table", "got 'run_id'")
