@@ -103,7 +103,7 @@ FACTORS: dict[str, Factor] = {
         ),
         Factor(
             "altitude_threshold_m", "PCT_h", "m", "altitude perception threshold",
-            "Perceptive-criticality threshold: the pilot acts only when the perceived altitude "
+            "Altitude perception threshold (the paper's perceptive-criticality threshold): the pilot acts only when the perceived altitude "
             "differs from the expected one by at least this much.",
             True, {"distribution": "rayleigh", "sigma": 5.0},
             4.0, 3.2, 4.8, minimum=0.0, maximum=1000.0,

@@ -52,8 +52,6 @@ _KIND_KEYS = {  # keys a task kind refuses: the glide path sets them
                    "reference": ("shape", "climb_m"), "performance": ("fpi_window_start_s", "fpi_window_end_s")},
     "altitude_change": {"glideslope": GLIDESLOPE_KEYS,
                         "performance": ("fpi_window_start_height_m", "fpi_window_end_height_m")},
-    "pitch_disturbance": {"glideslope": GLIDESLOPE_KEYS, "reference": ("shape", "climb_m"),
-                          "performance": ("fpi_window_start_height_m", "fpi_window_end_height_m")},
 }
 MAX_PHASE_S = 3600.0
 """The longest a phase (A to B, B to C, C to D) may last: an hour of flight. [s]"""
@@ -83,7 +81,7 @@ class Scenario:
     fpi_formula: str
     description: str = ""
     kind: str = "altitude_change"
-    """The task: ``altitude_change``, ``glideslope`` or ``pitch_disturbance`` (:mod:`hfsim.tasks`)."""
+    """The task: ``altitude_change`` or ``glideslope`` (:mod:`hfsim.tasks`)."""
     glidepath: Glidepath | None = None
     atmosphere: Atmosphere = Atmosphere()
     metrics: tuple[MetricSpec, ...] = ()
@@ -213,7 +211,7 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
     default_altitude_m = 3000.0
     if glidepath is not None:
         default_altitude_m = glidepath.threshold_elevation_m + glidepath.start_height_m
-    default_handover_s = {"altitude_change": 10.0, "glideslope": 2.0, "pitch_disturbance": 5.0}[kind]
+    default_handover_s = {"altitude_change": 10.0, "glideslope": 2.0}[kind]
     scenario = Scenario(
         name=str(head.get("name", default_name)),
         description=str(head.get("description", "")),

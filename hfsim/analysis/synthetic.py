@@ -13,7 +13,7 @@ The default planted model, `planted_fpi_m`, has a rectangular good region::
 so at FPM = s0 * 2 m the good runs are the box ``s <= s0`` (blurred by 1 % noise): at 2 m,
 |e_theta| <= 0.012 rad, t_d <= 0.35 s, |e_de| <= 2.6 deg, |e_h| <= 4.5 m, T_RT <= 0.40 s
 (`PLANTED_BOX`, about 23 % of the Table 1 population). e_theta is the tightest restriction (the
-top factor), e_h and T_RT cut only the tails (weak), and the altitude threshold PCT_h is inert.
+top factor), e_h and T_RT cut only the tails (weak), and the altitude perception threshold PCT_h is inert.
 
 `band_fpi_m` plants a diagonal band instead, the shape of the paper campaign's good region (the
 pitch observation error and the elevator motor error cancel)::
