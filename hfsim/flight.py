@@ -238,8 +238,45 @@ class Flyer:
             self._sim = None
             raise
 
+    def _fly_disturbance(self, sim: Sim, factors: dict[str, float], seed, wall_start: float) -> FlightResult:
+        """The ``pitch_disturbance`` task: hfsim identify's compensatory flight on this executive."""
+        from .studies.identify.estimate import Multisine
+        from .studies.identify.task import fly_identification
+
+        sc = self.scenario
+        flight = fly_identification(self.pilot, factors, scenario=sc, aircraft=self.aircraft, seed=seed, sim=sim,
+                                    multisine=Multisine(window_s=sc.disturbance_window_s),
+                                    handover_s=sc.handover_time_s, run_in_s=sc.disturbance_run_in_s)
+        error_rad = flight.pitch_deg / DEG_PER_RAD - flight.trim_pitch_rad
+        n = len(flight.time_s)
+        trajectory = {name: np.full(n, math.nan) for name in ("reference_altitude_m", *self.signals)}
+        trajectory.update(time_s=flight.time_s.copy(), pitch_rad=flight.pitch_deg / DEG_PER_RAD)
+        if "pilot_elevator_command_deg" in trajectory:
+            trajectory["pilot_elevator_command_deg"] = flight.hand_deg.copy()
+        if flight.diverged:
+            self._sim = None
+        ok = not flight.diverged and bool(np.all(np.isfinite(error_rad)))
+        window = np.ones(n, dtype=bool)
+        metrics = {m.name: math.nan for m in sc.metrics}
+        if ok:
+            metrics = compute_metrics(sc.metrics, window=window, time_s=flight.time_s, deviation_m=np.zeros(n),
+                                      deviation_dots=None, pitch_error_rad=error_rad, period_s=sim.dt_s)
+        trim = TrimPoint(sc.altitude_m, sc.airspeed_mps, flight.trim_pitch_rad, math.nan, math.nan, math.nan)
+        return FlightResult(
+            status=STATUS_OK if ok else STATUS_DEPARTED,
+            reason=None if ok else "the pitch left +-60 deg or JSBSim stopped (the loop is unstable)",
+            fpi_m=math.nan, max_abs_altitude_error_m=math.nan,
+            nz_min_g=float(np.nanmin(flight.nz_g)) if n else math.nan,
+            nz_max_g=float(np.nanmax(flight.nz_g)) if n else math.nan,
+            flight_time_s=sc.end_time_s if ok else float(flight.time_s[-1]) if n else 0.0,
+            n_readings=0, n_actions=0, factors=factors, trim=trim, trajectory=trajectory, events=(),
+            wall_time_s=time.perf_counter() - wall_start, metrics=metrics,
+        )
+
     def _fly_on(self, sim: Sim, factors: dict[str, float], seed, wall_start: float) -> FlightResult:
         sc, ac = self.scenario, self.aircraft
+        if sc.kind == "pitch_disturbance":
+            return self._fly_disturbance(sim, factors, seed, wall_start)
         glide = sc.glidepath
         atmosphere = sc.atmosphere
         if atmosphere.still and glide is None:

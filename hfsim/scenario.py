@@ -26,7 +26,7 @@ from .atmosphere import ATMOSPHERE_KEYS, Atmosphere, atmosphere_from_table
 from .errors import check_number, must_be, unknown_name
 from .performance import FPI_FORMULAS
 from .resources import read_toml, resolve
-from .tasks import GLIDESLOPE_KEYS, TASK_KINDS, Glidepath, MetricSpec, check_worse, glidepath_from_table, metric_specs
+from .tasks import DISTURBANCE_KEYS, GLIDESLOPE_KEYS, TASK_KINDS, MetricSpec as _Metric, Glidepath, MetricSpec, check_worse, glidepath_from_table, metric_specs
 
 __all__ = ["Scenario", "load_scenario", "FPI_FORMULAS"]
 
@@ -44,14 +44,20 @@ SCENARIO_KEYS = {
     "glideslope": GLIDESLOPE_KEYS,
     "atmosphere": ATMOSPHERE_KEYS,
     "metrics": (),
+    "disturbance": DISTURBANCE_KEYS,
 }
 _FREE_KEYS = ("metrics",)
 """Sections whose keys are names checked by their own reader (metric names)."""
 _KIND_KEYS = {  # keys a task kind refuses: the glide path sets them
     "glideslope": {"trim": ("altitude_m",), "timeline": ("climb_duration_s", "level_duration_s"),
-                   "reference": ("shape", "climb_m"), "performance": ("fpi_window_start_s", "fpi_window_end_s")},
-    "altitude_change": {"glideslope": GLIDESLOPE_KEYS,
+                   "reference": ("shape", "climb_m"), "performance": ("fpi_window_start_s", "fpi_window_end_s"),
+                   "disturbance": DISTURBANCE_KEYS},
+    "altitude_change": {"glideslope": GLIDESLOPE_KEYS, "disturbance": DISTURBANCE_KEYS,
                         "performance": ("fpi_window_start_height_m", "fpi_window_end_height_m")},
+    "pitch_disturbance": {"glideslope": GLIDESLOPE_KEYS, "reference": ("shape", "climb_m"),
+                          "timeline": ("climb_duration_s", "level_duration_s"),
+                          "performance": ("fpi_window_start_s", "fpi_window_end_s", "fpi_window_start_height_m",
+                                          "fpi_window_end_height_m", "fpi_formula")},
 }
 MAX_PHASE_S = 3600.0
 """The longest a phase (A to B, B to C, C to D) may last: an hour of flight. [s]"""
@@ -87,6 +93,10 @@ class Scenario:
     metrics: tuple[MetricSpec, ...] = ()
     """Extra per-run metrics, each a column of the runs table."""
     fpi_worse: str = "higher"
+    disturbance_run_in_s: float = 20.0
+    """pitch_disturbance: the run-in from B to the recorded window. [s]"""
+    disturbance_window_s: float = 80.0
+    """pitch_disturbance: the recorded window (the multisine's period). [s]"""
     fpi_window_start_s: float | None = None
     """Start of the FPI window (None: B). [s]"""
     fpi_window_end_s: float | None = None
@@ -101,6 +111,8 @@ class Scenario:
         """Time of D (a glideslope: the time limit; the flight ends at the window's end). [s]"""
         if self.glidepath is not None:
             return self.glidepath.time_limit_s
+        if self.kind == "pitch_disturbance":
+            return self.handover_time_s + self.disturbance_run_in_s + self.disturbance_window_s
         return self.handover_time_s + self.climb_duration_s + self.level_duration_s
 
     @property
@@ -159,6 +171,8 @@ class Scenario:
         out: dict = {}
         if self.kind != "altitude_change":
             out["task"] = {"kind": self.kind}
+        if self.kind == "pitch_disturbance":
+            out["disturbance"] = {"run_in_s": self.disturbance_run_in_s, "window_s": self.disturbance_window_s}
         if self.glidepath is not None:
             g = self.glidepath
             out["glideslope"] = {"threshold_distance_m": g.threshold_distance_m,
@@ -211,7 +225,13 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
     default_altitude_m = 3000.0
     if glidepath is not None:
         default_altitude_m = glidepath.threshold_elevation_m + glidepath.start_height_m
-    default_handover_s = {"altitude_change": 10.0, "glideslope": 2.0}[kind]
+    default_handover_s = {"altitude_change": 10.0, "glideslope": 2.0, "pitch_disturbance": 5.0}[kind]
+    disturbance = tables["disturbance"]
+    run_in_s = _number(disturbance, "run_in_s", "disturbance", 20.0, low=0, high=600, unit="s")
+    window_s = _number(disturbance, "window_s", "disturbance", 80.0, low=10, high=1200, unit="s")
+    metrics = metric_specs(tables["metrics"], kind)
+    if kind == "pitch_disturbance" and "pitch_rms_error_rad" not in {m.name for m in metrics}:
+        metrics = (_Metric("pitch_rms_error_rad"), *metrics)  # the task's own metric
     scenario = Scenario(
         name=str(head.get("name", default_name)),
         description=str(head.get("description", "")),
@@ -229,7 +249,9 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
         kind=kind,
         glidepath=glidepath,
         atmosphere=atmosphere_from_table(tables["atmosphere"]),
-        metrics=metric_specs(tables["metrics"], kind),
+        metrics=metrics,
+        disturbance_run_in_s=run_in_s,
+        disturbance_window_s=window_s,
         fpi_worse=check_worse("performance.fpi_worse", perf.get("fpi_worse", "higher")),
     )
     return _with_window(scenario, perf)

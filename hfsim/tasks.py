@@ -7,8 +7,9 @@
   change keeps the path right. The flight trims on the path at the approach speed with the
   autothrottle holding it, and ends where the path reaches the FPI window's lower end: flare and
   touchdown are out of scope.
-The compensatory pitch disturbance task stays with ``hfsim identify`` this round
-(:mod:`hfsim.studies.identify.task`); it is not yet a campaign task kind.
+* ``pitch_disturbance``: the compensatory task of ``hfsim identify`` as a campaign task
+  (:mod:`hfsim.studies.identify.task`): sum-of-sines forcing at the hand, theta_c the trim pitch.
+  Its metric is ``pitch_rms_error_rad`` (always a column); its ``fpi_m`` is NaN.
 
 Lateral tasks are out of scope: every pilot model flies the elevator only.
 
@@ -32,7 +33,7 @@ from .units import DEG_PER_DOT, DEG_PER_RAD, RAD_PER_DEG
 __all__ = ["TASK_KINDS", "DOT_DEG", "Glidepath", "MetricSpec", "METRICS", "metric_specs",
            "compute_metrics", "WORSE"]
 
-TASK_KINDS = ("altitude_change", "glideslope")
+TASK_KINDS = ("altitude_change", "glideslope", "pitch_disturbance")
 DOT_DEG = DEG_PER_DOT
 """One dot of glideslope deviation: 0.35 deg of angular error, so the indicator's 2-dot full
 scale is 0.7 deg (the ICAO Annex 10 glide path sector of +-0.7 deg for a 3 deg path, about 0.12
@@ -41,6 +42,8 @@ WORSE = ("higher", "lower")
 
 GLIDESLOPE_KEYS = ("threshold_distance_m", "threshold_elevation_m", "path_angle_deg", "time_limit_s")
 MAX_PATH_ANGLE_DEG = 10.0
+DISTURBANCE_KEYS = ("run_in_s", "window_s")
+"""[disturbance]: the run-in after the hand-over (default 20 s) and the recorded window (80 s)."""
 
 
 @dataclass(frozen=True)

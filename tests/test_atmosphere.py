@@ -89,3 +89,18 @@ def test_same_seed_identical_rows_on_1_and_2_workers(tmp_path):
                       .reset_index(drop=True))
     assert tables[0].equals(tables[1])
     assert (tables[0]["status"] == "ok").sum() >= 3
+
+
+def test_the_tornado_replicates_each_point_under_turbulence(tmp_path):
+    from hfsim.studies.tornado import load_tornado
+    from hfsim.studies.tornado.design import tornado_tasks
+
+    still = load_tornado("tornado")
+    assert still.flights_per_point == 1  # bias errors in still air: one flight per point
+    turbulent = still.replace(scenario="approach_turbulent", replicates=3)
+    assert turbulent.stochastic_atmosphere and turbulent.flights_per_point == 3
+    tasks = tornado_tasks(turbulent)
+    assert len(tasks) == 13 * 3
+    # common random numbers: replicate r has the same seed at every point
+    seeds = {(dict(t.columns)["point"], dict(t.columns)["replicate"]): t.spawn_key for t in tasks}
+    assert seeds[(0, 1)] == seeds[(7, 1)] != seeds[(0, 2)]

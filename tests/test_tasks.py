@@ -116,3 +116,30 @@ def test_approach_trims_on_the_path_and_an_ideal_pilot_stays_within_0_3_dot():
     # the pilot read the glideslope indicator, never the altimeter
     indicators = {e.indicator for e in result.events if e.kind == "reading"}
     assert "glideslope" in indicators and "altimeter" not in indicators
+
+
+@pytest.mark.slow
+def test_pitch_disturbance_is_a_campaign_task(tmp_path):
+    """hfsim identify's compensatory task flown by the campaign: pitch_rms_error_rad is a column,
+    a pitch misreading raises it, and a reset executive flies it as a new one."""
+    from hfsim.campaign.config import load_campaign
+    from hfsim.campaign.run import run_campaign
+    from hfsim.dataset import read_manifest, read_runs
+    from hfsim.factors import table2_baseline
+    from hfsim.flight import Flyer
+
+    sc = load_scenario("pitch_disturbance")
+    assert sc.kind == "pitch_disturbance" and sc.end_time_s == 105.0
+    assert "pitch_rms_error_rad" in sc.metric_columns()
+    flyer = Flyer(sc)
+    calm = flyer.fly(dict(table2_baseline(), pitch_observation_error_rad=0.0), 0)
+    off = flyer.fly(dict(table2_baseline(), pitch_observation_error_rad=0.04), 0)
+    again = flyer.fly(dict(table2_baseline(), pitch_observation_error_rad=0.0), 0)  # on the reset executive
+    assert calm.status == off.status == "ok"
+    assert off.metrics["pitch_rms_error_rad"] > calm.metrics["pitch_rms_error_rad"] + 0.02
+    assert again.metrics == calm.metrics
+    out = tmp_path / "campaign"
+    run_campaign(load_campaign("paper").replace(runs=2, scenario="pitch_disturbance"), out, quiet=True)
+    runs = read_runs(out).to_pandas()
+    assert list(runs["status"]) == ["ok", "ok"] and runs["pitch_rms_error_rad"].gt(0).all()
+    assert read_manifest(out)["metrics"]["pitch_rms_error_rad"]["worse"] == "higher"

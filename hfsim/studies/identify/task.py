@@ -24,7 +24,7 @@ from ...aircraft import AircraftSpec, load_aircraft
 from ...pilot import PilotAgent
 from ...pilots import is_continuous
 from ...pilots.continuous import ContinuousPilot
-from ...scenario import load_scenario
+from ...scenario import Scenario, load_scenario
 from ...sim import Sim
 from ...units import DEG_PER_RAD
 from .estimate import LoopEstimate, Multisine, dft_at, estimate_loop, linear_fraction
@@ -46,6 +46,8 @@ class IdentificationFlight:
     """The pitch left +-60 deg or JSBSim stopped: the loop is unstable."""
     estimate: LoopEstimate | None
     multisine: Multisine
+    trim_pitch_rad: float = math.nan
+    """theta_c: the trim pitch the pilot holds. [rad]"""
 
     def plant(self) -> tuple[np.ndarray, np.ndarray]:
         """(theta/(U + D) [deg/deg], nz/(U + D) [g/deg]) at the forcing bins."""
@@ -72,12 +74,13 @@ class _Hand:
 
 def fly_identification(settings, factors, *, scenario="paper", aircraft: str | AircraftSpec = "f16",
                        multisine: Multisine | None = None, handover_s: float = 5.0, run_in_s: float = 20.0,
-                       seed=None, open_loop: bool = False) -> IdentificationFlight:
-    """Fly the pitch disturbance task once with the pilot `settings` and `factors`."""
+                       seed=None, open_loop: bool = False, sim: Sim | None = None) -> IdentificationFlight:
+    """Fly the pitch disturbance task once with the pilot `settings` and `factors` (on `sim`, a
+    fresh or reset executive of the aircraft, where given: the campaign task ``pitch_disturbance``)."""
     ms = multisine or Multisine()
-    sc = load_scenario(scenario)
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     spec = aircraft if isinstance(aircraft, AircraftSpec) else load_aircraft(aircraft)
-    sim = Sim(spec)
+    sim = sim if sim is not None else Sim(spec)
     trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg)
     discrete = not open_loop and not is_continuous(settings)
     if discrete:
@@ -164,5 +167,5 @@ def fly_identification(settings, factors, *, scenario="paper", aircraft: str | A
         w = ms.frequencies_rad_s
         U, D, TH = dft_at(u, t, w), dft_at(d, t, w), dft_at(pitch, t, w)
         estimate = None if open_loop else estimate_loop(w, U, D, TH, linear_fraction(u, t, w))
-    return IdentificationFlight(t, pitch, u, d, nz, diverged, estimate, ms)
+    return IdentificationFlight(t, pitch, u, d, nz, diverged, estimate, ms, trim.pitch_rad)
 
