@@ -57,9 +57,13 @@ def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
     phases = {"B": scenario.handover_time_s,
               "C": scenario.handover_time_s + scenario.climb_duration_s,
               "D": scenario.end_time_s}
+    labels = {}
     if scenario.glidepath is not None:  # an approach has no C, and ends at its window's end
         phases = {"B": scenario.handover_time_s}
-    save(plot_flight(result.trajectory, result.events, title=title, phases_s=phases), out_dir / "flight.png", dpi=110)
+        labels = {"reference_label": "glide path (at the aircraft's position)",
+                  "error_label": "deviation from the path [m]\n(+ above)"}
+    save(plot_flight(result.trajectory, result.events, title=title, phases_s=phases, **labels),
+         out_dir / "flight.png", dpi=110)
     summary = {
         "status": result.status,
         "reason": result.reason,

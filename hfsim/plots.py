@@ -35,6 +35,8 @@ def plot_flight(
     *,
     title: str = "",
     phases_s: Mapping[str, float] | None = None,
+    reference_label: str = "reference",
+    error_label: str = "altitude error [m]",
 ):
     """Altitude against the reference, the altitude error, and the elevator with the pilot's
     actions. `trajectory` has time_s, altitude_m, reference_altitude_m, elevator_deg and
@@ -47,7 +49,7 @@ def plot_flight(
     fig = Figure(figsize=(9, 8), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True, height_ratios=[2, 1, 1.4])
     ax = axes[0]
-    ax.plot(t, ref, color="k", lw=1.2, ls="--", label="reference")
+    ax.plot(t, ref, color="k", lw=1.2, ls="--", label=reference_label)
     ax.plot(t, h, color="C0", lw=1.4, label="aircraft")
     ax.set_ylabel("altitude [m]")
     ax.legend(loc="upper left", fontsize=9)
@@ -55,7 +57,7 @@ def plot_flight(
         ax.set_title(title, fontsize=10)
     axes[1].plot(t, h - ref, color="C3", lw=1.0)
     axes[1].axhline(0.0, color="k", lw=0.6)
-    axes[1].set_ylabel("altitude error [m]")
+    axes[1].set_ylabel(error_label)
     ax = axes[2]
     ax.plot(t, trajectory["elevator_deg"], color="C2", lw=1.0, label="elevator deflection")
     ax.step(t, trajectory["pilot_elevator_command_deg"], where="post", color="C1", lw=1.0,
