@@ -92,12 +92,14 @@ def test_unknown_task_kind_is_one_line_on_the_command_line(tmp_path):
 
 
 @pytest.mark.jsbsim
-def test_approach_trims_on_the_path_and_an_ideal_pilot_stays_within_0_3_dot():
+@pytest.mark.parametrize("scenario, aircraft", [("approach", "f16"), ("approach_c172p", "c172p"),
+                                                ("approach_b737", "b737")])
+def test_approach_trims_on_the_path_and_an_ideal_pilot_stays_within_0_3_dot(scenario, aircraft):
     from hfsim.flight import Flyer
 
     signals = ("altitude_m", "pitch_rad", "elevator_deg", "pilot_elevator_command_deg", "throttle_norm",
                "airspeed_mps", "flight_path_rad")
-    flyer = Flyer("approach", "f16", signals=signals)
+    flyer = Flyer(scenario, aircraft, signals=signals)
     result = flyer.fly(ideal_factors(), 0)
     sc, tr = flyer.scenario, result.trajectory
     assert result.status == "ok", result.reason
@@ -107,7 +109,7 @@ def test_approach_trims_on_the_path_and_an_ideal_pilot_stays_within_0_3_dot():
     assert height[-1] <= sc.fpi_window_end_height_m + 1.0  # the flight ends at the window's end
     window = (height <= sc.fpi_window_start_height_m) & (height >= sc.fpi_window_end_height_m)
     dots = sc.glidepath.deviation_dots(tr["altitude_m"], tr["along_track_m"])
-    assert window.sum() > 500
+    assert window.sum() > 300  # samples at 10 Hz: 42 s of window on the 737, 52 s on the F-16
     assert np.max(np.abs(dots[window])) <= 0.3
     dev = tr["altitude_m"] - tr["reference_altitude_m"]
     assert result.fpi_m == pytest.approx(float(np.sqrt(np.mean(dev[window & (tr["time_s"] >= 2.0)] ** 2))))
