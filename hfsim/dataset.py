@@ -45,6 +45,7 @@ __all__ = [
     "NONRANDOM_NOTE",
     "canonical_hash",
     "check_random_sample",
+    "config_identity",
     "dataset_error",
     "dataset_status",
     "factor_supports",
@@ -64,7 +65,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-_ANALYSIS_COLUMNS = ("run_id", *FACTOR_NAMES, "fpi_m", "status", "error")
+_ANALYSIS_COLUMNS = ("run_id", *FACTOR_NAMES, "fpi_m", "status")
+"""The columns `load_dataset` reads by default (no string but the status: see its doc)."""
 _REQUIRED_RUN_COLUMNS = ("run_id", "status")
 
 
@@ -77,6 +79,17 @@ def canonical_hash(data: object) -> str:
     """SHA-256 of `data` as canonical JSON (sorted keys): a manifest's ``config_hash``."""
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def config_identity(config: Mapping) -> str:
+    """A config's identity: :func:`canonical_hash` of it without ``campaign.runs``. Two configs
+    of one identity differ at most in their number of runs, so for a design whose first rows do
+    not depend on it (mc, file) the smaller campaign is the start of the larger one."""
+    data = dict(config) if isinstance(config, Mapping) else {}
+    head = data.get("campaign")
+    if isinstance(head, Mapping):
+        data["campaign"] = {k: v for k, v in head.items() if k != "runs"}
+    return canonical_hash(data)
 
 
 RANDOM_DESIGNS = ("mc", "lhs", "sobol")
@@ -317,18 +330,71 @@ def read_runs(folder: str | Path, columns: list[str] | None = None):
     return table if columns is None else table.select(list(columns))
 
 
+class _RunCheck:
+    """The checks of :func:`read_runs`, made one table (a shard or a row group) at a time: no null
+    run id, no unknown status, no run in two places. Memory is one int8 per run id up to the
+    largest, not a sort of every id; a duplicate (a damaged dataset) is then located exactly by
+    :func:`_check_duplicates`, so the message names the same run and shards as a full sort."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+        self.seen = np.zeros(0, dtype=np.int8)
+        self.repeated = False
+        self.parts: list[Path] = []
+
+    def add(self, ids: np.ndarray, statuses, part: Path) -> None:
+        """Check one table's run ids (int64, no nulls: see :meth:`check_nulls`) and its statuses
+        (the distinct values, or None when checked already)."""
+        if statuses is not None:
+            _check_statuses(statuses, part)
+        if not self.parts or self.parts[-1] != part:
+            self.parts.append(part)
+        if self.repeated or not ids.size:
+            return
+        lo, hi = int(ids.min()), int(ids.max())
+        if lo < 0 or hi > 8 * (self.seen.size + ids.size) + (1 << 20):
+            self.repeated = True  # sparse or negative ids: the exact sort decides
+            return
+        if hi >= self.seen.size:
+            grown = np.zeros(max(hi + 1, 2 * self.seen.size), dtype=np.int8)
+            grown[: self.seen.size] = self.seen
+            self.seen = grown
+        if self.seen[ids].any() or np.unique(ids).size != ids.size:
+            self.repeated = True
+            return
+        self.seen[ids] = 1
+
+    def finish(self) -> None:
+        """Raise on a run in two places (found exactly, reading the run ids again)."""
+        if self.repeated:
+            _check_duplicates(self.parts, self.folder)
+
+
+def _check_null_ids(ids, part: Path) -> None:
+    if ids.null_count:
+        raise DatasetError(f"run_id in {str(part)!r} must be an integer; got null (the dataset is damaged: "
+                           "move that shard out of the folder, and resume to fly its runs again)")
+
+
+def _check_statuses(statuses, part: Path) -> None:
+    unknown = sorted(set(statuses) - set(STATUSES), key=str)
+    if unknown:
+        raise DatasetError(f"status in {str(part)!r} must be one of {', '.join(STATUSES)}; got {unknown[0]!r} "
+                           "(the dataset is damaged: move that shard out of the folder)")
+
+
 def _check_runs(tables: list, parts: list[Path], folder: Path) -> None:
     """Refuse runs a reader cannot count: null run ids, unknown statuses, a run in two shards."""
+    check = _RunCheck(folder)
     for table, part in zip(tables, parts):
-        ids = table.column("run_id")
-        if ids.null_count:
-            raise DatasetError(f"run_id in {str(part)!r} must be an integer; got null (the dataset is damaged: "
-                               "move that shard out of the folder, and resume to fly its runs again)")
-        statuses = set(table.column("status").unique().to_pylist())
-        unknown = sorted(statuses - set(STATUSES), key=str)
-        if unknown:
-            raise DatasetError(f"status in {str(part)!r} must be one of {', '.join(STATUSES)}; got {unknown[0]!r} "
-                               "(the dataset is damaged: move that shard out of the folder)")
+        _check_null_ids(table.column("run_id"), part)
+        check.add(table.column("run_id").to_numpy(), table.column("status").unique().to_pylist(), part)
+    check.finish()
+
+
+def _check_duplicates(parts: list[Path], folder: Path) -> None:
+    """The first run (smallest id) found in two places, named with its shards."""
+    tables = [read_shard(p, ["run_id"], ("run_id",)) for p in parts]
     ids = np.concatenate([t.column("run_id").to_numpy() for t in tables])
     owner = np.repeat(np.arange(len(tables)), [t.num_rows for t in tables])
     order = np.argsort(ids, kind="stable")
@@ -466,8 +532,9 @@ class Dataset:
     manifest: Mapping
     """manifest.json as a dict."""
     runs: object = field(repr=False)
-    """pandas DataFrame, one row per run: run_id, the factor columns, fpi_m [m], status, error,
-    and any other column asked for."""
+    """pandas DataFrame, one row per run: run_id, the factor columns, fpi_m [m], status (a
+    categorical when read from a folder), and any other column asked for (``error`` among them;
+    from a frame in memory, ``error`` is always there)."""
     factors: tuple[str, ...]
     """Factors that vary in this dataset (constant factors are left out), canonical order."""
     supports: Mapping[str, tuple[float, float]]
@@ -520,23 +587,109 @@ def factor_supports(config: Mapping) -> dict[str, tuple[float, float]]:
 def load_dataset(path: str | Path, *, columns: tuple[str, ...] = ()) -> Dataset:
     """Read the manifest and the runs table of the dataset folder `path` for analysis.
 
-    `columns` adds columns beyond the analysis's (run_id, the factors, fpi_m, status, error),
-    where the runs table has them. Raises `DatasetError` (one line) if the folder is not a
-    dataset, or has no runs yet.
+    Only the analysis's columns are read (run_id, the factors, fpi_m, status), row group by row
+    group into preallocated arrays; `columns` adds others (``error`` among them) where the runs
+    table has them. ``status`` is a categorical of :data:`STATUSES` (one byte a run, not a string).
+    The checks of :func:`read_runs` (null ids, unknown statuses, a run in two shards) are made
+    row group by row group. Raises `DatasetError` (one line) if the folder is not a dataset, or
+    has no runs yet.
     """
     path = Path(path)
     manifest = read_manifest(path)
-    if not shards(path, RUNS_DIR):
+    parts = shards(path, RUNS_DIR)
+    if not parts:
         raise dataset_error(f"dataset {str(path)!r}", f"a {RUNS_DIR}/ folder with part-*.parquet", "none")
-    available = set(read_schema(shards(path, RUNS_DIR)[0]).names)
-    wanted = [c for c in (*_ANALYSIS_COLUMNS, *columns) if c in available]
-    runs = read_runs(path, columns=list(dict.fromkeys(wanted))).to_pandas()
-    return _build(path, reconciled(manifest, runs["status"].tolist()), runs)
+    available = set(read_schema(parts[0]).names)
+    wanted = [c for c in dict.fromkeys((*_ANALYSIS_COLUMNS, *columns)) if c in available]
+    runs, counts = _read_columns(path, parts, wanted)
+    return _build(path, reconciled(manifest, counts), runs, owned=True)
+
+
+def _row_groups(part: Path, columns: list[str]):
+    """The row groups of one shard, as pyarrow Tables of `columns` (one line naming a bad shard)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    schema = read_schema(part)
+    missing = [c for c in ("run_id", "status", *columns) if c not in schema.names]
+    if missing:
+        raise _bad_shard(part, f"it has no column {missing[0]!r}")
+    try:
+        f = pq.ParquetFile(part)
+        for i in range(f.metadata.num_row_groups):
+            yield f.read_row_group(i, columns=columns)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise _bad_shard(part, str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+
+
+def _rows_of(part: Path) -> int:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        return int(pq.ParquetFile(part).metadata.num_rows)
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise _bad_shard(part, str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+
+
+def _read_columns(folder: Path, parts: list[Path], columns: list[str]):
+    """The runs of `parts` as a pandas DataFrame of `columns`, sorted by run_id, and the counts by
+    status: numeric columns read row group by row group into preallocated arrays, status as
+    categorical codes, other string columns only where asked for."""
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    n = sum(_rows_of(p) for p in parts)
+    numeric = [c for c in columns if c == "run_id" or RUN_COLUMNS.get(c, ("",))[0] == "float64"]
+    other = [c for c in columns if c != "status" and c not in numeric]
+    arrays = {c: np.empty(n, dtype=np.int64 if c == "run_id" else np.float64) for c in numeric}
+    codes = np.empty(n, dtype=np.int8)
+    rest: dict[str, list] = {c: [] for c in other}
+    check = _RunCheck(folder)
+    value_set = pa.array(STATUSES)
+    at = 0
+    for part in parts:
+        for table in _row_groups(part, list(dict.fromkeys(["run_id", "status", *numeric, *other]))):
+            rows = table.num_rows
+            ids = table.column("run_id")
+            _check_null_ids(ids, part)
+            code = pc.index_in(table.column("status"), value_set=value_set)
+            if code.null_count:
+                _check_statuses(table.column("status").unique().to_pylist(), part)
+            check.add(ids.to_numpy(), None, part)
+            codes[at : at + rows] = code.to_numpy(zero_copy_only=False)
+            for c in numeric:
+                arrays[c][at : at + rows] = table.column(c).to_numpy(zero_copy_only=False)
+            for c in other:
+                rest[c].append(table.column(c))
+            at += rows
+    check.finish()
+    ids = arrays["run_id"]
+    if ids.size > 1 and not (ids[1:] > ids[:-1]).all():
+        order = np.argsort(ids, kind="stable")
+        for c in arrays:
+            arrays[c] = arrays[c][order]
+        codes = codes[order]
+    else:
+        order = None
+    frame = {}
+    for c in columns:
+        if c in arrays:
+            frame[c] = arrays[c]
+        elif c == "status":
+            frame[c] = pd.Categorical.from_codes(codes, categories=list(STATUSES))
+        else:
+            values = pa.chunked_array(rest[c]).to_pandas() if rest[c] else pd.Series([], dtype=object)
+            frame[c] = values.to_numpy()[order] if order is not None else values.to_numpy()
+    runs = pd.DataFrame(frame, copy=False)
+    counts = dict(zip(STATUSES, np.bincount(codes, minlength=len(STATUSES)).tolist()))
+    return runs, counts
 
 
 def reconciled(manifest: Mapping, statuses) -> dict:
     """The manifest with its counts (a cache the writer keeps) replaced by those of the runs on
-    disk, given their `statuses`."""
+    disk, given their `statuses` (one per run, or a mapping of status to count)."""
     counts = Counter(statuses)
     out = dict(manifest)
     out["runs_done"] = sum(counts.values())
@@ -547,29 +700,33 @@ def reconciled(manifest: Mapping, statuses) -> dict:
     return out
 
 
-def _build(path: Path, manifest: Mapping, runs) -> Dataset:
+def _build(path: Path, manifest: Mapping, runs, *, owned: bool = False) -> Dataset:
+    """The Dataset of a runs table. `owned`: `runs` comes from :func:`_read_columns` (sorted,
+    float factors, a categorical status) and is used as it is, not copied."""
     missing = [c for c in ("fpi_m", "status") if c not in runs.columns]
     if missing:
         raise dataset_error(f"runs table of {str(path)!r}", "with columns fpi_m and status", f"missing {missing}")
     factors_present = [n for n in FACTOR_NAMES if n in runs.columns]
     if not factors_present:
         raise dataset_error(f"runs table of {str(path)!r}", "with factor columns", "none")
-    runs = runs.copy()
-    if "run_id" not in runs.columns:
-        runs.insert(0, "run_id", np.arange(len(runs), dtype=np.int64))
-    if "error" not in runs.columns:
-        runs["error"] = None
-    runs["status"] = runs["status"].astype(object).where(runs["status"].notna(), STATUS_FAILED)
-    unknown = sorted(set(runs["status"]) - set(STATUSES))
-    if unknown:
-        raise dataset_error(f"status in {str(path)!r}", "one of " + ", ".join(STATUSES), unknown[0])
-    runs = runs.sort_values("run_id", kind="stable").reset_index(drop=True)
-    runs["fpi_m"] = runs["fpi_m"].astype(float)
-    usable = runs["status"] != STATUS_FAILED
+    if not owned:
+        runs = runs.copy()
+        if "run_id" not in runs.columns:
+            runs.insert(0, "run_id", np.arange(len(runs), dtype=np.int64))
+        if "error" not in runs.columns:
+            runs["error"] = None
+        runs["status"] = runs["status"].astype(object).where(runs["status"].notna(), STATUS_FAILED)
+        unknown = sorted(set(runs["status"]) - set(STATUSES))
+        if unknown:
+            raise dataset_error(f"status in {str(path)!r}", "one of " + ", ".join(STATUSES), unknown[0])
+        runs = runs.sort_values("run_id", kind="stable").reset_index(drop=True)
+        runs["fpi_m"] = runs["fpi_m"].astype(float)
+        for name in factors_present:
+            runs[name] = runs[name].astype(float)
+    usable = (runs["status"] != STATUS_FAILED).to_numpy()
     varying = []
     for name in factors_present:
-        runs[name] = runs[name].astype(float)
-        values = runs.loc[usable, name].to_numpy()
+        values = runs[name].to_numpy()[usable]
         finite = values[np.isfinite(values)]
         if finite.size and np.ptp(finite) > 0:
             varying.append(name)
@@ -577,5 +734,3 @@ def _build(path: Path, manifest: Mapping, runs) -> Dataset:
             log.info("factor %s is constant in %s; left out of the analysis", name, path)
     supports = factor_supports(manifest.get("config") or {})
     return Dataset(path, dict(manifest), runs, tuple(varying), supports)
-
-

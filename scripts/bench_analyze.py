@@ -1,6 +1,10 @@
-"""Benchmark: the whole `hfsim analyze` on a synthetic dataset of 1,000,000 runs (target < 60 s).
+"""Benchmark: the whole `hfsim analyze` on a synthetic dataset: time and peak memory (targets: 1,000,000 runs in <= 30 s; 10,000,000 in <= 300 s and <= 4 GB).
 
-    python scripts/bench_analyze.py [--runs 1000000] [--workdir DIR] [--bootstrap N] [--permutations N]
+    python scripts/bench_analyze.py [--runs 1000000] [--workdir DIR] [--bootstrap N] [--permutations N] [--no-checks]
+
+The peak resident memory is that of the `hfsim analyze` process alone (getrusage of the
+children, as `/usr/bin/time -v` reports it). With --workdir, a dataset already written there
+with the same number of runs is reused (writing 10,000,000 runs takes minutes).
 
 The dataset is the planted model of hfsim.analysis.synthetic written in the real layout (8
 Parquet shards) to a temporary folder; writing it is not part of the timed command. The timed
@@ -28,6 +32,7 @@ result:
 from __future__ import annotations
 
 import argparse
+import resource
 import subprocess
 import sys
 import tempfile
@@ -41,12 +46,16 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=1_000_000)
     ap.add_argument("--workdir", type=Path, default=None, help="keep the dataset and report here")
-    ap.add_argument("--target-s", type=float, default=60.0)
+    ap.add_argument("--target-s", type=float, default=None, help="default 30 s up to 1,000,000 runs, else 300 s")
+    ap.add_argument("--target-gb", type=float, default=4.0, help="peak resident memory target [GB]")
+    ap.add_argument("--no-checks", action="store_true", help="skip the subsampling checks (slow at 10,000,000 runs)")
     from hfsim.analysis.kde_ranking import DEFAULT_N_BOOTSTRAP, DEFAULT_N_PERMUTATIONS
 
     ap.add_argument("--bootstrap", type=int, default=DEFAULT_N_BOOTSTRAP, help="KDE ranking bootstrap resamples")
     ap.add_argument("--permutations", type=int, default=DEFAULT_N_PERMUTATIONS, help="KDE ranking permutations")
     args = ap.parse_args()
+    if args.target_s is None:
+        args.target_s = 30.0 if args.runs <= 1_000_000 else 300.0
 
     from hfsim.analysis.synthetic import write_synthetic_dataset
 
@@ -55,28 +64,45 @@ def main() -> int:
     work.mkdir(parents=True, exist_ok=True)
     data, report = work / "dataset", work / "report"
     t = time.perf_counter()
-    write_synthetic_dataset(data, args.runs, seed=7, shards=8, failed_fraction=0.001)
-    print(f"wrote {args.runs:,} synthetic runs in {time.perf_counter() - t:.1f} s (not timed)")
+    if _written(data) == args.runs:
+        print(f"reusing the {args.runs:,} synthetic runs of {data}")
+    else:
+        write_synthetic_dataset(data, args.runs, seed=7, shards=8, failed_fraction=0.001)
+        print(f"wrote {args.runs:,} synthetic runs in {time.perf_counter() - t:.1f} s (not timed)")
 
     cmd = [sys.executable, "-m", "hfsim.cli", "analyze", str(data), "--out", str(report),
            "--bootstrap", str(args.bootstrap), "--permutations", str(args.permutations)]
     t = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t
+    peak_gb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024 / 1e9  # kB on Linux
     if proc.returncode != 0:
         print(proc.stderr)
         return 1
     print(proc.stdout.strip())
     steps = (report / "summary.md").read_text().strip().splitlines()[-1]
-    verdict = "PASS" if wall < args.target_s else "FAIL"
+    ok = wall <= args.target_s and peak_gb <= args.target_gb
     print(f"\n`hfsim analyze` on {args.runs:,} runs ({args.bootstrap} bootstrap resamples, {args.permutations} "
-          f"permutations): {wall:.1f} s wall ({verdict}, target {args.target_s:.0f} s)")
+          f"permutations): {wall:.1f} s wall, peak resident memory {peak_gb:.2f} GB "
+          f"({'PASS' if ok else 'FAIL'}, targets {args.target_s:.0f} s and {args.target_gb:g} GB)")
     print(f"  {steps} (the rest is Python/library imports and the figures)")
 
-    checks(data)
+    if not args.no_checks:
+        checks(data)
     if tmp:
         tmp.cleanup()
-    return 0 if wall < args.target_s else 1
+    return 0 if ok else 1
+
+
+def _written(data: Path) -> int | None:
+    """The number of runs of a synthetic dataset already in `data` (None: none there)."""
+    import json
+
+    try:
+        manifest = json.loads((data / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return manifest.get("runs") if manifest.get("synthetic") else None
 
 
 def checks(data: Path) -> None:

@@ -92,9 +92,9 @@ def _check_fraction(poor_fraction: object) -> float:
 
 def fpm_at_poor_fraction(runs: pd.DataFrame, poor_fraction: float) -> float:
     """FPM such that `poor_fraction` of the non-failed runs are poor (departed ones count poor). [m]"""
-    usable = runs[runs["status"] != STATUS_FAILED]
-    fpi = usable["fpi_m"].to_numpy(float)
-    ok = (usable["status"] == STATUS_OK).to_numpy() & np.isfinite(fpi)
+    usable = (runs["status"] != STATUS_FAILED).to_numpy()  # columns, not a copy of the runs
+    fpi = runs["fpi_m"].to_numpy(float)[usable]
+    ok = (runs["status"] == STATUS_OK).to_numpy()[usable] & np.isfinite(fpi)
     # departed runs (and ok runs without an FPI) are poor: they sort above every finite FPI
     keyed = np.where(ok, fpi, np.inf)
     n_good = int(math.floor((1.0 - poor_fraction) * keyed.size + 1e-9))
@@ -134,15 +134,14 @@ def label_runs(
             raise dataset_error(f"dataset {str(dataset.path)!r}", "with runs that did not fail", "all failed")
         fpm = fpm_at_poor_fraction(runs, poor_fraction)
     failed = (runs["status"] == STATUS_FAILED).to_numpy()
-    usable = runs.loc[~failed].copy()
+    keep = ~failed  # usable: not failed, every factor finite (one column at a time: one copy of the runs)
+    for name in dataset.factors:
+        keep &= np.isfinite(runs[name].to_numpy(float))
+    usable = runs.loc[keep].reset_index(drop=True)
     fpi = usable["fpi_m"].to_numpy(float)
-    finite_factors = np.isfinite(usable[list(dataset.factors)].to_numpy(float)).all(axis=1)
-    usable = usable.loc[finite_factors].copy()
-    fpi = fpi[finite_factors]
     with np.errstate(invalid="ignore"):
         good = (usable["status"] == STATUS_OK).to_numpy() & (fpi >= 0) & (fpi <= fpm)
     usable["good"] = good
-    usable = usable.reset_index(drop=True)
     where = f"dataset {str(dataset.path)!r} at fpm_m={fpm:g}"
     if not good.any() and not (allow_one_class and len(usable)):
         raise dataset_error(f"good runs in {where}", "at least 1 (raise the FPM)", 0)
