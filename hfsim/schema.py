@@ -27,7 +27,10 @@ MANIFEST_FORMAT_VERSION = 2
 """2: the manifest names the study (``kind``), its flight, the input hashes, study columns and
 per-session versions. Datasets of format 1 are read, not resumed."""
 SCHEMA_HASH_KEY = b"hfsim.config_hash"
-"""Key of the parquet schema metadata that carries the manifest's config hash."""
+"""Key of the parquet schema metadata that carries the config hash of the session that wrote the shard."""
+SCHEMA_IDENTITY_KEY = b"hfsim.identity_hash"
+"""Key of the parquet schema metadata that carries the dataset's identity (the config hash without
+``runs``: the same in the shards of a campaign and of its extensions)."""
 MERGED_FROM_KEY = b"hfsim.merged_from"
 """Key of the metadata of a merged shard: the JSON list of the shards it replaces (a record;
 resuming trusts it only in datasets written before the merge journal)."""

@@ -45,6 +45,8 @@ from ..resources import known_names, read_toml, resolve
 
 __all__ = [
     "DESIGNS",
+    "EXTENSIBLE_DESIGNS",
+    "config_path",
     "OutputConfig",
     "CampaignConfig",
     "load_campaign",
@@ -62,6 +64,29 @@ _CAMPAIGN_KEYS = ("name", "scenario", "aircraft", "runs", "seed", "design", "des
 MAX_RUNS = 10_000_000
 """The most runs a campaign may ask for (a design is held in memory: 10^7 runs is 480 MB)."""
 _SECTIONS = ("campaign", "output", "factors", "pilot")
+EXTENSIBLE_DESIGNS = ("mc", "file")
+"""Designs whose first N rows do not depend on the number of runs: a campaign of one of them is
+extended by a larger ``runs`` (lhs and sobol spread their points over all the runs)."""
+_PATH_KEYS = ("scenario", "aircraft", "design_file")
+
+
+def config_path(value: str, base_dir: str | Path | None, *, always_path: bool = False) -> str:
+    """A file named in a config file, read relative to that file's folder `base_dir`.
+
+    A value that is a path (it ends in ``.toml`` or holds a slash, the rule of
+    :func:`hfsim.resources.resolve`; any value where `always_path`) and is relative becomes
+    ``base_dir/value``, absolute; an absolute path, and a shipped name (``"paper"``, ``"f16"``),
+    are returned as they are. Without `base_dir` a relative path is left as it is (read from
+    the current folder where it is used).
+    """
+    text = str(value)
+    is_path = always_path or text.endswith(".toml") or "/" in text or "\\" in text
+    if not is_path:
+        return text
+    path = Path(text).expanduser()
+    if path.is_absolute() or base_dir is None:
+        return str(path) if path.is_absolute() else text
+    return str((Path(base_dir) / path).resolve())
 
 
 @dataclass(frozen=True)
@@ -100,6 +125,13 @@ class CampaignConfig:
     """The ``[pilot]`` table as written (validated by ``hfsim.pilots``: its ``model`` picks the family), or None."""
     design_file: str | None = None
     """With ``design = "file"``: the Parquet or CSV file of the runs' factor values (absolute path)."""
+    base_dir: str | None = field(default=None, compare=False)
+    """The folder of the config file (absolute), which its relative paths are read from (the
+    current folder for a config built in code)."""
+    written: dict = field(default_factory=dict, compare=False)
+    """``scenario``, ``aircraft``, ``design_file`` as the file wrote them, where they differ from
+    the resolved fields (relative paths): what :meth:`to_dict` writes, so the config, its hash
+    and its identity do not depend on where the study folder lies."""
 
     def design_file_sha256(self) -> str:
         """SHA-256 of the design file's bytes (what the dataset is tied to)."""
@@ -113,8 +145,8 @@ class CampaignConfig:
     ) -> CampaignConfig:
         """Validate a mapping in the TOML layout (``{"campaign": {...}, "factors": {...}, ...}``).
 
-        A relative ``design_file`` is taken from `base_dir` (the config file's folder), else
-        from the current folder.
+        Relative ``scenario``, ``aircraft`` and ``design_file`` paths are read from `base_dir`
+        (the config file's folder: :func:`config_path`), else from the current folder.
         """
         if not isinstance(data, Mapping):
             raise must_be(ROOT, "a table", data)
@@ -133,6 +165,9 @@ class CampaignConfig:
         name = check_name(f"{ROOT}.name", head.get("name"))
         scenario = check_name(f"{ROOT}.scenario", head["scenario"])
         aircraft = check_name(f"{ROOT}.aircraft", head["aircraft"])
+        base = str(Path(base_dir or ".").expanduser().resolve())
+        written = {"scenario": scenario, "aircraft": aircraft}
+        scenario, aircraft = config_path(scenario, base), config_path(aircraft, base)
         seed = check_seed_value(f"{ROOT}.seed", head.get("seed"))
         design = head["design"]
         if not isinstance(design, str):
@@ -143,9 +178,8 @@ class CampaignConfig:
         if design == "file":
             from ..design import read_design_file
 
-            path = Path(check_name(f"{ROOT}.design_file", head.get("design_file"))).expanduser()
-            if not path.is_absolute():
-                path = Path(base_dir or ".") / path
+            written["design_file"] = check_name(f"{ROOT}.design_file", head.get("design_file"))
+            path = Path(config_path(written["design_file"], base, always_path=True))
             rows = len(read_design_file(path, field=f"{ROOT}.design_file"))
             design_file = str(path.resolve())
             runs = rows if head.get("runs") is None else check_integer(
@@ -154,6 +188,7 @@ class CampaignConfig:
             if head.get("design_file") is not None:
                 raise must_be(f"{ROOT}.design_file", 'given only with design = "file"', head["design_file"])
             runs = check_integer(f"{ROOT}.runs", head.get("runs"), minimum=1, maximum=MAX_RUNS)
+        resolved = {"scenario": scenario, "aircraft": aircraft, "design_file": design_file}
         return cls(
             name=name,
             scenario=scenario,
@@ -165,6 +200,8 @@ class CampaignConfig:
             output=_output(data.get("output", {})),
             pilot=pilots.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
             design_file=design_file,
+            base_dir=base,
+            written={k: v for k, v in written.items() if v != resolved[k]},
         )
 
     def replace(self, **fields: object) -> CampaignConfig:
@@ -172,10 +209,13 @@ class CampaignConfig:
 
         ``factors`` may be given partially (``{"dwell_time_s": {"distribution": ...}}`` or
         specs); the other factors keep their distributions. ``output`` may be a mapping of the
-        ``[output]`` keys to change.
+        ``[output]`` keys to change. A relative path given here (``scenario="mine.toml"``) is
+        read from the current folder, as on the command line; the config's own keep their folder.
         """
         data = self.to_dict()
         for key, value in fields.items():
+            if key in _PATH_KEYS and isinstance(value, (str, Path)):
+                value = config_path(str(value), Path.cwd(), always_path=key == "design_file")
             if key in _CAMPAIGN_KEYS:
                 data["campaign"][key] = value
             elif key == "factors":
@@ -195,21 +235,22 @@ class CampaignConfig:
                     data["pilot"] = value
             else:
                 raise unknown_name("campaign field", key, (*_CAMPAIGN_KEYS, "factors", "output", "pilot"))
-        return CampaignConfig.from_dict(data)
+        return CampaignConfig.from_dict(data, base_dir=self.base_dir)
 
     # -- serialisation --------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, object]:
         """The TOML layout as plain data; ``from_dict(to_dict())`` gives an equal config."""
+        as_written = {**{k: getattr(self, k) for k in _PATH_KEYS}, **self.written}
         data: dict[str, object] = {
             "campaign": {
                 "name": self.name,
-                "scenario": self.scenario,
-                "aircraft": self.aircraft,
+                "scenario": as_written["scenario"],
+                "aircraft": as_written["aircraft"],
                 "runs": self.runs,
                 "seed": self.seed,
                 "design": self.design,
-                **({"design_file": self.design_file} if self.design_file is not None else {}),
+                **({"design_file": as_written["design_file"]} if self.design_file is not None else {}),
             },
             "output": self.output.to_dict(),
             "factors": {name: spec.to_dict() for name, spec in self.factors.items()},
@@ -223,9 +264,17 @@ class CampaignConfig:
         return to_toml(self.to_dict())
 
     def config_hash(self) -> str:
-        """SHA-256 of the canonical JSON of :meth:`to_dict`: what a dataset is tied to."""
+        """SHA-256 of the canonical JSON of :meth:`to_dict` (``runs`` included)."""
         text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
+
+    def identity_hash(self) -> str:
+        """The config's identity: the hash of :meth:`to_dict` without ``campaign.runs``
+        (:func:`hfsim.dataset.config_identity`). A dataset is tied to it: resuming compares it,
+        shards carry it, so a larger ``runs`` extends an mc or file campaign."""
+        from ..dataset import config_identity
+
+        return config_identity(self.to_dict())
 
 
 # -- validation helpers -------------------------------------------------------------------------

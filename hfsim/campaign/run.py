@@ -12,7 +12,7 @@ import logging
 from pathlib import Path
 
 from ..design import design_factors
-from .config import CampaignConfig, check_names, load_campaign
+from .config import EXTENSIBLE_DESIGNS, CampaignConfig, check_names, load_campaign
 from .executors import LocalExecutor
 from .fly import fly_tasks
 from .progress import CampaignProgress
@@ -39,13 +39,15 @@ def flight_spec(config: CampaignConfig, flyer_factory: FlyerFactory | None = Non
 
 def campaign_spec(config: CampaignConfig, flyer_factory: FlyerFactory | None = None, *, kind: str = "campaign",
                   columns: dict | None = None) -> DatasetSpec:
-    """The dataset a campaign writes: its config, flight, input hashes and run count."""
+    """The dataset a campaign writes: its config, flight, input hashes and run count; its identity
+    (the config without ``runs``), so that a larger ``runs`` extends an mc or file campaign."""
     flight = flight_spec(config, flyer_factory)
     inputs = inputs_of(flight)
     if config.design_file is not None:
         inputs[f"design file {Path(config.design_file).name}"] = config.design_file_sha256()
     return DatasetSpec(kind, config.name, config.to_dict(), flight, inputs, runs_total=config.runs,
-                       seed=config.seed, columns=dict(columns or {}))
+                       seed=config.seed, columns=dict(columns or {}), identity=config.identity_hash(),
+                       extensible=config.design in EXTENSIBLE_DESIGNS, config_dir=config.base_dir)
 
 
 def campaign_tasks(

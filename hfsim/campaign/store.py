@@ -55,7 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import package_versions
-from ..dataset import canonical_hash, read_manifest, shards
+from ..dataset import canonical_hash, config_identity, read_manifest, shards
 from ..errors import ConfigError, DatasetError, HfsimError, Terminated, check_file_name, must_be
 from ..files import write_failed
 from ..factors import FACTOR_NAMES
@@ -70,6 +70,7 @@ from ..schema import (
     RUN_COLUMNS,
     RUNS_DIR,
     SCHEMA_HASH_KEY,
+    SCHEMA_IDENTITY_KEY,
     STATUSES,
     TRAJECTORIES_DIR,
     trajectory_columns,
@@ -108,25 +109,26 @@ def _now() -> str:
 
 
 
-def _schema(columns: Mapping[str, str], config_hash: str, extra_metadata: Mapping[bytes, bytes] | None = None):
+def _schema(columns: Mapping[str, str], config_hash: str, identity_hash: str | None = None):
     import pyarrow as pa
 
     fields = [pa.field(name, getattr(pa, typ)()) for name, typ in columns.items()]
-    metadata = {SCHEMA_HASH_KEY: config_hash.encode(), **(extra_metadata or {})}
+    metadata = {SCHEMA_HASH_KEY: config_hash.encode(), SCHEMA_IDENTITY_KEY: (identity_hash or config_hash).encode()}
     return pa.schema(fields, metadata=metadata)
 
 
-def run_schema(config_hash: str, study_columns: Mapping[str, str] | None = None):
+def run_schema(config_hash: str, study_columns: Mapping[str, str] | None = None, identity_hash: str | None = None):
     """Arrow schema of ``runs/`` shards: the run columns, then the study's; the metadata carries
-    the config hash."""
+    the config hash of the session and the dataset's identity (default: the config hash)."""
     columns = {name: typ for name, (typ, _, _) in RUN_COLUMNS.items()}
     columns.update(study_columns or {})
-    return _schema(columns, config_hash)
+    return _schema(columns, config_hash, identity_hash)
 
 
-def trajectory_schema(config_hash: str, signals: tuple[str, ...] | None = None):
+def trajectory_schema(config_hash: str, signals: tuple[str, ...] | None = None, identity_hash: str | None = None):
     """Arrow schema of ``trajectories/`` shards (run_id, time_s, reference and the signals)."""
-    return _schema({name: typ for name, (typ, _, _) in trajectory_columns(signals).items()}, config_hash)
+    return _schema({name: typ for name, (typ, _, _) in trajectory_columns(signals).items()}, config_hash,
+                   identity_hash)
 
 
 # --- writing files -----------------------------------------------------------------------------------
@@ -284,6 +286,15 @@ class DatasetSpec:
     seed: int | None = None
     columns: dict = field(default_factory=dict, hash=False)
     """The study's own columns of the runs table: name -> arrow type (``int64``, ``float64``, ``string``)."""
+    identity: str | None = None
+    """The config's identity (:func:`hfsim.dataset.config_identity`: its hash without ``runs``)
+    where a larger ``runs`` extends the dataset (a campaign of an mc or file design); None: the
+    config hash, so any change of the config is refused."""
+    extensible: bool = False
+    """A resume with another ``runs`` (the same identity) extends the dataset; False refuses it
+    in one line (lhs, sobol: their points depend on the number of runs)."""
+    config_dir: str | None = None
+    """The folder of the config file, which its relative paths are read from: in the manifest."""
 
     def __post_init__(self):
         for name, typ in self.columns.items():
@@ -303,6 +314,11 @@ class DatasetSpec:
     @property
     def inputs_hash(self) -> str:
         return canonical_hash(self.inputs)
+
+    @property
+    def identity_hash(self) -> str:
+        """What resuming compares and the shards carry: :attr:`identity`, else the config hash."""
+        return self.identity or self.config_hash
 
 
 def inputs_of(flight: FlightSpec) -> dict[str, str]:
@@ -423,6 +439,7 @@ class DatasetWriter:
         self._session: dict | None = None
         self._session_start = 0.0
         self._marked_complete = False
+        self._resized: tuple | None = None  # (runs before, runs now) of a resized campaign
 
     # -- opening ----------------------------------------------------------------------------
 
@@ -461,6 +478,7 @@ class DatasetWriter:
                 self._recover_merge()
                 self._clean_shards()
                 self._read_done()
+                self._check_resized()
                 self._manifest[MERGE_JOURNAL_KEY] = 1
                 self._write_manifest()
         except BaseException:
@@ -492,6 +510,8 @@ class DatasetWriter:
             "name": spec.name,
             "config": spec.config,
             "config_hash": self.config_hash,
+            "identity_hash": spec.identity_hash,
+            **({"config_dir": spec.config_dir} if spec.config_dir is not None else {}),
             "flight": spec.flight.to_dict(),
             "inputs": spec.inputs,
             "inputs_hash": spec.inputs_hash,
@@ -526,7 +546,9 @@ class DatasetWriter:
             )
         if manifest.get("kind") != self.spec.kind:
             raise ConfigError(f"{where!r} holds a {manifest.get('kind')} dataset, not a {self.spec.kind}; use another --out")
-        if manifest.get("config_hash") != self.config_hash:
+        if manifest.get("config_hash") != self.config_hash and self._same_identity(manifest):
+            self._resize(manifest)
+        elif manifest.get("config_hash") != self.config_hash:
             raise ConfigError(
                 f"{where!r} holds a {self.spec.kind} with another config "
                 f"({_difference(manifest.get('config', {}), self.spec.config, self.spec.kind)}); "
@@ -541,7 +563,34 @@ class DatasetWriter:
                 f"{where!r} was flown with other inputs than these ({what}); its runs would not be "
                 "comparable: restore the inputs to resume it, or use another --out"
             )
+        if self.spec.config_dir is not None:  # a moved study folder: its config is read from here now
+            manifest["config_dir"] = self.spec.config_dir
+        manifest["flight"] = self.spec.flight.to_dict()
         self._manifest = manifest
+
+    def _same_identity(self, manifest: Mapping) -> bool:
+        """True where the dataset's config and this one differ in ``runs`` only (their identity).
+        A manifest written before identities is given the identity of its config."""
+        if self.spec.identity is None:
+            return False
+        stored = manifest.get("identity_hash") or config_identity(manifest.get("config", {}))
+        return stored == self.spec.identity
+
+    def _resize(self, manifest: dict) -> None:
+        """Take the new number of runs (an extension, or fewer runs that the dataset does not
+        exceed: checked once the runs on disk are read); refused where the design depends on it."""
+        where = str(self.folder)
+        old = (manifest.get("config", {}).get("campaign") or {}).get("runs", manifest.get("runs_total"))
+        new = self.spec.runs_total
+        if not self.spec.extensible:
+            design = (self.spec.config.get("campaign") or {}).get("design", self.spec.kind)
+            raise ConfigError(
+                f"{where!r} holds {old} runs of an {design} design, which cannot be extended to {new}: its points "
+                "depend on the number of runs (the first runs would not be the same); use another --out")
+        logger.info("%s: runs %s -> %s (same config otherwise)", where, old, new)
+        manifest.update(config=self.spec.config, config_hash=self.config_hash, identity_hash=self.spec.identity,
+                        runs_total=new, ended_at=None)
+        self._resized = (old, new)
 
     # -- merges: the journal, and datasets written before it -----------------------------------
 
@@ -675,6 +724,15 @@ class DatasetWriter:
             if not _MERGED_NAME.search(shard.name):
                 self._unmerged.append((shard.name, table.num_rows))
 
+    def _check_resized(self) -> None:
+        """Fewer runs than the dataset holds are refused (its runs beyond them would be orphans)."""
+        total = self.spec.runs_total
+        if self._resized is None or total is None or not self.done_ids or max(self.done_ids) < total:
+            return
+        raise ConfigError(
+            f"{self.spec.kind}.runs must be >= {max(self.done_ids) + 1}, the runs {str(self.folder)!r} holds "
+            f"already; got {total}")
+
     # -- what is known ----------------------------------------------------------------------
 
     def check_tasks(self, tasks: list[RunTask]) -> None:
@@ -760,7 +818,7 @@ class DatasetWriter:
                 if self._trajectories:
                     path = self.folder / TRAJECTORIES_DIR / name
                     _write_atomic(self._fs, _parquet_bytes(self._trajectory_table(), path), path)
-                schema = run_schema(self.config_hash, self.spec.columns)
+                schema = run_schema(self.config_hash, self.spec.columns, self.spec.identity_hash)
                 path = self.folder / RUNS_DIR / name
                 _write_atomic(self._fs, _parquet_bytes(pa.Table.from_pylist(rows, schema=schema), path), path)
             except DatasetError:
@@ -779,7 +837,7 @@ class DatasetWriter:
 
         parts = sorted(self._trajectories, key=lambda item: item[0])
         n = [len(traj["time_s"]) for _, traj in parts]
-        schema = trajectory_schema(self.config_hash, self.spec.flight.signals)
+        schema = trajectory_schema(self.config_hash, self.spec.flight.signals, self.spec.identity_hash)
         columns = {"run_id": np.repeat(np.array([rid for rid, _ in parts], dtype=np.int64), n)}
         for name in schema.names:
             if name != "run_id":

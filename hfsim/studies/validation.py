@@ -42,7 +42,7 @@ def _original(original):
     layout = {k: v for k, v in (dataset.config or {}).items() if k in ("campaign", "output", "factors", "pilot")}
     if "campaign" not in layout:
         raise must_be(f"manifest of {str(dataset.path)!r}", "that of a campaign (with its population)", "none")
-    return dataset, CampaignConfig.from_dict(layout)
+    return dataset, CampaignConfig.from_dict(layout, base_dir=dataset.manifest.get("config_dir"))
 
 
 def validation_spec(config, region, *, runs: int, seed: int, mode: str, original_hash: str):
