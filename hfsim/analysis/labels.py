@@ -111,15 +111,16 @@ def check_label_column(manifest, column: str, field: str = "--label-column") -> 
 def fpm_at_poor_fraction(runs: pd.DataFrame, poor_fraction: float, column: str = "fpi_m",
                          worse: str = "higher") -> float:
     """FPM such that `poor_fraction` of the non-failed runs are poor (departed ones count poor). [m]"""
-    usable = runs[runs["status"] != STATUS_FAILED]
-    values = usable[column].to_numpy(float)
+    usable = (runs["status"] != STATUS_FAILED).to_numpy()  # columns, not a copy of the runs
+    values = runs[column].to_numpy(float)[usable]
+    status_ok = (runs["status"] == STATUS_OK).to_numpy()[usable]
     if worse == "lower":  # good is high: the same quantile of the negated column
-        return -_fpm_at(usable, -values, poor_fraction, floor=False)
-    return _fpm_at(usable, values, poor_fraction, floor=column == "fpi_m")
+        return -_fpm_at(status_ok, -values, poor_fraction, floor=False)
+    return _fpm_at(status_ok, values, poor_fraction, floor=column == "fpi_m")
 
 
-def _fpm_at(usable: pd.DataFrame, fpi: np.ndarray, poor_fraction: float, floor: bool) -> float:
-    ok = (usable["status"] == STATUS_OK).to_numpy() & np.isfinite(fpi)
+def _fpm_at(status_ok: np.ndarray, fpi: np.ndarray, poor_fraction: float, floor: bool) -> float:
+    ok = status_ok & np.isfinite(fpi)
     # departed runs (and ok runs without an FPI) are poor: they sort above every finite FPI
     keyed = np.where(ok, fpi, np.inf)
     n_good = int(math.floor((1.0 - poor_fraction) * keyed.size + 1e-9))
@@ -166,11 +167,11 @@ def label_runs(
             raise dataset_error(f"dataset {str(dataset.path)!r}", "with runs that did not fail", "all failed")
         fpm = fpm_at_poor_fraction(runs, poor_fraction, column, worse)
     failed = (runs["status"] == STATUS_FAILED).to_numpy()
-    usable = runs.loc[~failed].copy()
+    keep = ~failed  # usable: not failed, every factor finite (one column at a time: one copy of the runs)
+    for name in dataset.factors:
+        keep &= np.isfinite(runs[name].to_numpy(float))
+    usable = runs.loc[keep].reset_index(drop=True)
     fpi = usable[column].to_numpy(float)
-    finite_factors = np.isfinite(usable[list(dataset.factors)].to_numpy(float)).all(axis=1)
-    usable = usable.loc[finite_factors].copy()
-    fpi = fpi[finite_factors]
     with np.errstate(invalid="ignore"):
         if column == "fpi_m":
             side = (fpi >= 0) & (fpi <= fpm)
@@ -178,7 +179,6 @@ def label_runs(
             side = np.isfinite(fpi) & ((fpi <= fpm) if worse == "higher" else (fpi >= fpm))
         good = (usable["status"] == STATUS_OK).to_numpy() & side
     usable["good"] = good
-    usable = usable.reset_index(drop=True)
     where = f"dataset {str(dataset.path)!r} at " + (f"fpm_m={fpm:g}" if column == "fpi_m" else f"{column} = {fpm:g}")
     if not good.any() and not (allow_one_class and len(usable)):
         raise dataset_error(f"good runs in {where}", "at least 1 (raise the FPM)" if worse == "higher"
