@@ -29,6 +29,8 @@ from .factors import validate_factor_values
 from .performance import flight_performance_index
 from .pilot import PilotEvent, PilotSettings
 from .pilots import is_continuous, make_agent, settings_from_mapping
+from .pilots.plant import identified_pitch_plant
+from .pilots.sampled import run_scan_spectral_radius
 from .scenario import Scenario, load_scenario
 from .schema import STATUS_DEPARTED, STATUS_OK
 from .sim import Sim, TrimPoint
@@ -70,6 +72,10 @@ class FlightResult:
     sampled at fpi_sample_rate_hz."""
     events: tuple[PilotEvent, ...] = field(repr=False)
     wall_time_s: float = 0.0
+    scan_spectral_radius: float | None = None
+    """The discrete pilot's per-scan-cycle spectral radius at this run's t_d and T_RT, computed
+    without flying (:func:`hfsim.pilots.sampled.run_scan_spectral_radius`); None where it does
+    not apply (a continuous pilot, ``law = "integral"``, an airframe with no identified plant)."""
 
     def trajectory_frame(self):
         import pandas as pd
@@ -153,6 +159,7 @@ class Flyer:
         self.verbose = verbose
         self._model: ComposedModel | None = None
         self._sim: Sim | None = None
+        self._plant = identified_pitch_plant(self.aircraft.name, self.tunables)
 
     def _ready_sim(self) -> Sim:
         """The executive for the next flight: the kept one, reset, or a new one."""
@@ -286,6 +293,7 @@ class Flyer:
             trajectory=trajectory,
             events=tuple(pilot.events) if pilot else (),
             wall_time_s=time.perf_counter() - wall_start,
+            scan_spectral_radius=run_scan_spectral_radius(self.pilot, factors, self._plant),
         )
 
 

@@ -61,6 +61,7 @@ RUN_COLUMNS: dict[str, tuple[str, str, str]] = {
     "nz_max_g": ("float64", "g", "Largest normal load factor at the CG from B to D."),
     "wall_time_s": ("float64", "s", "Wall-clock time of the flight in its worker."),
     "attempt": ("int32", "", "1, or 2 when the run was retried after its worker died."),
+    "scan_spectral_radius": ("float64", "", "The discrete pilot's per-scan-cycle spectral radius at the run's t_d and T_RT (computed without flying; > 1: its sampled pitch loop grows); null for a continuous pilot, law = integral, or an airframe with no identified plant, and in datasets flown before it existed."),
 }
 
 TRAJECTORY_COLUMNS: dict[str, tuple[str, str, str]] = {

@@ -211,6 +211,10 @@ def _forget_flyer(spec: FlightSpec) -> None:
     getattr(_local, "flyers", {}).pop(spec.cache_key(), None)
 
 
+def _optional_float(x) -> float | None:
+    return None if x is None else float(x)
+
+
 def fly_task(task: RunTask) -> RunOutcome:
     """Fly one run. An exception in the flight is a ``failed`` outcome, never a raise."""
     start = time.perf_counter()
@@ -234,6 +238,7 @@ def fly_task(task: RunTask) -> RunOutcome:
             nz_min_g=float(getattr(result, "nz_min_g", math.nan)),
             nz_max_g=float(getattr(result, "nz_max_g", math.nan)),
             wall_time_s=wall_time_s,
+            scan_spectral_radius=_optional_float(getattr(result, "scan_spectral_radius", None)),
         )
         trajectory = None
         if task.spec.trajectories:

@@ -43,3 +43,11 @@ F16_PITCH_PLANT = PitchPlant(gain=-25.4, zeros=(-1.355,), poles=(0.0, -5.23, -12
 """The SAS F-16's hand-elevator-to-pitch plant at the paper's trim point (3000 m, 263 m/s),
 fitted over 0.16-14 rad/s (docs/pilots.md); tests/studies/test_identify.py checks it against flights (T3)."""
 
+
+
+def identified_pitch_plant(aircraft_name: str, tunables=None) -> PitchPlant | None:
+    """The identified pitch plant of a shipped airframe at its own settings, or None (another
+    airframe, or tunables that change its control laws: no plant was identified for them)."""
+    if tunables:
+        return None
+    return {"f16": F16_PITCH_PLANT}.get(aircraft_name)

@@ -9,6 +9,14 @@ import numpy as np
 __all__ = ["plot_bode"]
 
 
+def _label_side(x: float, w: np.ndarray) -> dict[str, object]:
+    """Annotation offsets that keep a label at `x` inside the axes: to the right of the mark in
+    the left half of the (log) frequency range, to its left in the right half."""
+    lo, hi = math.log(float(np.min(w))), math.log(float(np.max(w)))
+    right = math.log(x) <= (lo + hi) / 2
+    return {"xytext": (5 if right else -5, 8), "textcoords": "offset points", "ha": "left" if right else "right"}
+
+
 def plot_bode(est, title: str = ""):
     from matplotlib.figure import Figure
 
@@ -27,13 +35,13 @@ def plot_bode(est, title: str = ""):
     if math.isfinite(wc):
         for ax in (mag, ph):
             ax.axvline(wc, color="tab:red", lw=1.0, ls="--")
-        mag.annotate(f"w_c {wc:.2f} rad/s, PM {est.phase_margin_deg:.0f} deg", (wc, 0.0), xytext=(5, 8),
-                     textcoords="offset points", color="tab:red", fontsize=8)
+        mag.annotate(f"w_c {wc:.2f} rad/s, PM {est.phase_margin_deg:.0f} deg", (wc, 0.0),
+                     color="tab:red", fontsize=8, **_label_side(wc, w))
     if math.isfinite(est.phase_crossover_rad_s):
         ph.axvline(est.phase_crossover_rad_s, color="tab:purple", lw=1.0, ls=":")
         ph.annotate(f"w_180 {est.phase_crossover_rad_s:.2f} rad/s, GM {est.gain_margin_db:.1f} dB",
-                    (est.phase_crossover_rad_s, -180.0), xytext=(5, 8), textcoords="offset points",
-                    color="tab:purple", fontsize=8)
+                    (est.phase_crossover_rad_s, -180.0), color="tab:purple", fontsize=8,
+                    **_label_side(est.phase_crossover_rad_s, w))
     mag.set_ylabel("magnitude [dB]")
     ph.set_ylabel("phase [deg]")
     ph.set_xlabel("frequency [rad/s]")
