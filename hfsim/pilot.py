@@ -36,6 +36,7 @@ deviation of independent per-reading (per-action) Gaussian noise drawn from the 
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, NamedTuple, Protocol
@@ -67,6 +68,11 @@ _DECISION_INDICATORS = frozenset({"attitude", "altimeter"})
 _LAWS = ("as_printed", "integral")
 _ERROR_MODES = ("bias", "noise")
 _ALTITUDE_ERROR_AT = ("now", "reading")
+_GATES = ("action", "outer_loop")
+_OPTIONS_OFF = {"altitude_gate": "action", "motor_error_through_nm": False,
+                "hand_limit_deg": math.inf, "hand_rate_limit_deg_s": math.inf}
+"""The options every family has, at the discrete pilot's defaults (the paper's pilot): left out
+of the manifest's settings when at these values, so datasets flown before them still resume."""
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,21 @@ class PilotSettings:
     of the decision or action, against the last altimeter reading, which is then up to one scan
     cycle old) or ``reading`` (the reference at the moment of that reading: the error the pilot
     saw, not what it has become since)."""
+    altitude_gate: str = "action"
+    """What Eq 6's threshold PCT_h gates: ``action`` (the paper's reading: inside it the pilot
+    does not act at all) or ``outer_loop`` (the pilot acts at every attitude and altimeter
+    decision, and PCT_h is a dead zone on the altitude error of Eq 8 only, as the continuous
+    families read it)."""
+    motor_error_through_nm: bool = False
+    """``false`` (Eq 10): e_de is added to the elevator after the neuromuscular lag; ``true``:
+    it is added to the command, before the lag."""
+    hand_limit_deg: float = math.inf
+    """Hand authority: each command is clipped so that the hand (the command, with the motor
+    error) stays within +- this; off by default. [deg]"""
+    hand_rate_limit_deg_s: float = math.inf
+    """Hand rate limit: each command is clipped to within ``rate tau_NS`` of where the lagged
+    hand is at the action, so the first-order lag's output never moves faster than this; off by
+    default. [deg/s]"""
 
     def __post_init__(self):
         _check_settings(asdict(self), "pilot")
@@ -122,11 +143,14 @@ class PilotSettings:
                 if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
                     raise must_be(f"{field}.{key}", "a list of indicator names", value)
                 value = tuple(value)
-            elif key in ("law", "error_mode", "altitude_error_at"):
+            elif key in ("law", "error_mode", "altitude_error_at", "altitude_gate"):
                 if not isinstance(value, str):
                     raise must_be(f"{field}.{key}", "a string", value)
+            elif key == "motor_error_through_nm":
+                if not isinstance(value, bool):
+                    raise must_be(f"{field}.{key}", "true or false", value)
             else:
-                value = check_number(f"{field}.{key}", value)
+                value = check_number(f"{field}.{key}", value, finite=key not in ("hand_limit_deg", "hand_rate_limit_deg_s"))
             kwargs[key] = value
         _check_settings({**asdict(cls()), **kwargs}, field)  # named with the caller's prefix
         return cls(**kwargs)
@@ -141,8 +165,15 @@ class PilotSettings:
         return copy.deepcopy(table)
 
     def to_dict(self) -> dict[str, object]:
+        """Plain data for the manifest: the options at their paper defaults are left out (the
+        dict datasets flown before they existed recorded), an infinite limit is null."""
         d = asdict(self)
         d["scan_sequence"] = list(self.scan_sequence)
+        for name, off in _OPTIONS_OFF.items():
+            if d[name] == off:
+                del d[name]
+            elif isinstance(d[name], float) and math.isinf(d[name]):
+                d[name] = None
         return d
 
 
@@ -162,6 +193,13 @@ def _check_settings(values: Mapping[str, object], field: str) -> None:
     check_number(f"{field}.neuromuscular_time_constant_s", values["neuromuscular_time_constant_s"], low=0, low_open=True)
     check_number(f"{field}.max_pitch_command_offset_deg", values["max_pitch_command_offset_deg"],
                  low=0, low_open=True, finite=False)
+    if values["altitude_gate"] not in _GATES:
+        raise unknown_name(f"choice in {field}.altitude_gate", values["altitude_gate"], _GATES)
+    if not isinstance(values["motor_error_through_nm"], bool):
+        raise must_be(f"{field}.motor_error_through_nm", "true or false", values["motor_error_through_nm"])
+    check_number(f"{field}.hand_limit_deg", values["hand_limit_deg"], low=0, low_open=True, finite=False, unit="deg")
+    check_number(f"{field}.hand_rate_limit_deg_s", values["hand_rate_limit_deg_s"], low=0, low_open=True,
+                 finite=False, unit="deg/s")
 
 
 class Plant(Protocol):
@@ -239,6 +277,9 @@ class PilotAgent:
         self.perceived: dict[str, float] = {}
         self._altimeter_time_s = start_time_s
         self._error_at_reading = settings.altitude_error_at == "reading"
+        self._every_decision = settings.altitude_gate == "outer_loop"
+        self._limited = settings.hand_limit_deg != math.inf or settings.hand_rate_limit_deg_s != math.inf
+        self._hand_deg = self._hand_command_deg = float(initial_elevator_deg)  # the lag's model (limits)
         self.elevator_command_deg = float(initial_elevator_deg)
         self._last_action_time_s = start_time_s
         self._pitch_integral_deg_s = 0.0
@@ -259,6 +300,28 @@ class PilotAgent:
         if self._noise and self._motor_error_deg != 0.0:
             return float(self._rng.normal(0.0, abs(self._motor_error_deg)))
         return self._motor_error_deg
+
+    def _write_hand(self, now_s: float, plant: Plant, motor_deg: float) -> None:
+        """The command with the options: the motor error before the lag, the hand limits."""
+        s = self.settings
+        through = s.motor_error_through_nm
+        command = self.elevator_command_deg + (motor_deg if through else 0.0)
+        if self._limited:
+            tau = s.neuromuscular_time_constant_s
+            # where the lagged hand is now: the lag's exact response to the commands held so far
+            self._hand_deg = self._hand_command_deg + (self._hand_deg - self._hand_command_deg) * math.exp(
+                -(now_s - self._last_action_time_s) / tau)
+            step = s.hand_rate_limit_deg_s * tau
+            command = min(max(command, self._hand_deg - step), self._hand_deg + step)
+            after = 0.0 if through else motor_deg  # the hand is the lagged command plus this
+            command = min(max(command, -s.hand_limit_deg - after), s.hand_limit_deg - after)
+            self._hand_command_deg = command
+            if not through:
+                self.elevator_command_deg = command
+        if through:
+            self.elevator_command_deg = command
+        plant.write("pilot_elevator_command_deg", command)
+        plant.write("elevator_motor_error_deg", 0.0 if through else motor_deg)
 
     # --- the cognitive loop ------------------------------------------------------------------
     @property
@@ -306,7 +369,7 @@ class PilotAgent:
         error_m = self.altitude_error_m(now_s)
         if error_m is None or "pitch_rad" not in self.perceived:
             return False
-        act = abs(error_m) >= self.threshold_m
+        act = self._every_decision or abs(error_m) >= self.threshold_m
         if act:
             self.events.append(PilotEvent(now_s, "decision", indicator, error_m))
         return act
@@ -315,6 +378,9 @@ class PilotAgent:
         """Eqs 7-8, then write the command (and, with noise, this action's motor error)."""
         s = self.settings
         error_m = self.altitude_error_m(now_s)
+        if self._every_decision:  # PCT_h a dead zone on the altitude term only
+            w = self.threshold_m
+            error_m = error_m - w if error_m > w else (error_m + w if error_m < -w else 0.0)
         _, pitch_expected_rad = self.reference(now_s)
         if s.law == "integral":
             elapsed_s = now_s - self._last_action_time_s
@@ -334,8 +400,12 @@ class PilotAgent:
         else:
             pitch_term = pitch_error_deg * self.reaction_time_s
         self.elevator_command_deg = s.pitch_kp_deg_per_deg * pitch_error_deg + s.pitch_ki_deg_per_deg_s * pitch_term
+        motor_deg = self.motor_error_deg()
+        if s.motor_error_through_nm or self._limited:
+            self._write_hand(now_s, plant, motor_deg)
+        else:
+            plant.write("pilot_elevator_command_deg", self.elevator_command_deg)
+            plant.write("elevator_motor_error_deg", motor_deg)
         self._last_action_time_s = now_s
-        plant.write("pilot_elevator_command_deg", self.elevator_command_deg)
-        plant.write("elevator_motor_error_deg", self.motor_error_deg())
         self.n_actions += 1
         self.events.append(PilotEvent(now_s, "action", "elevator", self.elevator_command_deg))

@@ -44,8 +44,12 @@ def test_continuous_families_have_their_defaults_and_take_overrides():
     ({"model": "precision", "scan_sequence": ["attitude"]}, "pilot.scan_sequence must be absent under pilot.model"),
     ({"model": "crossover", "lead_time_constant_s": 0.2},
      "pilot.lead_time_constant_s must be absent under pilot.model = 'crossover' (a setting of the 'precision' pilot)"),
-    ({"altitude_gate": "action"},
-     "pilot.altitude_gate must be absent under pilot.model = 'discrete' (a setting of the 'crossover' pilot)"),
+    ({"pitch_gain_deg_per_deg": 2.0},
+     "pilot.pitch_gain_deg_per_deg must be absent under pilot.model = 'discrete' (a setting of the 'crossover' pilot)"),
+    ({"altitude_gate": "all"}, "unknown choice in pilot.altitude_gate 'all'; known: 'action', 'outer_loop'"),
+    ({"motor_error_through_nm": "yes"}, "pilot.motor_error_through_nm must be true or false; got 'yes'"),
+    ({"hand_limit_deg": 0}, "pilot.hand_limit_deg must be a number > 0 [deg]; got 0"),
+    ({"hand_rate_limit_deg_s": -5}, "pilot.hand_rate_limit_deg_s must be a number > 0 [deg/s]; got -5"),
     ({"model": "crossover", "target_phase_margin_deg": 95.0},
      "pilot.target_phase_margin_deg must be a finite number > 0 and < 90 [deg]; got 95.0"),
     ({"model": "crossover", "target_phase_margin_deg": 0},
@@ -117,3 +121,173 @@ def test_the_phase_margin_rule_lowers_k_as_the_delay_grows_and_pins_the_plant():
     flown = effective_settings(settings, {"reaction_time_s": 0.45})
     assert flown.gain_rule == "fixed" and flown.pitch_gain_deg_per_deg == gains[0]
     assert "pitch_plant" in settings.to_dict()
+
+
+# --- the options every family has, under the discrete pilot ---------------------------------------
+
+def test_the_discrete_pilots_options_are_off_by_default_and_left_out_of_the_manifest():
+    legacy = {"scan_sequence", "pitch_kp_deg_per_deg", "pitch_ki_deg_per_deg_s", "altitude_kp_deg_per_m",
+              "altitude_ki_deg_per_m_s", "max_pitch_command_offset_deg", "law", "error_mode",
+              "neuromuscular_time_constant_s", "altitude_error_at"}
+    assert set(PilotSettings().to_dict()) == legacy  # what datasets flown before recorded: they resume
+    s = settings_from_mapping({"altitude_gate": "outer_loop", "motor_error_through_nm": True,
+                               "hand_limit_deg": 8.0, "hand_rate_limit_deg_s": float("inf")})
+    d = s.to_dict()
+    assert d["altitude_gate"] == "outer_loop" and d["motor_error_through_nm"] is True and d["hand_limit_deg"] == 8.0
+    assert "hand_rate_limit_deg_s" not in d
+    assert json.loads(json.dumps(PilotSettings(hand_rate_limit_deg_s=20.0).to_dict()))["hand_rate_limit_deg_s"] == 20.0
+
+
+class _Hand:
+    """A plant for unit tests of the agent: it records the writes and integrates the pilot's
+    first-order lag exactly between them."""
+
+    def __init__(self, tau_s, pitch_rad=0.0, altitude_m=0.0):
+        self.tau_s, self.state = tau_s, {"pitch_rad": pitch_rad, "roll_rad": 0.0, "altitude_m": altitude_m,
+                                         "airspeed_mps": 250.0}
+        self.command = self.hand = self.motor = 0.0
+        self.t = 0.0
+        self.max_rate = self.max_abs_hand = 0.0
+
+    def advance(self, t):
+        import math
+
+        self.max_rate = max(self.max_rate, abs(self.command - self.hand) / self.tau_s)
+        self.hand = self.command + (self.hand - self.command) * math.exp(-(t - self.t) / self.tau_s)
+        self.max_abs_hand = max(self.max_abs_hand, abs(self.hand + self.motor), abs(self.command + self.motor))
+        self.t = t
+
+    def read(self, name):
+        return self.state[name]
+
+    def write(self, name, value):
+        if name == "pilot_elevator_command_deg":
+            self.command = value
+        elif name == "elevator_motor_error_deg":
+            self.motor = value
+
+
+def _agent(settings, **factors):
+    from hfsim.pilot import PilotAgent
+
+    values = {**MEDIANS_NO_ERRORS, **factors}
+    return PilotAgent(settings, values, lambda t: (0.0, 0.0), 0.0, 0.0)
+
+
+def _run(agent, plant, until_s=30.0, swing=None):
+    while agent.next_event_time_s < until_s:
+        t = agent.next_event_time_s
+        plant.advance(t)
+        if swing is not None:
+            plant.state["pitch_rad"] = swing(t)
+        agent.handle(t, plant)
+
+
+def test_the_discrete_hand_limits_hold_the_lagged_hand():
+    import math
+
+    swing = (lambda t: 0.3 * math.sin(2.0 * t))  # +-17 deg of pitch error: commands of +-60 deg
+    free = _Hand(0.2)
+    _run(_agent(PilotSettings(), altitude_threshold_m=0.0), free, swing=swing)
+    assert free.max_rate > 100.0 and free.max_abs_hand > 30.0
+    limited = _Hand(0.2)
+    _run(_agent(PilotSettings(hand_limit_deg=10.0, hand_rate_limit_deg_s=25.0),
+                altitude_threshold_m=0.0, elevator_motor_error_deg=1.5), limited, swing=swing)
+    assert limited.max_rate <= 25.0 * (1 + 1e-9) and limited.max_abs_hand <= 10.0 + 1e-9
+
+
+def test_the_motor_error_enters_before_the_lag_when_asked():
+    plant = _Hand(0.2, pitch_rad=0.01)
+    agent = _agent(PilotSettings(motor_error_through_nm=True), altitude_threshold_m=0.0, elevator_motor_error_deg=1.5)
+    _run(agent, plant, until_s=2.0)
+    assert agent.n_actions > 0 and plant.motor == 0.0
+    assert plant.command == [e.value for e in agent.events if e.kind == "action"][-1]
+    after = _Hand(0.2, pitch_rad=0.01)
+    agent = _agent(PilotSettings(), altitude_threshold_m=0.0, elevator_motor_error_deg=1.5)
+    _run(agent, after, until_s=2.0)
+    assert after.motor == 1.5 and plant.command == pytest.approx(after.command + 1.5)
+
+
+def test_the_outer_loop_gate_acts_at_every_decision_with_a_dead_zone_on_altitude():
+    # 3 m off, inside a 6 m threshold: the action gate never acts; the outer-loop gate acts at
+    # every decision, and its altitude term is the dead zone's (zero): only the pitch error counts
+    plant = _Hand(0.2, pitch_rad=0.01, altitude_m=3.0)
+    gated = _agent(PilotSettings(), altitude_threshold_m=6.0)
+    _run(gated, plant, until_s=10.0)
+    assert gated.n_actions == 0
+    plant = _Hand(0.2, pitch_rad=0.01, altitude_m=3.0)
+    every = _agent(PilotSettings(altitude_gate="outer_loop"), altitude_threshold_m=6.0)
+    _run(every, plant, until_s=10.0)
+    assert every.n_actions > 10
+    no_altitude = _Hand(0.2, pitch_rad=0.01, altitude_m=0.0)
+    ref = _agent(PilotSettings(altitude_gate="outer_loop"), altitude_threshold_m=6.0)
+    _run(ref, no_altitude, until_s=10.0)
+    assert [e.value for e in every.events if e.kind == "action"] == [e.value for e in ref.events if e.kind == "action"]
+
+
+@pytest.mark.jsbsim
+def test_the_outer_loop_gate_at_a_zero_threshold_flies_the_paper_pilot_bit_for_bit():
+    """With PCT_h = 0 both readings of Eq 6 act at every decision with the whole altitude error."""
+    import numpy as np
+
+    from hfsim.flight import Flyer
+
+    factors = {**MEDIANS_NO_ERRORS, "altitude_threshold_m": 0.0, "pitch_observation_error_rad": 0.01}
+    a = Flyer().fly(factors)
+    b = Flyer(pilot=settings_from_mapping({"altitude_gate": "outer_loop"})).fly(factors)
+    assert a.fpi_m == b.fpi_m and a.n_actions == b.n_actions > 0
+    assert np.array_equal(a.trajectory["pitch_rad"], b.trajectory["pitch_rad"])
+    hand = a.trajectory["pilot_elevator_command_deg"][a.trajectory["time_s"] > 5.0]
+    assert np.max(np.abs(hand)) > 1.3  # the free hand's commands reach +-1.4 deg, in steps up to 1.9 deg
+    c = Flyer(pilot=settings_from_mapping({"hand_rate_limit_deg_s": 3.0, "hand_limit_deg": 1.0})).fly(factors)
+    assert c.status == "ok" and c.fpi_m != a.fpi_m
+    assert np.max(np.abs(c.trajectory["pilot_elevator_command_deg"][c.trajectory["time_s"] > 5.0])) <= 1.0 + 1e-9
+
+
+# --- the remnant of the continuous families ------------------------------------------------------
+
+def test_the_remnant_is_off_by_default_and_left_out_of_the_manifest():
+    s = settings_from_mapping({"model": "crossover"})
+    assert s.observation_remnant_ratio == 0 and s.motor_remnant_ratio == 0
+    assert not {"observation_remnant_ratio", "remnant_window_s"} & set(s.to_dict())
+    on = settings_from_mapping({"model": "precision", "motor_remnant_ratio": 0.1})
+    assert on.to_dict()["motor_remnant_ratio"] == 0.1 and on.to_dict()["remnant_bandwidth_rad_s"] == 10.0
+    with pytest.raises(ConfigError, match=r"^pilot.motor_remnant_ratio must be a finite number >= 0 and <= 10; got -0.1$"):
+        settings_from_mapping({"model": "crossover", "motor_remnant_ratio": -0.1})
+    with pytest.raises(ConfigError, match=r"^pilot.remnant_bandwidth_rad_s must be a finite number > 0; got 0"):
+        settings_from_mapping({"model": "crossover", "remnant_bandwidth_rad_s": 0})
+
+
+def test_the_remnants_variance_is_its_ratio_of_the_signals():
+    """The added noise's variance over 600 s of a 2 deg sine is 0.25 of the sine's (2 deg^2).
+    Its bandwidth (10 rad/s) leaves about 6000 independent samples: the variance estimate's
+    relative standard deviation is about 2 %, so the 10 % band fails a correct remnant with
+    probability far below 1 %."""
+    import math
+
+    from hfsim.pilots.continuous import _Remnant
+
+    dt = 1 / 120
+    remnant = _Remnant(settings_from_mapping({"model": "crossover", "observation_remnant_ratio": 0.25}), dt, 3)
+    x = [2.0 * math.sin(1.3 * k * dt) for k in range(72000)]
+    noise = [remnant.observation(v) - v for v in x]
+    late = noise[12000:]  # after the running variance's window has filled
+    assert sum(n * n for n in late) / len(late) == pytest.approx(0.25 * 2.0, rel=0.10)
+    again = _Remnant(settings_from_mapping({"model": "crossover", "observation_remnant_ratio": 0.25}), dt, 3)
+    assert [again.observation(v) - v for v in x[:100]] == noise[:100]  # seeded from the run's seed
+    assert remnant.motor(1.0) == 1.0  # the motor ratio is 0: no noise there
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_a_pilot_with_remnant_is_less_linear_and_the_same_for_the_same_seed():
+    from hfsim.studies.identify.task import fly_identification
+
+    factors = dict(MEDIANS_NO_ERRORS)
+    quiet = fly_identification(settings_from_mapping({"model": "precision"}), factors, seed=1)
+    noisy = settings_from_mapping({"model": "precision", "motor_remnant_ratio": 0.1, "observation_remnant_ratio": 0.1})
+    a = fly_identification(noisy, factors, seed=1)
+    b = fly_identification(noisy, factors, seed=1)
+    assert quiet.estimate.linear_fraction > 0.99
+    assert 0.6 < a.estimate.linear_fraction < 0.9, a.estimate.linear_fraction  # 0.77 measured
+    assert (a.hand_deg == b.hand_deg).all()

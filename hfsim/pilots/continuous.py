@@ -89,6 +89,16 @@ class ContinuousSettings:
     """Hand authority: |hand elevator| <= this. [deg]"""
     hand_rate_limit_deg_s: float = math.inf
     """Hand rate limit. [deg/s]"""
+    observation_remnant_ratio: float = 0.0
+    """Observation remnant: noise on the perceived pitch error whose variance is this fraction of
+    that error's (running) variance; 0 (the default) is off. [-]"""
+    motor_remnant_ratio: float = 0.0
+    """Motor remnant: noise on the pilot's shaped command (before H_nm) whose variance is this
+    fraction of that command's (running) variance; 0 (the default) is off. [-]"""
+    remnant_bandwidth_rad_s: float = 10.0
+    """Bandwidth of the remnant's noise (white noise through a first-order lag). [rad/s]"""
+    remnant_window_s: float = 10.0
+    """Time constant of the running variances the remnant is scaled by. [s]"""
 
     def __post_init__(self):
         _check(self, "pilot")
@@ -96,12 +106,18 @@ class ContinuousSettings:
     def to_dict(self) -> dict[str, object]:
         """Plain data for the manifest; with the ``phase_margin`` rule, the plant it uses too."""
         d = {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in asdict(self).items()}
+        if self.observation_remnant_ratio == 0 and self.motor_remnant_ratio == 0:
+            for name in REMNANT_SETTING_NAMES:  # off: the dict of datasets flown before it existed
+                del d[name]
         if self.gain_rule == "phase_margin":
             from .plant import F16_PITCH_PLANT
 
             d["pitch_plant"] = asdict(F16_PITCH_PLANT)
         return d
 
+
+REMNANT_SETTING_NAMES = ("observation_remnant_ratio", "motor_remnant_ratio", "remnant_bandwidth_rad_s",
+                         "remnant_window_s")
 
 SHARED_SETTING_NAMES = tuple(f.name for f in fields(ContinuousSettings)
                              if f.name not in ("model", "lead_time_constant_s", "lag_time_constant_s"))
@@ -133,6 +149,10 @@ def _check(s: ContinuousSettings, field: str) -> None:
         raise must_be(f"{field}.motor_error_through_nm", "true or false", s.motor_error_through_nm)
     check_number(f"{field}.hand_limit_deg", s.hand_limit_deg, low=0, low_open=True, finite=False)
     check_number(f"{field}.hand_rate_limit_deg_s", s.hand_rate_limit_deg_s, low=0, low_open=True, finite=False)
+    for name in ("observation_remnant_ratio", "motor_remnant_ratio"):
+        check_number(f"{field}.{name}", getattr(s, name), low=0, high=10)
+    check_number(f"{field}.remnant_bandwidth_rad_s", s.remnant_bandwidth_rad_s, low=0, low_open=True)
+    check_number(f"{field}.remnant_window_s", s.remnant_window_s, low=0, low_open=True, unit="s")
 
 
 def from_mapping(model: str, defaults: ContinuousSettings, names: tuple[str, ...],
@@ -253,6 +273,8 @@ class ContinuousPilot:
         self._next_tick = 0
         self._theta_c_rad, self._held = reference(start_time_s)[1], self._action_gate
         self._read_pitch = self._write = None
+        on = s.observation_remnant_ratio > 0 or s.motor_remnant_ratio > 0
+        self._remnant = _Remnant(s, dt, seed) if on else None
         self.forcing = None
         """time -> a disturbance added to the hand after H_nm [deg] (identification)."""
         self.recorder = None
@@ -327,6 +349,7 @@ class ContinuousPilot:
         limited = self._rate != math.inf or self._limit != math.inf
         forcing, recorder = self.forcing, self.recorder
         x1, x2, y1, y2, hand = self._x1, self._x2, self._y1, self._y2, self.hand_deg
+        remnant = self._remnant
         i = self._i
         step = sim.step_count
         try:
@@ -335,6 +358,8 @@ class ContinuousPilot:
                     self._tick(step, sim)
                 theta = read_pitch()
                 buf[i] = (theta + self._e_theta_now - self._theta_c_rad) * DEG_PER_RAD
+                if remnant is not None:
+                    buf[i] = remnant.observation(buf[i])
                 gate[i] = self._held
                 j = i - m
                 if j < 0:
@@ -347,6 +372,8 @@ class ContinuousPilot:
                         ly = l0 * x + l1 * lx - l2 * ly
                         lx = x
                         x = ly
+                    if remnant is not None:
+                        x = remnant.motor(x)
                     if through_nm:
                         x += self._e_de_now
                     y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
@@ -380,6 +407,53 @@ class ContinuousPilot:
         elif total < -self._limit:
             hand = -self._limit - self.take_over_deg
         return hand
+
+
+REMNANT_STREAM = 7
+"""The key of the remnant's stream of the run's seed (``hfsim.seeds.child(seed, 7)``): its noise
+is the run's alone, and drawing it leaves the other noise (``error_mode = "noise"``) unchanged."""
+
+
+class _Remnant:
+    """The remnant of a continuous pilot: white noise through a first-order lag of bandwidth
+    ``remnant_bandwidth_rad_s`` (unit stationary variance, exactly, at any step), scaled at each
+    step to ``sqrt(ratio)`` times the running standard deviation of the signal it is added to
+    (an exponentially weighted variance with time constant ``remnant_window_s``)."""
+
+    _BLOCK = 4096
+
+    def __init__(self, s: ContinuousSettings, dt_s: float, seed):
+        import numpy as np
+
+        from ..seeds import child
+
+        self._rng = np.random.default_rng(child(0 if seed is None else seed, REMNANT_STREAM))
+        self._a = math.exp(-s.remnant_bandwidth_rad_s * dt_s)
+        self._b = math.sqrt(1.0 - self._a * self._a)
+        self._alpha = 1.0 - math.exp(-dt_s / s.remnant_window_s)
+        self._ratio = {"observation": math.sqrt(s.observation_remnant_ratio), "motor": math.sqrt(s.motor_remnant_ratio)}
+        self._state = {"observation": [0.0, 0.0, 0.0], "motor": [0.0, 0.0, 0.0]}  # mean, variance, noise
+        self._draws, self._k = self._rng.standard_normal(self._BLOCK), 0
+
+    def _add(self, channel: str, x: float) -> float:
+        r = self._ratio[channel]
+        if r == 0.0:
+            return x
+        st = self._state[channel]
+        diff = x - st[0]
+        st[0] += self._alpha * diff
+        st[1] = (1.0 - self._alpha) * (st[1] + self._alpha * diff * diff)
+        if self._k == self._BLOCK:
+            self._draws, self._k = self._rng.standard_normal(self._BLOCK), 0
+        st[2] = self._a * st[2] + self._b * float(self._draws[self._k])
+        self._k += 1
+        return x + r * math.sqrt(st[1]) * st[2]
+
+    def observation(self, x: float) -> float:
+        return self._add("observation", x)
+
+    def motor(self, x: float) -> float:
+        return self._add("motor", x)
 
 
 def family(model: str, defaults: ContinuousSettings, names: tuple[str, ...]):
