@@ -258,3 +258,36 @@ def test_runs_identify_a_population_one_row_each_and_resume(tmp_path):
     assert path.stat().st_mtime_ns == stamp
     proc = run_hfsim("identify", "--out", tmp_path / "r", "--runs", "4", "--analytic")
     assert_one_line_error(proc, "identify.csv must be written with the same config, pilot and --runs to resume")
+
+
+def test_t4_delay_band_is_the_low_frequency_limit():
+    """T4's band (0.46-0.53 s) is the formula T_RT + sum h^2/(2 sum h) + tau_NS, the delay as
+    w -> 0; fitted near crossover (the estimator's bins) the exact describing function of the
+    same pilot reads less, because the lag's phase arctan(w tau_NS) is a shorter delay there."""
+    from hfsim.studies.identify.analytic import describing_function
+    from hfsim.studies.identify.estimate import fit_delay
+
+    w = Multisine().frequencies_rad_s
+    wc = describing_function_margins(0.1, 0.1)["crossover_frequency_rad_s"]
+    pilot = describing_function(w, 0.1, 0.1) / -F16_PITCH_PLANT.response(w)  # K e^(-tau s)-like
+    assert fit_delay(w, pilot / (1j * w), wc) == pytest.approx(0.439, abs=0.005)
+    low = np.array([1e-3])
+    tau_0 = -np.angle(describing_function(low, 0.1, 0.1) / -F16_PITCH_PLANT.response(low))[0] / low[0]
+    assert tau_0 == pytest.approx(0.1 + 0.21 / 1.8 + 0.2 + (0.3 - 0.1) * 0.2 / 0.9, abs=1e-3)  # 0.461 s
+
+
+def test_t6_crossover_miss_is_the_plant_not_the_estimator():
+    """The crossover pilot's exact loop at its defaults (no flight) has the flown margins: PM
+    near 89 deg and tau_e near 0.15 s, outside T6, because the plant is not K/s near crossover."""
+    from hfsim.pilots.gains import pilot_shape
+    from hfsim.studies.identify.estimate import margins_of
+    from hfsim.studies.identify.run import median_factors
+
+    s = settings_from_mapping({"model": "crossover"})
+    w = Multisine().frequencies_rad_s
+    L = s.pitch_gain_deg_per_deg * pilot_shape(s, median_factors()["reaction_time_s"], w) * -F16_PITCH_PLANT.response(w)
+    m = margins_of(w, L)
+    assert m["phase_margin_deg"] == pytest.approx(89.3, abs=0.5) and m["effective_delay_s"] == pytest.approx(0.142, abs=0.01)
+    wf = np.array([1.6 / 1.1, 1.6 * 1.1])
+    slope = np.diff(20 * np.log10(np.abs(F16_PITCH_PLANT.response(wf)))) / np.diff(np.log10(wf))
+    assert -12 < slope[0] < -8  # the plant's |Yc| falls ~ -10 dB/decade at crossover, not K/s's -20

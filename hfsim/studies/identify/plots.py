@@ -14,7 +14,8 @@ def _label_side(x: float, w: np.ndarray) -> dict[str, object]:
     the left half of the (log) frequency range, to its left in the right half."""
     lo, hi = math.log(float(np.min(w))), math.log(float(np.max(w)))
     right = math.log(x) <= (lo + hi) / 2
-    return {"xytext": (5 if right else -5, 8), "textcoords": "offset points", "ha": "left" if right else "right"}
+    return {"xytext": (5 if right else -5, 8), "textcoords": "offset points", "ha": "left" if right else "right",
+            "bbox": {"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.0}}
 
 
 def plot_bode(est, title: str = ""):

@@ -8,7 +8,7 @@ from pathlib import Path
 from ...errors import check_number, must_be, unknown_name
 from ...factors import FACTORS, table1_population
 
-__all__ = ["parse_factors", "identify", "identify_population", "median_factors", "FACTOR_ALIASES"]
+__all__ = ["parse_factors", "identify", "identify_population", "identify_one", "median_factors", "FACTOR_ALIASES"]
 
 FACTOR_ALIASES = {f.symbol: name for name, f in FACTORS.items()}
 """Paper symbol -> canonical name (``T_RT`` -> ``reaction_time_s``)."""
@@ -63,12 +63,15 @@ def identify(config, out: Path, factors: dict[str, float], *, pilot_model: str |
     cfg, settings, model = _setup(config, pilot_model, analytic)
     values = {**median_factors(cfg.factors), **factors}
     out.mkdir(parents=True, exist_ok=True)
-    summary = _identify_one(cfg, settings, model, values, out, analytic, figure=True)
+    summary = identify_one(cfg, settings, model, values, out, analytic, figure=True)
     write_json_atomic(json_safe(summary), out / "identify.json")
     return summary
 
 
-def _identify_one(cfg, settings, model, values, out: Path, analytic: bool, figure: bool, seed=None):
+def identify_one(cfg, settings, model, values, out: Path | None, analytic: bool, figure: bool, seed=None,
+                 figure_name: str = "bode.png"):
+    """One pilot's identify.json fields: `settings` of family `model` at the factor `values`, on
+    `cfg`'s scenario and aircraft; with `figure`, its Bode figure as ``out/figure_name``."""
     from .analytic import describing_function_margins, scan_spectral_radius
 
     summary: dict[str, object] = {"pilot_model": model, "factors": values, "pilot_settings": settings.to_dict()}
@@ -89,7 +92,7 @@ def _identify_one(cfg, settings, model, values, out: Path, analytic: bool, figur
         if flight.estimate is not None:
             summary.update(flight.estimate.summary())
             if figure:
-                save(plot_bode(flight.estimate, title=f"{model} pilot"), out / "bode.png")
+                save(plot_bode(flight.estimate, title=f"{model} pilot"), out / figure_name)
         summary["method"] = "multisine flight (80 s window after a 20 s run-in)"
     return summary
 
@@ -130,7 +133,7 @@ def identify_population(config, out: Path, runs: int, *, pilot_model: str | None
         if run_id in done:
             continue
         values = dict(zip(FACTOR_NAMES, map(float, matrix[run_id])))
-        summary = _identify_one(cfg, settings, model, values, out, analytic, figure=False,
+        summary = identify_one(cfg, settings, model, values, out, analytic, figure=False,
                                 seed=run_seed(cfg.seed, run_id))
         rows.append({"run_id": run_id, **{k: v for k, v in summary.items() if k in columns}, **values})
         frame = pd.DataFrame(rows).reindex(columns=columns).sort_values("run_id")

@@ -369,7 +369,12 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append(_table(comparison.rename(columns={"paper": "the paper", "agrees": "agrees?"})))
     parts.append(_robustness_link(out_dir, report_dir))
 
-    parts.append("<h2>9. Settings, versions and stage times</h2>")
+    from ...campaign.config import as_campaign
+    from .human import human_section
+
+    parts.append(human_section(as_campaign(settings.campaign), report_dir, 9))
+
+    parts.append("<h2>10. Settings, versions and stage times</h2>")
     times = pd.DataFrame([{"stage": s, "wall time [s]": f"{stages[s]['seconds']:.1f}"
                            if "seconds" in stages.get(s, {}) else "(this page, being written)"}
                           for s in STAGES if s in stages or s == "report"])
