@@ -291,3 +291,27 @@ def test_a_pilot_with_remnant_is_less_linear_and_the_same_for_the_same_seed():
     assert quiet.estimate.linear_fraction > 0.99
     assert 0.6 < a.estimate.linear_fraction < 0.9, a.estimate.linear_fraction  # 0.77 measured
     assert (a.hand_deg == b.hand_deg).all()
+
+
+# --- the Must show's one-line errors, as a user meets them ---------------------------------------
+
+@pytest.mark.parametrize("pilot, fragment", [
+    ('model = "crossovr"', "unknown pilot model in campaign.pilot.model 'crossovr'; did you mean 'crossover'?"),
+    ('model = "precision"\ntarget_phase_margin_deg = 90',
+     "campaign.pilot.target_phase_margin_deg must be a finite number > 0 and < 90 [deg]; got 90"),
+    ('model = "crossover"\ntarget_phase_margin_deg = -5',
+     "campaign.pilot.target_phase_margin_deg must be a finite number > 0 and < 90 [deg]; got -5"),
+    ('model = "crossover"\naltitude_error_at = "reading"',
+     "campaign.pilot.altitude_error_at must be absent under campaign.pilot.model = 'crossover' (a setting of the "
+     "'discrete' pilot)"),
+])
+def test_a_campaign_file_with_a_bad_pilot_is_one_line(tmp_path, pilot, fragment):
+    path = tmp_path / "c.toml"
+    path.write_text(f'[campaign]\nname = "c"\nruns = 2\nseed = 1\n[pilot]\n{pilot}\n')
+    assert_one_line_error(run_hfsim("campaign", "run", path, "--out", tmp_path / "d"), fragment)
+
+
+def test_an_unknown_pilot_model_flag_is_one_line(tmp_path):
+    for verb in ("fly", "identify"):
+        proc = run_hfsim(verb, "--pilot-model", "crosover", "--out", tmp_path / verb)
+        assert_one_line_error(proc, "argument --pilot-model: invalid choice: 'crosover'")

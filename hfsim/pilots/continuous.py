@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
+from types import SimpleNamespace
 
 from ..errors import check_number, must_be, unknown_name
 from ..units import DEG_PER_RAD, RAD_PER_DEG
@@ -174,9 +175,9 @@ def from_mapping(model: str, defaults: ContinuousSettings, names: tuple[str, ...
         else:
             value = check_number(f"{field}.{key}", value, finite=False)
         kwargs[key] = value
-    out = replace(defaults, **{k: kwargs[k] for k in kwargs if k in known}, model=model)
-    _check(out, field)
-    return out
+    given = {k: kwargs[k] for k in kwargs if k in known}
+    _check(SimpleNamespace(**{**asdict(defaults), **given, "model": model}), field)  # named under `field`
+    return replace(defaults, **given, model=model)
 
 
 class ContinuousPilot:
