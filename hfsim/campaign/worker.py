@@ -7,6 +7,8 @@ same task gives the same row in any process, on any executor, in any order.
 
 The flight itself comes from a *flyer factory*, ``factory(scenario, aircraft, pilot) -> flyer``
 with ``flyer.fly(factors, seed) -> FlightResult``. The default builds ``hfsim.flight.Flyer``. A
+result may carry ``columns``, a dict of the study's own columns it measured: they go into the row
+(and are written where the dataset's spec declares them). A
 flyer holds a JSBSim instance, which cannot be pickled, so each worker process (and thread)
 builds its own and keeps it for the next runs. Tests pass their own factories (a picklable,
 hashable, module-level callable).
@@ -240,6 +242,8 @@ def fly_task(task: RunTask) -> RunOutcome:
             wall_time_s=wall_time_s,
             scan_spectral_radius=_optional_float(getattr(result, "scan_spectral_radius", None)),
         )
+        # a study's flyer may measure its own columns (hfsim identify --runs): kept where declared
+        row.update({k: v for k, v in (getattr(result, "columns", None) or {}).items() if k not in RUN_COLUMNS})
         trajectory = None
         if task.spec.trajectories:
             kept = {k: result.trajectory[k] for k in trajectory_columns(task.spec.signals) if k != "run_id"}

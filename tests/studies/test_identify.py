@@ -245,19 +245,65 @@ def test_t10_oscillating_discrete_flights_are_scan_locked():
 def test_runs_identify_a_population_one_row_each_and_resume(tmp_path):
     import pandas as pd
 
+    from hfsim.campaign import InlineExecutor
+    from hfsim.dataset import read_manifest
     from hfsim.studies.identify.run import identify_population
 
-    path = identify_population("paper", tmp_path / "r", 3, analytic=True)
+    with InlineExecutor() as ex:
+        path = identify_population("paper", tmp_path / "r", 3, analytic=True, executor=ex)
     table = pd.read_csv(path)
     assert list(table.run_id) == [0, 1, 2]
     assert {"reaction_time_s", "dwell_time_s", "scan_spectral_radius", "gain_margin_db"} <= set(table.columns)
     for _, row in table.iterrows():
         assert row.scan_spectral_radius == pytest.approx(scan_spectral_radius(row.dwell_time_s, row.reaction_time_s))
-    stamp = path.stat().st_mtime_ns
-    identify_population("paper", tmp_path / "r", 3, analytic=True)  # resumed: nothing left to do
-    assert path.stat().st_mtime_ns == stamp
-    proc = run_hfsim("identify", "--out", tmp_path / "r", "--runs", "4", "--analytic")
-    assert_one_line_error(proc, "identify.csv must be written with the same config, pilot and --runs to resume")
+    assert read_manifest(tmp_path / "r")["kind"] == "identify"  # DIR is a dataset like any other
+    stamp = sorted(p.stat().st_mtime_ns for p in (tmp_path / "r" / "runs").iterdir())
+    with InlineExecutor() as ex:
+        identify_population("paper", tmp_path / "r", 3, analytic=True, executor=ex)  # resumed: nothing flies
+    assert sorted(p.stat().st_mtime_ns for p in (tmp_path / "r" / "runs").iterdir()) == stamp
+    from hfsim.errors import HfsimError
+
+    with InlineExecutor() as ex, pytest.raises(HfsimError, match=r"holds a identify with another config "
+                                                                 r"\(identify.campaign.runs is 3 there, 4 here\)"):
+        identify_population("paper", tmp_path / "r", 4, analytic=True, executor=ex)
+
+
+@pytest.mark.slow
+def test_runs_give_the_same_rows_on_any_executor(tmp_path):
+    """--runs N on the shared executor flags: the same identify.csv from local processes (2
+    workers, 1 run per task) as from this process."""
+    proc = run_hfsim("identify", "--out", tmp_path / "a", "--runs", "5", "--analytic", "--workers", "2",
+                     "--runs-per-task", "1", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    from hfsim.campaign import InlineExecutor
+    from hfsim.studies.identify.run import identify_population
+
+    with InlineExecutor() as ex:
+        identify_population("paper", tmp_path / "b", 5, analytic=True, executor=ex)
+    assert (tmp_path / "a" / "identify.csv").read_text() == (tmp_path / "b" / "identify.csv").read_text()
+
+
+def test_executor_flags_without_runs_are_refused(tmp_path):
+    for flag in (["--workers", "2"], ["--dask-local", "2"], ["--runs-per-task", "3"]):
+        proc = run_hfsim("identify", "--out", tmp_path / "x", *flag)
+        assert_one_line_error(proc, f"{flag[0]} does nothing without --runs (one pilot flies in this process); drop it")
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_runs_fly_identifications_on_a_dask_cluster_as_locally(tmp_path):
+    """Two flown identifications of the precision pilot: the same rows on a Dask LocalCluster
+    as in local processes."""
+    args = ["--runs", "2", "--pilot-model", "precision", "--quiet"]
+    a = run_hfsim("identify", "--out", tmp_path / "a", *args, "--workers", "2", timeout=600)
+    b = run_hfsim("identify", "--out", tmp_path / "b", *args, "--dask-local", "2", timeout=600)
+    assert a.returncode == 0 and b.returncode == 0, (a.stderr[-500:], b.stderr[-500:])
+    text = (tmp_path / "a" / "identify.csv").read_text()
+    assert text == (tmp_path / "b" / "identify.csv").read_text()
+    import pandas as pd
+
+    table = pd.read_csv(tmp_path / "a" / "identify.csv")
+    assert (table.linear_fraction > 0.99).all() and table.scan_spectral_radius.isna().all()
 
 
 def test_t4_delay_band_is_the_low_frequency_limit():

@@ -1,10 +1,11 @@
-"""``hfsim identify [CONFIG] --out DIR [--factor NAME=VALUE ...] [--runs N] [--pilot-model M] [--analytic] [--quiet]``."""
+"""``hfsim identify [CONFIG] --out DIR [--factor NAME=VALUE ...] [--runs N] [--pilot-model M] [--analytic]
+[executor flags] [--quiet]``."""
 
 from __future__ import annotations
 
 import argparse
 
-from ...cli_args import output_folder, size
+from ...cli_args import add_executor_arguments, executor_from_args, output_folder, refuse_unused, size
 
 __all__ = ["register"]
 
@@ -28,10 +29,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
                    help="override CONFIG's [pilot] model (its family's defaults)")
     p.add_argument("--runs", type=size("study-runs"), default=None, metavar="N",
-                   help="N pilots of CONFIG's population instead of one: DIR/identify.csv, one row each (resumable)")
+                   help="N pilots of CONFIG's population instead of one, flown on the executor: DIR is their "
+                        "dataset, DIR/identify.csv one row each (resumable)")
     p.add_argument("--analytic", action="store_true",
                    help="discrete pilot only: no flights; the scan cycle's spectral radius and describing-function margins")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_executor_arguments(p)  # with --runs; --quiet in every mode
     p.set_defaults(func=cmd_identify)
 
 
@@ -40,22 +42,21 @@ def cmd_identify(args) -> int:
 
     from ...errors import must_be
 
-    from .run import identify, identify_population, parse_factors
+    from .run import check_setup, identify, identify_population, parse_factors
 
     factors = parse_factors(args.factor)  # a bad flag is one line before anything flies
     if args.runs is not None:
         if factors:
             raise must_be("--factor", "absent with --runs (the population gives the factors)", args.factor)
-
-        def show(done: int, total: int) -> None:
-            if not args.quiet:
-                print(f"\r{done}/{total} pilots identified", end="" if done < total else "\n", flush=True)
-
-        path = identify_population(args.config, Path(args.out), args.runs, pilot_model=args.pilot_model,
-                                   analytic=args.analytic, progress=show)
+        check_setup(args.config, args.pilot_model, args.analytic)  # before any worker starts
+        with executor_from_args(args) as executor:
+            path = identify_population(args.config, Path(args.out), args.runs, pilot_model=args.pilot_model,
+                                       analytic=args.analytic, executor=executor, quiet=args.quiet)
         if not args.quiet:
             print(f"wrote {path}")
         return 0
+    for dest in ("workers", "scheduler", "dask_local", "runs_per_task"):
+        refuse_unused(args, dest, "without --runs (one pilot flies in this process)")
     summary = identify(args.config, Path(args.out), factors, pilot_model=args.pilot_model, analytic=args.analytic)
     if not args.quiet:
         shown = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in summary.items()

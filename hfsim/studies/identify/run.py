@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from ...errors import check_number, must_be, unknown_name
 from ...factors import FACTORS, table1_population
+from .one import identify_one
 
-__all__ = ["parse_factors", "identify", "identify_population", "identify_one", "median_factors", "FACTOR_ALIASES"]
+__all__ = ["parse_factors", "identify", "identify_population", "identify_one", "check_setup", "median_factors",
+           "FACTOR_ALIASES"]
 
 FACTOR_ALIASES = {f.symbol: name for name, f in FACTORS.items()}
 """Paper symbol -> canonical name (``T_RT`` -> ``reaction_time_s``)."""
@@ -40,6 +41,11 @@ def median_factors(population=None) -> dict[str, float]:
     return {name: float(spec.ppf(0.5)) for name, spec in (population or table1_population()).items()}
 
 
+def check_setup(config, pilot_model: str | None, analytic: bool) -> None:
+    """Refuse, in one line, a config, pilot model or --analytic that cannot be identified."""
+    _setup(config, pilot_model, analytic)
+
+
 def _setup(config, pilot_model: str | None, analytic: bool):
     from ...campaign.config import as_campaign
     from ...pilots import settings_from_mapping
@@ -68,80 +74,54 @@ def identify(config, out: Path, factors: dict[str, float], *, pilot_model: str |
     return summary
 
 
-def identify_one(cfg, settings, model, values, out: Path | None, analytic: bool, figure: bool, seed=None,
-                 figure_name: str = "bode.png"):
-    """One pilot's identify.json fields: `settings` of family `model` at the factor `values`, on
-    `cfg`'s scenario and aircraft; with `figure`, its Bode figure as ``out/figure_name``."""
-    from .analytic import describing_function_margins, scan_spectral_radius
-
-    summary: dict[str, object] = {"pilot_model": model, "factors": values, "pilot_settings": settings.to_dict()}
-    if model == "discrete":
-        summary["scan_spectral_radius"] = scan_spectral_radius(values["dwell_time_s"], values["reaction_time_s"],
-                                                               settings=settings)
-    if analytic:
-        summary.update({k: _num(v) for k, v in describing_function_margins(
-            values["dwell_time_s"], values["reaction_time_s"], settings=settings).items()})
-        summary["method"] = "analytic (scan cycle monodromy; describing function)"
-    else:
-        from .plots import plot_bode
-        from .task import fly_identification
-        from ...plots import save
-
-        flight = fly_identification(settings, values, scenario=cfg.scenario, aircraft=cfg.aircraft, seed=seed)
-        summary["diverged"] = flight.diverged
-        if flight.estimate is not None:
-            summary.update(flight.estimate.summary())
-            if figure:
-                save(plot_bode(flight.estimate, title=f"{model} pilot"), out / figure_name)
-        summary["method"] = "multisine flight (80 s window after a 20 s run-in)"
-    return summary
-
-
 def identify_population(config, out: Path, runs: int, *, pilot_model: str | None = None,
-                        analytic: bool = False, progress=None) -> Path:
+                        analytic: bool = False, executor=None, quiet: bool = True, progress=None) -> Path:
     """`runs` pilots of the config's population (its design and seed), one row each in
     DIR/identify.csv: the identify.json fields flattened, the six factors by canonical name.
-    Flown one after another in this process. Resumable: rows already in the file are kept and
-    their runs not flown again; a file written with other inputs is refused."""
-    import hashlib
-    import json
 
-    import pandas as pd
+    DIR is a dataset like any other (manifest, ``runs/`` shards; kind ``identify``): each
+    identification is one run, flown by `executor` (default: local processes, one per core,
+    started and stopped here), so the rows are the same on any executor and worker count, and
+    calling it again resumes (a dataset of other inputs is refused in one line). `progress` is a
+    :class:`~hfsim.campaign.progress.CampaignProgress` to count on, else one of its own (hidden
+    with `quiet`). identify.csv is written from the dataset at the end."""
+    import contextlib
+    from dataclasses import replace
 
-    from ...design import design_factors, run_seed
+    from ...campaign import LocalExecutor
+    from ...campaign.fly import fly_tasks
+    from ...campaign.progress import CampaignProgress
+    from ...campaign.run import campaign_tasks
+    from ...campaign.store import DatasetSpec, DatasetWriter
+    from ...campaign.worker import FlightSpec
+    from ...dataset import read_runs
     from ...factors import FACTOR_NAMES
     from ...files import write_text_atomic
+    from ...flight import flight_inputs
     from .estimate import SUMMARY_FIELDS
+    from .flyer import ANALYTIC_FLYER, COLUMNS, FLYER
 
     cfg, settings, model = _setup(config, pilot_model, analytic)
-    cfg = cfg.replace(runs=runs)
-    key = hashlib.sha256(json.dumps({"config": cfg.to_dict(), "pilot": settings.to_dict(), "analytic": analytic},
-                                    sort_keys=True, default=str).encode()).hexdigest()
-    out.mkdir(parents=True, exist_ok=True)
-    path, key_path = out / "identify.csv", out / "identify-inputs.sha256"
-    rows: list[dict] = []
-    if path.exists():
-        if not key_path.exists() or key_path.read_text().strip() != key:
-            raise must_be(f"{path}", "written with the same config, pilot and --runs to resume",
-                          "a file of other inputs (use another --out)")
-        rows = pd.read_csv(path).to_dict("records")
-    write_text_atomic(key + "\n", key_path)
-    done = {int(r["run_id"]) for r in rows}
-    matrix = design_factors(cfg)
-    columns = ["run_id", "pilot_model", *FACTOR_NAMES, "scan_spectral_radius", "diverged", *SUMMARY_FIELDS]
-    for run_id in range(runs):
-        if run_id in done:
-            continue
-        values = dict(zip(FACTOR_NAMES, map(float, matrix[run_id])))
-        summary = identify_one(cfg, settings, model, values, out, analytic, figure=False,
-                                seed=run_seed(cfg.seed, run_id))
-        rows.append({"run_id": run_id, **{k: v for k, v in summary.items() if k in columns}, **values})
-        frame = pd.DataFrame(rows).reindex(columns=columns).sort_values("run_id")
-        write_text_atomic(frame.to_csv(index=False), path)
-        if progress is not None:
-            progress(len(rows), runs)
+    pilot = {"model": model} if pilot_model is not None and pilot_model != (cfg.pilot or {}).get("model", "discrete") \
+        else cfg.pilot
+    cfg = cfg.replace(runs=runs, pilot=pilot)
+    flyer = ANALYTIC_FLYER if analytic else FLYER
+    flight = FlightSpec(cfg.scenario, cfg.aircraft, pilot, trajectories=False, flyer=flyer)
+    inputs = {**flight_inputs(cfg.scenario, cfg.aircraft, pilot), "flyer": flyer}
+    spec = DatasetSpec("identify", cfg.name, cfg.to_dict(), flight, inputs, runs_total=runs, seed=cfg.seed,
+                       columns=COLUMNS)
+    tasks = [replace(t, spec=flight) for t in campaign_tasks(cfg)]
+    with contextlib.ExitStack() as stack:
+        if executor is None:
+            executor = stack.enter_context(LocalExecutor())
+        bar = progress or stack.enter_context(CampaignProgress("identify", runs, quiet=quiet))
+        store = stack.enter_context(DatasetWriter(Path(out), spec))
+        fly_tasks(tasks, store, executor, progress=bar)
+    frame = read_runs(out).to_pandas()
+    frame["pilot_model"] = model
+    frame["diverged"] = frame["status"] == "departed"
+    columns = ["run_id", "pilot_model", *FACTOR_NAMES, "scan_spectral_radius", "diverged", *SUMMARY_FIELDS,
+               "status", "error"]
+    path = Path(out) / "identify.csv"
+    write_text_atomic(frame.reindex(columns=columns).sort_values("run_id").to_csv(index=False), path)
     return path
-
-
-def _num(x):
-    return float(x) if x is not None and math.isfinite(x) else None

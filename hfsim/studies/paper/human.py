@@ -43,7 +43,8 @@ def identify_pilots(campaign_config, report_dir: Path | None = None) -> list[dic
     With `report_dir`, each Bode figure is saved there as ``pilot_bode_<row>.png``."""
     from ...factors import table2_baseline
     from ...pilots import settings_from_mapping
-    from ..identify.run import identify_one, median_factors
+    from ..identify.one import identify_one
+    from ..identify.run import median_factors
 
     own = settings_from_mapping(campaign_config.pilot, field="pilot")
     own_model = getattr(own, "model", "discrete")
