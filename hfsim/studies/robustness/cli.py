@@ -25,11 +25,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the whole study under each named reading of the paper: which findings hold",
         description="Repeat the study (campaign, tornado, analysis, validation inside the paper's box and the "
         "oblique region) under each variant of a variants file: named readings of what the paper leaves "
-        "unspecified (a 300 m climb, true integrals, noise errors, T_RT as a pure delay, ...). Writes "
+        "unspecified (a 300 m climb, true integrals, noise errors, T_RT as a pure delay, a human-like pilot, "
+        "...). Writes "
         "DIR/findings.csv (one row per variant), the factor ranks, a heat map and DIR/report/index.html, which "
         "says which findings are robust and which depend on a reading. The variants' datasets fly at once on "
-        "one executor and resume; a finished variant stage is reused. With the shipped variants file (10 "
-        "variants) and the default sizes it flies about 7800 flights and runs 10 analyses: about 10 minutes "
+        "one executor and resume; a finished variant stage is reused. With the shipped variants file (12 "
+        "variants) and the default sizes it flies about 9300 flights and runs 12 analyses: about 12 minutes "
         "on 2 idle cores, longer on a busy machine.",
     )
     p.add_argument("--variants", metavar="FILE", default=None,
