@@ -7,6 +7,8 @@ same task gives the same row in any process, on any executor, in any order.
 
 The flight itself comes from a *flyer factory*, ``factory(scenario, aircraft, pilot) -> flyer``
 with ``flyer.fly(factors, seed) -> FlightResult``. The default builds ``hfsim.flight.Flyer``. A
+result may carry ``columns``, a dict of the study's own columns it measured: they go into the row
+(and are written where the dataset's spec declares them). A
 flyer holds a JSBSim instance, which cannot be pickled, so each worker process (and thread)
 builds its own and keeps it for the next runs. Tests pass their own factories (a picklable,
 hashable, module-level callable).
@@ -213,6 +215,10 @@ def _forget_flyer(spec: FlightSpec) -> None:
     getattr(_local, "flyers", {}).pop(spec.cache_key(), None)
 
 
+def _optional_float(x) -> float | None:
+    return None if x is None else float(x)
+
+
 def fly_task(task: RunTask) -> RunOutcome:
     """Fly one run. An exception in the flight is a ``failed`` outcome, never a raise."""
     start = time.perf_counter()
@@ -236,8 +242,11 @@ def fly_task(task: RunTask) -> RunOutcome:
             nz_min_g=float(getattr(result, "nz_min_g", math.nan)),
             nz_max_g=float(getattr(result, "nz_max_g", math.nan)),
             wall_time_s=wall_time_s,
+            scan_spectral_radius=_optional_float(getattr(result, "scan_spectral_radius", None)),
         )
         row.update({name: float(value) for name, value in getattr(result, "metrics", {}).items()})
+        # a study's flyer may measure its own columns (hfsim identify --runs): kept where declared
+        row.update({k: v for k, v in (getattr(result, "columns", None) or {}).items() if k not in RUN_COLUMNS})
         trajectory = None
         if task.spec.trajectories:
             kept = {k: result.trajectory[k] for k in trajectory_columns(task.spec.signals) if k != "run_id"}

@@ -53,3 +53,15 @@ def plant_of(aircraft) -> PitchPlant:
         return F16_PITCH_PLANT
     return PitchPlant(gain=table["gain"], zeros=tuple(table["zeros"]), poles=tuple(table["poles"]),
                       delay_s=table["delay_s"])
+
+
+def identified_pitch_plant(aircraft, tunables=None) -> PitchPlant | None:
+    """The identified pitch plant of an airframe (an :class:`~hfsim.aircraft.AircraftSpec` or a
+    shipped name) at its own settings: its aircraft file's ``[pitch_plant]``, the F-16's for the
+    F-16, else None (another airframe without one, or tunables that change its control laws: no
+    plant was identified for them)."""
+    if tunables:
+        return None
+    if getattr(aircraft, "pitch_plant", None) is not None:
+        return plant_of(aircraft)
+    return F16_PITCH_PLANT if getattr(aircraft, "name", aircraft) == "f16" else None
