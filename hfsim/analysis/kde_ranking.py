@@ -105,7 +105,7 @@ from .labels import Labels
 
 __all__ = [
     "DEFAULT_N_BOOTSTRAP", "DEFAULT_N_PERMUTATIONS", "METRICS", "RANKING_COLUMNS", "SCORE_LABELS", "FactorDensities",
-    "RankingResult", "format_p_value", "holm_adjusted", "rank_factors", "silverman_bandwidth",
+    "RankingResult", "format_p_value", "holm_adjusted", "rank_factors", "rank_intervals", "silverman_bandwidth",
 ]
 
 log = logging.getLogger(__name__)
@@ -514,6 +514,32 @@ def _ties(names: list[str], low: np.ndarray, high: np.ndarray) -> tuple[list[str
     return tied, group
 
 
+def rank_intervals(
+    names, scores, replicates, confidence: float = 0.95,
+) -> dict[str, np.ndarray | list]:
+    """Ranks with bootstrap rank intervals and ties, for any ranking by a score with replicates.
+
+    `names` and `scores` (n,) in any order, `replicates` (n, B): B bootstrap replicates of each
+    score. Returns, in rank order (largest score first, ties in the given order): ``order`` (the
+    indices into `names`), ``factor``, ``rank``, ``rank_low`` and ``rank_high`` (the ``(1-c)/2``
+    and ``(1+c)/2`` quantiles of each factor's replicate ranks, widened to contain its rank),
+    ``tied_with`` and ``tie_group`` (see the module doc). The KDE ranking and the GSA rankings
+    (:meth:`hfsim.studies.gsa.indices.GsaResult.ranking`) both use it.
+    """
+    scores = np.asarray(scores, float)
+    replicates = np.asarray(replicates, float).reshape(len(scores), -1)
+    tail = (1.0 - confidence) / 2.0
+    order = np.argsort(-scores, kind="stable")
+    rank = np.arange(1, len(scores) + 1)
+    ranks = _rank_rows(replicates[order])
+    low = np.minimum(np.quantile(ranks, tail, axis=1, method="lower").astype(int), rank)
+    high = np.maximum(np.quantile(ranks, 1 - tail, axis=1, method="higher").astype(int), rank)
+    ordered = [names[i] for i in order]
+    tied, group = _ties(ordered, low, high)
+    return {"order": order, "factor": ordered, "rank": rank, "rank_low": low, "rank_high": high,
+            "tied_with": tied, "tie_group": group}
+
+
 def rank_factors(
     labels: Labels,
     *,
@@ -588,16 +614,11 @@ def rank_factors(
     table = pd.DataFrame(rows, columns=["factor", "score", "score_low", "score_high", "p_value", "score_raw",
                                         "null_mean", "null_q95", "bandwidth_good", "bandwidth_poor"])
     table["p_adjusted"] = holm_adjusted(table["p_value"].to_numpy())
-    order = np.argsort(-table["score"].to_numpy(), kind="stable")
-    table = table.iloc[order].reset_index(drop=True)
-    rank = np.arange(1, len(table) + 1)
-    table["rank"] = rank
-    ranks = _rank_rows(np.asarray(replicates).reshape(len(table), n_bootstrap)[order])
-    table["rank_low"] = np.minimum(np.quantile(ranks, tail, axis=1, method="lower").astype(int), rank)
-    table["rank_high"] = np.maximum(np.quantile(ranks, 1 - tail, axis=1, method="higher").astype(int), rank)
-    tied, group = _ties(list(table["factor"]), table["rank_low"].to_numpy(), table["rank_high"].to_numpy())
-    table["tied_with"] = tied
-    table["tie_group"] = group
+    ranked = rank_intervals(list(table["factor"]), table["score"].to_numpy(),
+                            np.asarray(replicates).reshape(len(table), n_bootstrap), confidence)
+    table = table.iloc[ranked["order"]].reset_index(drop=True)
+    for column in ("rank", "rank_low", "rank_high", "tied_with", "tie_group"):
+        table[column] = ranked[column]
     table["significant"] = table["p_adjusted"] < alpha
     table["metric"] = metric
     table = table[RANKING_COLUMNS]

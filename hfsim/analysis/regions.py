@@ -14,8 +14,9 @@ A `Region` is what a validation campaign flies in and what ``validations.csv`` h
   study code. It samples by rejection like the half-spaces.
 
 A region carries the statistics a validation is judged by: in-sample ``stats`` (coverage,
-density, mass over the runs it was found on) and ``held_out`` ones (the density of the method
-that found it on runs it did not see: `held_out_stats`, by stratified K-fold cross-validation).
+density, mass over the runs it was found on) and ``held_out`` ones: the density it claims for new
+pilots, with an interval (`held_out_stats`: its in-sample density less the selection's optimism,
+measured by stratified K-fold cross-validation of the method that found it).
 
 **Files.** ``Region.write`` writes JSON of format ``"hfsim-region"``::
 
@@ -81,6 +82,7 @@ PAPER_BOX = {
 }
 """The paper's validation box (section 4.3; e_theta in [0, 0.02] rad, see NOTES.md). [factor units]"""
 DEFAULT_HELD_OUT_FOLDS = 5
+DEFAULT_HELD_OUT_REPEATS = 1
 
 
 def _symbol(name: str) -> str:
@@ -514,45 +516,99 @@ def held_out_stats(
     fit: Callable[[Labels], Region | Box | None],
     *,
     folds: int = DEFAULT_HELD_OUT_FOLDS,
+    repeats: int = DEFAULT_HELD_OUT_REPEATS,
+    region: Region | Box | None = None,
+    confidence: float = 0.95,
     seed: int | np.random.SeedSequence = 0,
 ) -> dict:
-    """Density and coverage on held-out runs of the regions that `fit` finds, by stratified K-fold CV.
+    """The density that `region` (default: ``fit(labels)``) claims for new pilots, by stratified
+    K-fold cross-validation of `fit` (labels -> region, or None for no region).
 
-    Each fold's runs are held out while `fit` (labels -> region, or None for no region) runs on the
-    others; the held-out runs inside that fold's region are pooled over the folds:
-    ``density = good inside / inside`` and ``coverage = good inside / good``, with a Wilson
-    interval of the density. This is the density of the *method* on unseen runs (each fold's
-    region is fit on (K-1)/K of the runs, slightly less well than the final region fit on all),
-    not an in-sample number that the selection has inflated. Cross-validation rather than one
-    hold-out split: with 500 runs a 30 % hold-out has ~50 runs in a box, 5-fold CV uses every
-    run once (~160) and the region itself is fit on all the runs.
+    **The claim** (``density``, ``ci_low``, ``ci_high``) is the region's in-sample density
+    corrected for the optimism of the selection: each fold fit (on the runs of K-1 folds) has a
+    density on its training runs and one on its held-out runs, and their mean difference over the
+    folds, weighted by the held-out runs inside, is the optimism ``O``; the claim is
+    ``d_in - O``. Its interval is normal, with a variance that adds the binomial variance of the
+    region's in-sample density (Agresti-Coull) and that of ``O`` (the spread of the fold
+    differences over the number of fold fits). It is what a validation campaign inside this region
+    estimates. `repeats` repeats the K-fold split with new shuffles (more fold fits, a steadier ``O``).
+
+    The pooled held-out density of the fold regions (``density_folds`` with its Wilson interval
+    ``ci_low_folds``, ``ci_high_folds``; ``n_inside``, ``n_good_inside`` and ``coverage`` count the
+    first repeat's held-out runs) was the claim before: it is the density of *other* regions (each
+    fold's, fit on fewer runs, narrower or wider than this one) and its Wilson interval treats them
+    as one region. On the paper campaign the fold regions were narrower and denser (mass 0.50
+    against 0.53), so it claimed 0.945 [0.910, 0.967] for a region whose validation found 0.897.
+    Measured on 120 planted populations of the paper's shape (the blurred band of
+    :mod:`hfsim.analysis.synthetic`, 500 runs each; :func:`hfsim.analysis.validation.claim_calibration`;
+    ``tests/analysis/test_region_calibration.py``): the 95 % interval of this claim covers the
+    region's true density in 97.5 % (oblique) and 95.8 % (PRIM) of them (mean error -0.004 and
+    -0.013; half-widths 0.048 and 0.069), and a 300-pilot validation bears it out in 95.8 % and
+    95.8 %; the pooled-folds claim covered the truth in 79 % and 80 %, and its interval held the
+    validation's ratio in 70 % and 73 %; the PRIM box's in-sample density is 0.042 high.
     """
     from sklearn.model_selection import StratifiedKFold
 
     folds = check_integer("folds", folds, minimum=2)
+    repeats = check_integer("repeats", repeats, minimum=1)
+    confidence = check_number("confidence", confidence, low=0.0, high=1.0, low_open=True, high_open=True)
     y = labels.good
     smallest = int(min(y.sum(), (~y).sum()))
     k = int(min(folds, smallest))
-    method = f"{k}-fold stratified cross-validation"
+    method = (f"{k}-fold stratified cross-validation" + (f" x {repeats}" if repeats > 1 else "")
+              + ", optimism-corrected")
+    nan = float("nan")
     if k < 2:
-        return {"method": method, "folds": k, "n_inside": 0, "n_good_inside": 0, "density": float("nan"),
-                "coverage": float("nan"), "ci_low": float("nan"), "ci_high": float("nan"), "folds_without_region": k}
+        return {"method": method, "folds": k, "repeats": repeats, "n_inside": 0, "n_good_inside": 0,
+                "density": nan, "coverage": nan, "ci_low": nan, "ci_high": nan, "folds_without_region": k}
+    final = fit(labels) if region is None else region
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    state = int(np.random.default_rng(ss).integers(2**31 - 1))
-    splitter = StratifiedKFold(n_splits=k, shuffle=True, random_state=state)
+    rng = np.random.default_rng(ss)
     n_in = k_in = empty = 0
-    for train, test in splitter.split(np.zeros(len(y)), y):
-        region = fit(subset_labels(labels, train))
-        if region is None:
-            empty += 1
-            continue
-        inside = as_region(region).contains(labels.runs.iloc[test])
-        n_in += int(inside.sum())
-        k_in += int((inside & y[test]).sum())
-    lo, hi = wilson_interval(k_in, n_in)
-    return {"method": method, "folds": k, "n_inside": n_in, "n_good_inside": k_in,
-            "density": k_in / n_in if n_in else float("nan"), "coverage": k_in / int(y.sum()),
-            "ci_low": lo, "ci_high": hi, "folds_without_region": empty}
+    gaps, weights = [], []
+    for r in range(repeats):
+        splitter = StratifiedKFold(n_splits=k, shuffle=True, random_state=int(rng.integers(2**31 - 1)))
+        for train, test in splitter.split(np.zeros(len(y)), y):
+            train_labels = subset_labels(labels, train)
+            fold_region = fit(train_labels)
+            if fold_region is None:
+                empty += 1
+                continue
+            fold_region = as_region(fold_region)
+            inside = fold_region.contains(labels.runs.iloc[test])
+            n_f, k_f = int(inside.sum()), int((inside & y[test]).sum())
+            if r == 0:
+                n_in += n_f
+                k_in += k_f
+            if n_f:
+                gaps.append(region_stats(fold_region, train_labels)["density"] - k_f / n_f)
+                weights.append(n_f)
+    lo_f, hi_f = wilson_interval(k_in, n_in, confidence)
+    out = {"method": method, "folds": k, "repeats": repeats, "n_inside": n_in, "n_good_inside": k_in,
+           "coverage": k_in / int(y.sum()), "density_folds": k_in / n_in if n_in else nan,
+           "ci_low_folds": lo_f, "ci_high_folds": hi_f, "folds_without_region": empty}
+    if final is None or len(gaps) < 2:
+        return {**out, "density": nan, "ci_low": nan, "ci_high": nan, "optimism": nan, "optimism_se": nan,
+                "density_in_sample": nan}
+    st = region_stats(final, labels)
+    w = np.asarray(weights, float) / np.sum(weights)
+    g = np.asarray(gaps, float)
+    optimism = float(w @ g)
+    optimism_se = float(np.sqrt(np.sum(w**2 * (g - optimism) ** 2) * len(g) / (len(g) - 1)))
+    z = float(_normal_quantile(0.5 + confidence / 2))
+    n, kk = st["n_inside"], st["n_good_inside"]
+    p_tilde = (kk + z * z / 2) / (n + z * z)
+    se = float(np.sqrt(p_tilde * (1 - p_tilde) / (n + z * z) + optimism_se**2))
+    density = float(np.clip(st["density"] - optimism, 0.0, 1.0))
+    return {**out, "density": density, "ci_low": float(max(density - z * se, 0.0)),
+            "ci_high": float(min(density + z * se, 1.0)), "se": se, "optimism": optimism,
+            "optimism_se": optimism_se, "fold_fits": len(g), "density_in_sample": float(st["density"])}
+
+
+def _normal_quantile(q: float) -> float:
+    from scipy.stats import norm
+
+    return float(norm.ppf(q))
 
 
 # -------------------------------------------------------------------------------------- sampling

@@ -207,7 +207,7 @@ def analyze(
         sub = subset_labels(labels, stratified_subsample(labels.good, REGION_MAX_RUNS, rng))
     regions: dict[str, Region] = {}
     if box is not None:
-        held = {**held_out_stats(sub, fit_box, folds=held_out_folds, seed=seeds[4]), "n_runs": len(sub.runs)}
+        held = {**held_out_stats(sub, fit_box, region=box, folds=held_out_folds, seed=seeds[4]), "n_runs": len(sub.runs)}
         region = as_region(box, name="prim", held_out=held)
         regions["prim"] = replace(region, settings={**region.settings, "box": how})
     resample = prim_resample(sub, prim, n=n_resamples, seed=seeds[5]) if n_resamples else None
@@ -219,7 +219,7 @@ def analyze(
     if oblique.region is not None:
         held = held_out_stats(
             sub, lambda lab: oblique_region(lab, factors=order, threshold=prim_threshold, seed=seeds[6]).region,
-            folds=held_out_folds, seed=seeds[7])
+            region=oblique.region, folds=held_out_folds, seed=seeds[7])
         held["n_runs"] = len(sub.runs)
         regions["oblique"] = oblique.region.with_held_out(held)
     seconds["oblique"] = time.perf_counter() - t

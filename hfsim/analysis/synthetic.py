@@ -24,6 +24,17 @@ pitch observation error and the elevator motor error cancel)::
 so at FPM = 5 m (`BAND_FPM_M`) the good runs are the band ``|s| <= 0.5`` (`band_contains`), about
 38 % of the population, that no axis-aligned box can cover at a high density; the other four
 factors are inert. `null_fpi_m` is an FPI that no factor affects.
+
+`noisy_band_fpi_m` is the band with the paper campaign's blur, for calibration checks of region
+claims: its mean grows across the band and with the reaction time, and half-normal noise makes
+the good probability a known smooth function (`noisy_band_probability_good`)::
+
+    mu = 6 m * |s| + 5 m * max(T_RT - 0.25 s, 0) / 0.1 s
+    fpi_m = mu + 1 m * |N(0, 1)|,   P(good | x) = 2 Phi((FPM - mu) / 1 m) - 1   (mu < FPM)
+
+At FPM = 6 m (`NOISY_BAND_FPM_M`) half the population is good and a region of density 0.9 holds
+about half of it, as on the paper campaign, so the true density of any region is a population mean
+of the known P(good | x), without flying.
 """
 
 from __future__ import annotations
@@ -48,8 +59,9 @@ from ..schema import (
 )
 
 __all__ = [
-    "BAND_FPM_M", "BAND_HALF_WIDTH", "BAND_NORMAL", "PLANTED_BOX", "band_contains", "band_fpi_m", "null_fpi_m",
-    "planted_fpi_m", "synthetic_runs", "write_synthetic_dataset",
+    "BAND_FPM_M", "BAND_HALF_WIDTH", "BAND_NORMAL", "NOISY_BAND_FPM_M", "PLANTED_BOX", "band_contains", "band_fpi_m",
+    "noisy_band_fpi_m", "noisy_band_probability_good", "null_fpi_m", "planted_fpi_m", "synthetic_runs",
+    "write_synthetic_dataset",
 ]
 
 _SCALES = {
@@ -97,6 +109,28 @@ def band_fpi_m(runs: pd.DataFrame, rng: np.random.Generator) -> np.ndarray:
 def band_contains(runs: pd.DataFrame) -> np.ndarray:
     """True inside the planted band ``|s| <= BAND_HALF_WIDTH`` (the good region at `BAND_FPM_M`)."""
     return np.abs(_band_coordinate(runs)) <= BAND_HALF_WIDTH
+
+
+NOISY_BAND_FPM_M = 6.0
+_NOISY_BAND_NOISE_M = 1.0
+
+
+def _noisy_band_mean_m(runs: pd.DataFrame) -> np.ndarray:
+    slow = np.maximum(runs["reaction_time_s"].to_numpy(float) - 0.25, 0.0) / 0.1
+    return 6.0 * np.abs(_band_coordinate(runs)) + 5.0 * slow
+
+
+def noisy_band_fpi_m(runs: pd.DataFrame, rng: np.random.Generator) -> np.ndarray:
+    """The blurred band's FPI (see the module docstring). [m]"""
+    return _noisy_band_mean_m(runs) + _NOISY_BAND_NOISE_M * np.abs(rng.normal(0.0, 1.0, len(runs)))
+
+
+def noisy_band_probability_good(runs: pd.DataFrame, fpm_m: float = NOISY_BAND_FPM_M) -> np.ndarray:
+    """P(good | factors) of `noisy_band_fpi_m` at margin `fpm_m` [m], exactly. [1]"""
+    from scipy.stats import norm
+
+    z = (float(fpm_m) - _noisy_band_mean_m(runs)) / _NOISY_BAND_NOISE_M
+    return np.clip(2.0 * norm.cdf(z) - 1.0, 0.0, 1.0)
 
 
 def null_fpi_m(runs: pd.DataFrame, rng: np.random.Generator) -> np.ndarray:

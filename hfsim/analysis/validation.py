@@ -16,9 +16,18 @@ exact test is conservative). The claimed densities are themselves estimates (the
 from a few hundred runs), so a large campaign can reject a small, unimportant gap: read the
 intervals beside the p-values.
 
+**Does the claim hold?** The held-out density is an estimate with an interval (``claim_low``,
+``claim_high``: :func:`hfsim.analysis.regions.held_out_stats`), and the campaign's ratio has its
+own binomial noise at its number of runs. ``predicted_low`` and ``predicted_high`` bound where the
+campaign's good ratio falls if the claim is right: ``claim +- z sqrt(se^2 + claim (1 - claim) /
+runs)``, with ``se`` the claim's standard error (its ``se``, or its interval's half-width over z
+for a region file without one); ``claim_holds`` says whether it falls there and ``p_value_claim``
+is the matching two-sided normal test. ``tests/analysis/test_region_calibration.py`` checks on
+planted populations that a correct claim holds in at least 90 % of validations.
+
 ``validations.csv`` (`write_validations`) has the columns `VALIDATION_COLUMNS`, then
-p_value_in_sample, p_value_held_out, coverage_held_out, runs_outside, failed, departed, method,
-fpm_m, interval.
+p_value_in_sample, p_value_held_out, coverage_held_out, claim_low, claim_high, predicted_low,
+predicted_high, p_value_claim, claim_holds, runs_outside, failed, departed, method, fpm_m, interval.
 
 `validate_dataset` is the first version's comparison of a validation dataset with the original
 campaign (four rows: original, original inside the box, validation, validation inside the box),
@@ -44,7 +53,8 @@ from .labels import Labels, label_runs
 from .regions import as_region
 
 __all__ = [
-    "VALIDATION_COLUMNS", "RegionValidation", "ValidationResult", "binomial_p_value", "validate_dataset",
+    "VALIDATION_COLUMNS", "RegionValidation", "ValidationResult", "binomial_p_value", "claim_prediction",
+    "validate_dataset",
     "validate_region", "validation_table", "wilson_interval", "write_validations",
 ]
 
@@ -80,6 +90,16 @@ class RegionValidation:
     """Two-sided exact binomial test of good/runs against density_held_out."""
     runs_outside: int
     """Validation runs outside the region (0 for a campaign drawn by sample_region); left out."""
+    predicted_low: float = float("nan")
+    predicted_high: float = float("nan")
+    """Where the good ratio falls, at `confidence`, if the held-out claim is right (module doc)."""
+    p_value_claim: float = float("nan")
+    """Two-sided normal test of good_ratio against the claim, with both uncertainties."""
+
+    @property
+    def claim_holds(self) -> bool:
+        """The good ratio lies in [predicted_low, predicted_high] (False where there is no claim)."""
+        return bool(self.predicted_low <= self.good_ratio <= self.predicted_high)
 
     @property
     def inside(self) -> np.ndarray:
@@ -95,6 +115,9 @@ class RegionValidation:
             "p_value_held_out": self.p_value_held_out,
             "coverage_held_out": float(r.held_out.get("coverage", np.nan) if r.held_out.get("coverage") is not None
                                        else np.nan),
+            "claim_low": _number(r.held_out.get("ci_low")), "claim_high": _number(r.held_out.get("ci_high")),
+            "predicted_low": self.predicted_low, "predicted_high": self.predicted_high,
+            "p_value_claim": self.p_value_claim, "claim_holds": self.claim_holds,
             "runs_outside": self.runs_outside, "failed": self.labels.n_failed,
             "departed": int((self.labels.runs["status"][self.inside] == "departed").sum()),
             "method": r.method, "fpm_m": self.fpm_m,
@@ -147,10 +170,37 @@ def validate_region(
     good = labels.good[inside]
     n, k = int(good.size), int(good.sum())
     lo, hi = wilson_interval(k, n, confidence)
+    ratio = k / n if n else float("nan")
     return RegionValidation(
-        region, float(labels.fpm_m), float(confidence), labels, n, k, k / n if n else float("nan"), lo, hi,
+        region, float(labels.fpm_m), float(confidence), labels, n, k, ratio, lo, hi,
         binomial_p_value(k, n, region.density_in_sample), binomial_p_value(k, n, region.density_held_out), outside,
+        *claim_prediction(region.held_out, ratio, n, confidence),
     )
+
+
+def _number(x) -> float:
+    return float("nan") if x is None else float(x)
+
+
+def claim_prediction(held_out: dict, ratio: float, runs: int, confidence: float = 0.95) -> tuple[float, float, float]:
+    """``(predicted_low, predicted_high, p_value_claim)`` of a validation's good ratio `ratio` over
+    `runs` runs against a held-out claim (its ``density`` and ``se``, or ``ci_low``/``ci_high``);
+    NaN where there is no claim or no run. See the module doc."""
+    from scipy.stats import norm
+
+    nan = float("nan")
+    claim = _number(held_out.get("density"))
+    if not (np.isfinite(claim) and runs):
+        return nan, nan, nan
+    z = float(norm.ppf(0.5 + confidence / 2))
+    se = _number(held_out.get("se"))
+    if not np.isfinite(se):
+        se = (_number(held_out.get("ci_high")) - _number(held_out.get("ci_low"))) / (2 * z)
+    if not np.isfinite(se):
+        return nan, nan, nan
+    spread = float(np.sqrt(se**2 + claim * (1 - claim) / runs))
+    p = float(2 * norm.sf(abs(ratio - claim) / spread)) if spread > 0 else float(ratio == claim)
+    return max(claim - z * spread, 0.0), min(claim + z * spread, 1.0), p
 
 
 def validation_table(validations: Sequence[RegionValidation]) -> pd.DataFrame:
@@ -234,3 +284,76 @@ def validate_dataset(
     o, v = table.iloc[0], table.iloc[2]
     _, p = fisher_exact([[v.n_good, v.n_poor], [o.n_good, o.n_poor]], alternative="greater")
     return ValidationResult(box, float(fpm), confidence, lab_o, lab_v, table, float(p))
+
+
+# ------------------------------------------------------------------------------- calibration
+
+
+CALIBRATION_METHODS = ("oblique", "prim")
+
+
+def claim_calibration(
+    method: str = "oblique",
+    *,
+    populations: int = 120,
+    runs: int = 500,
+    validation_runs: int = 300,
+    truth_draws: int = 300_000,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """Do region claims predict their validations? One row per planted population, flying nothing.
+
+    Each population is `runs` runs of the blurred band (:func:`~hfsim.analysis.synthetic.noisy_band_fpi_m`,
+    labelled at its FPM, seed ``seed + i``); the region `method` finds (``oblique``: PCA-PRIM on the
+    factors in their planted order, as ``hfsim analyze`` after its ranking; ``prim``: the default
+    box) gets its claim by :func:`~hfsim.analysis.regions.held_out_stats` as in ``hfsim analyze``;
+    its true density ``truth`` is the mean of the known P(good | x) over `truth_draws` population
+    draws inside it; a validation campaign of `validation_runs` pilots is drawn inside it by
+    :func:`~hfsim.analysis.regions.sample_region`, labelled by the planted FPI and judged by
+    `validate_region`. Columns: population, truth, density_in_sample, claim, claim_low, claim_high,
+    density_folds, folds_low, folds_high (the former pooled-folds claim), good_ratio, claim_holds,
+    mass. Populations where no region is found are left out.
+    """
+    from ..dataset import Dataset
+    from ..factors import table1_population
+    from .boxes import prim_box
+    from .oblique import oblique_region
+    from .regions import held_out_stats, sample_region
+    from .synthetic import NOISY_BAND_FPM_M, noisy_band_fpi_m, noisy_band_probability_good, synthetic_runs
+
+    if method not in CALIBRATION_METHODS:
+        raise unknown_name("calibration method", str(method), CALIBRATION_METHODS)
+    specs = table1_population()
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x63616C69]))
+    draws = pd.DataFrame({name: specs[name].ppf(rng.random(truth_draws)) for name in specs})
+    p_good = noisy_band_probability_good(draws)
+    order = ("pitch_observation_error_rad", "elevator_motor_error_deg", "reaction_time_s", "dwell_time_s",
+             "altitude_observation_error_m", "altitude_threshold_m")
+    rows = []
+    for i in range(populations):
+        s = seed + i
+        frame = synthetic_runs(runs, seed=s, fpi=noisy_band_fpi_m, departed_above_m=None)
+        labels = label_runs(Dataset.from_frame(frame), fpm_m=NOISY_BAND_FPM_M)
+        if method == "oblique":
+            def fit(lab):
+                return oblique_region(lab, factors=order, seed=s).region
+        else:
+            def fit(lab):
+                return prim_box(lab, seed=s).box
+        found = fit(labels)
+        if found is None:
+            continue
+        region = as_region(found, name=method)
+        region = region.with_stats(labels, held_out=held_out_stats(labels, fit, region=region, seed=s))
+        inside = region.contains(draws)
+        x = sample_region(region, specs, validation_runs, np.random.default_rng([s, 1]))
+        val = x.assign(run_id=np.arange(validation_runs), status="ok",
+                       fpi_m=noisy_band_fpi_m(x, np.random.default_rng([s, 2])))
+        v = validate_region(region, val)
+        h = region.held_out
+        rows.append({"population": s, "truth": float(p_good[inside].mean()), "density_in_sample": region.density_in_sample,
+                     "claim": h["density"], "claim_low": h["ci_low"], "claim_high": h["ci_high"],
+                     "density_folds": h["density_folds"], "folds_low": h["ci_low_folds"],
+                     "folds_high": h["ci_high_folds"], "good_ratio": v.good_ratio, "claim_holds": v.claim_holds,
+                     "mass": float(inside.mean())})
+    return pd.DataFrame(rows)

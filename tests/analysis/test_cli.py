@@ -57,7 +57,7 @@ def test_analyze_writes_every_output(report):
     box = json.loads((report / "box.json").read_text())
     assert box["format"] == "hfsim-box" and box["method"] == "prim" and box["fpm_m"] == 2.0
     assert box["name"] == "prim" and 0.8 < box["held_out"]["density"] <= 1
-    assert box["held_out"]["method"] == "5-fold stratified cross-validation"
+    assert box["held_out"]["method"] == "5-fold stratified cross-validation, optimism-corrected"
     oblique = read_region(report / "region_oblique.json")
     assert oblique.method == "pca-prim" and oblique.halfspaces and np.isfinite(oblique.density_held_out)
     regions = pd.read_csv(report / "regions.csv")
@@ -68,7 +68,7 @@ def test_analyze_writes_every_output(report):
     summary = (report / "summary.md").read_text()
     assert "FPM = 2 m" in summary and "failed and left out" in summary
     assert "the best coverage x density among the boxes of the peeling trajectory with density >= 0.9" in summary
-    assert "held out (5-fold stratified cross-validation): density" in summary
+    assert "held out (5-fold stratified cross-validation, optimism-corrected): density" in summary
     assert "#### Reproducibility (prim_resample.csv)" in summary
 
 

@@ -157,7 +157,7 @@ def test_sampler_errors():
 
 def test_held_out_density_of_a_planted_box_and_of_noise(planted_labels):
     held = held_out_stats(planted_labels, lambda lab: prim_box(lab, seed=0).box, folds=4, seed=0)
-    assert held["method"] == "4-fold stratified cross-validation"
+    assert held["method"] == "4-fold stratified cross-validation, optimism-corrected"
     assert held["density"] > 0.9 and held["coverage"] > 0.85 and held["ci_low"] < held["density"] < held["ci_high"]
     # a region fit to noise (the best of 10 quantile bins of e_theta by good share) does not hold
     # on held-out runs: pooled over five null datasets its held-out density is the base rate 0.5,

@@ -98,6 +98,7 @@ __all__ = [
     "DEFAULT_RESAMPLES",
     "DEPARTED_RULES",
     "INDICES_COLUMNS",
+    "RANKING_COLUMNS",
     "INDICES_CSV",
     "INDICES_FIGURE",
     "INDICES_JSON",
@@ -130,6 +131,12 @@ INDICES_JSON = files.INDICES_JSON
 PAWN_SLICES = 10
 RBD_FAST_HARMONICS = 10
 HDMR_MAX_ORDER = 2
+RANKING_COLUMNS = ["rank", "factor", "index", "value", "conf_low", "conf_high", "rank_low", "rank_high",
+                   "tied_with", "tie_group"]
+"""The columns of :meth:`GsaResult.ranking` (``ranking`` in indices.json)."""
+RANKING_BOOTSTRAP = 2000
+_RANKING_STREAM = 0x72616E6B
+"""Second entropy word of the rank intervals' replicates (ASCII 'rank')."""
 INTERACTION_SEPARATOR = ":"
 """Second-order rows name their pair ``a:b`` in the ``factor`` column."""
 
@@ -190,8 +197,71 @@ class GsaResult:
         """The `n` factors with the largest main index."""
         return self.ranked_factors[: check_integer("n", n, minimum=0)]
 
+    def ranking(self, *, n_bootstrap: int = RANKING_BOOTSTRAP, seed: int = 0):
+        """The factors ranked by the main index, with bootstrap rank intervals and ties: a frame
+        of :data:`RANKING_COLUMNS`, largest first (see the module doc, "Rankings").
+
+        Each factor's index gets `n_bootstrap` replicates drawn from its own interval (a two-piece
+        normal whose ``(1-c)/2`` and ``(1+c)/2`` quantiles are conf_low and conf_high, its median the
+        value), independently per factor; the ranks, rank intervals and tie groups are then those of
+        :func:`hfsim.analysis.kde_ranking.rank_intervals`, the KDE ranking's. Deterministic given
+        `seed`.
+        """
+        import pandas as pd
+        from scipy.stats import norm
+
+        from ...analysis.kde_ranking import rank_intervals
+
+        n_bootstrap = check_integer("n_bootstrap", n_bootstrap, minimum=100)
+        main = {r["factor"]: r for r in self.rows if r["index"] == self.main_index and r["factor"] in self.factors}
+        names = [f for f in self.factors if f in main]
+        value = np.array([float(main[f]["value"]) for f in names])
+        low = np.array([float(main[f]["conf_low"]) for f in names])
+        high = np.array([float(main[f]["conf_high"]) for f in names])
+        q = float(norm.ppf(0.5 + self.confidence / 2))
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), _RANKING_STREAM]))
+        z = rng.standard_normal((len(names), n_bootstrap))
+        replicates = value[:, None] + np.where(z < 0, (value - low)[:, None], (high - value)[:, None]) * z / q
+        ranked = rank_intervals(names, value, replicates, self.confidence)
+        order = ranked["order"]
+        return pd.DataFrame({
+            "rank": ranked["rank"], "factor": ranked["factor"], "index": self.main_index, "value": value[order],
+            "conf_low": low[order], "conf_high": high[order], "rank_low": ranked["rank_low"],
+            "rank_high": ranked["rank_high"], "tied_with": ranked["tied_with"], "tie_group": ranked["tie_group"],
+        }, columns=RANKING_COLUMNS)
+
+    def ranking_resolution(self, ranking=None) -> str:
+        """``resolved`` (no two factors tied), ``partly`` (some tie groups), ``top unresolved`` (the
+        first place is shared) or ``unresolved`` (every factor tied with the rest)."""
+        table = self.ranking() if ranking is None else ranking
+        groups = table["tie_group"].to_numpy()
+        if len(groups) < 2 or groups.max() == len(groups):
+            return "resolved"
+        if groups.max() == 1:
+            return "unresolved"
+        return "top unresolved" if (groups == 1).sum() > 1 else "partly"
+
+    def ranking_line(self, ranking=None) -> str:
+        """One line that says the order and whether the data resolve it (ties as ``=``)."""
+        from ...factors import FACTORS
+
+        table = self.ranking() if ranking is None else ranking
+        state = self.ranking_resolution(table)
+        symbol = {f: (FACTORS[f].symbol if f in FACTORS else f) for f in table["factor"]}
+        c = round(100 * self.confidence)
+        if state == "unresolved":
+            return (f"ranking by {self.main_index} not resolved: all {len(table)} factors are tied (their {c} % "
+                    f"bootstrap rank intervals overlap; {self.main_index} {table['value'].min():.3g} to "
+                    f"{table['value'].max():.3g}), so the data do not say which factor matters most")
+        groups = [" = ".join(symbol[f] for f in table["factor"][table["tie_group"] == g])
+                  for g in sorted(set(table["tie_group"]))]
+        note = {"resolved": "resolved", "partly": "resolved except where '=' (tied)",
+                "top unresolved": "the first place is not resolved ('=': tied)"}[state]
+        return f"ranking by {self.main_index} ({c} % bootstrap rank intervals): {' > '.join(groups)}; {note}"
+
     def to_dict(self) -> dict:
         """Plain JSON-ready data (NaN as null)."""
+        ranking = self.ranking()
         return {
             "method": self.method,
             "main_index": self.main_index,
@@ -210,6 +280,10 @@ class GsaResult:
                 {k: (_json_float(v) if k in ("value", "conf_low", "conf_high") else v) for k, v in r.items()}
                 for r in self.rows
             ],
+            "ranking_resolution": self.ranking_resolution(ranking),
+            "ranking_summary": self.ranking_line(ranking),
+            "ranking": [{k: (v.item() if hasattr(v, "item") else v) for k, v in row.items()}
+                        for row in ranking.to_dict("records")],
         }
 
 

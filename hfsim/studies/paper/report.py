@@ -230,7 +230,7 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
             if name in v.index:
                 r = v.loc[name]
                 held = r["density_held_out"]
-                ok = bool(np.isfinite(held) and r["ci_low"] <= held <= r["ci_high"])
+                ok = bool(r["claim_holds"]) if "claim_holds" in r.index else bool(np.isfinite(held) and r["ci_low"] <= held <= r["ci_high"])
                 rows.append({"finding": f"validation of {label}: good ratio against its held-out density",
                              "paper": "(the paper validates one box)",
                              "hfsim": f"{r['good_ratio']:.1%} [{r['ci_low']:.1%}, {r['ci_high']:.1%}] against "
