@@ -203,6 +203,8 @@ def cmd_validate(args) -> int:
     print(f"region {r['region']}: {r['restrictions']}")
     print(f"{r['good']}/{r['runs']} good = {f(r['good_ratio'])} [{f(r['ci_low'])}, {f(r['ci_high'])}] "
           f"({r['interval']}); claimed density {f(r['density_in_sample'])} in sample, "
-          f"{f(r['density_held_out'])} held out (binomial p {f(r['p_value_held_out'], '.2g')})")
+          f"{f(r['density_held_out'])} [{f(r['claim_low'])}, {f(r['claim_high'])}] held out: the claim "
+          f"{'holds' if r['claim_holds'] else 'is not borne out'} (predicted {f(r['predicted_low'])} to "
+          f"{f(r['predicted_high'])} at {r['runs']} runs, p {f(r['p_value_claim'], '.2g')})")
     print(f"wrote {report}", file=sys.stdout)
     return 0

@@ -206,7 +206,7 @@ def _summary(result, where: str, seconds: float) -> str:
         row = main.loc[name]
         lines.append(f"  {rank}  {_label(name):<36} {index} {row['value']:.3f}{unit_text} "
                      f"[{row['conf_low']:.3f}, {row['conf_high']:.3f}]")
-    return "\n".join(lines)
+    return "\n".join([*lines, result.ranking_line()])
 
 
 def _print_written(paths) -> None:

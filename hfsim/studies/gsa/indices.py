@@ -34,6 +34,17 @@ against 0. The first-order variance-based indices of an inert factor are 0 withi
 intervals (HDMR's ST of an inert factor is not: it adds the small positive fits of
 its pair terms, about 0.01 at 1000 runs).
 
+**Rankings** (:meth:`GsaResult.ranking`, the last line of every summary, ``ranking`` in
+indices.json): the factors by the main index with bootstrap rank intervals and ties, by the KDE
+ranking's own code (:func:`hfsim.analysis.kde_ranking.rank_intervals`). Each factor's index gets
+`RANKING_BOOTSTRAP` replicates from its interval (a two-piece normal: median the value, the
+``(1-c)/2`` and ``(1+c)/2`` quantiles conf_low and conf_high), the factors independently; factors
+whose rank intervals overlap are tied, and :meth:`GsaResult.ranking_line` says ``not resolved``
+when every factor is in one tie group. Measured on null data (200 runs): PAWN and RBD-FAST read
+``unresolved`` in 60 of 60 datasets (seeds 1000..1059); delta's SALib interval is too narrow at 200
+runs (null deltas spread 0.02 to 0.17 with half-widths near 0.04) and read partly ordered in 2 of
+10 (seeds 0..9).
+
 Minimum sample sizes (checked, one-line errors): a Sobol' base sample of 64 (a power of two;
 :data:`~hfsim.studies.gsa.designs.SOBOL_MIN_N`), 10 Morris trajectories, and for the given-data
 methods :data:`MIN_RUNS` usable runs: delta 100 (its bins hold >= 10 runs), PAWN 100 (10 slices of
@@ -250,8 +261,9 @@ class GsaResult:
         symbol = {f: (FACTORS[f].symbol if f in FACTORS else f) for f in table["factor"]}
         c = round(100 * self.confidence)
         if state == "unresolved":
+            ranks = ", ".join(f"{symbol[r.factor]} {r.rank_low}-{r.rank_high}" for r in table.itertuples())
             return (f"ranking by {self.main_index} not resolved: all {len(table)} factors are tied (their {c} % "
-                    f"bootstrap rank intervals overlap; {self.main_index} {table['value'].min():.3g} to "
+                    f"bootstrap rank intervals chain: {ranks}; {self.main_index} {table['value'].min():.3g} to "
                     f"{table['value'].max():.3g}), so the data do not say which factor matters most")
         groups = [" = ".join(symbol[f] for f in table["factor"][table["tie_group"] == g])
                   for g in sorted(set(table["tie_group"]))]
