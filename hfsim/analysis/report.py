@@ -277,9 +277,11 @@ def _fmt_held(region: Region) -> str:
     ci = f" [{lo:.3f}, {hi:.3f}]" if lo is not None and np.isfinite(lo) else ""
     sub = f" of a stratified subsample of {h['n_runs']} runs" if h.get("n_runs") and \
         h["n_runs"] < region.stats.get("n_runs", 0) else ""
+    folds = h.get("density_folds")
+    pooled = f", {folds:.3f}" if folds is not None and np.isfinite(folds) else ""
     return (f"held out ({h.get('method')}{sub}): density {d:.3f}{ci}, coverage "
-            f"{h.get('coverage', float('nan')):.3f} ({h.get('n_good_inside')} good of {h.get('n_inside')} "
-            "held-out runs inside)")
+            f"{h.get('coverage', float('nan')):.3f} (the fold regions: {h.get('n_good_inside')} good of "
+            f"{h.get('n_inside')} held-out runs inside{pooled})")
 
 
 def _fmt_stats(st) -> str:
