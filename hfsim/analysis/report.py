@@ -208,7 +208,7 @@ def analyze(
         sub = subset_labels(labels, stratified_subsample(labels.good, REGION_MAX_RUNS, rng))
     regions: dict[str, Region] = {}
     if box is not None:
-        held = {**held_out_stats(sub, fit_box, folds=held_out_folds, seed=seeds[4]), "n_runs": len(sub.runs)}
+        held = {**held_out_stats(sub, fit_box, region=box, folds=held_out_folds, seed=seeds[4]), "n_runs": len(sub.runs)}
         region = as_region(box, name="prim", held_out=held)
         regions["prim"] = replace(region, settings={**region.settings, "box": how}, label_column=labels.column)
     resample = prim_resample(sub, prim, n=n_resamples, seed=seeds[5]) if n_resamples else None
@@ -220,7 +220,7 @@ def analyze(
     if oblique.region is not None:
         held = held_out_stats(
             sub, lambda lab: oblique_region(lab, factors=order, threshold=prim_threshold, seed=seeds[6]).region,
-            folds=held_out_folds, seed=seeds[7])
+            region=oblique.region, folds=held_out_folds, seed=seeds[7])
         held["n_runs"] = len(sub.runs)
         regions["oblique"] = oblique.region.with_held_out(held)
     seconds["oblique"] = time.perf_counter() - t
@@ -278,9 +278,11 @@ def _fmt_held(region: Region) -> str:
     ci = f" [{lo:.3f}, {hi:.3f}]" if lo is not None and np.isfinite(lo) else ""
     sub = f" of a stratified subsample of {h['n_runs']} runs" if h.get("n_runs") and \
         h["n_runs"] < region.stats.get("n_runs", 0) else ""
+    folds = h.get("density_folds")
+    pooled = f", {folds:.3f}" if folds is not None and np.isfinite(folds) else ""
     return (f"held out ({h.get('method')}{sub}): density {d:.3f}{ci}, coverage "
-            f"{h.get('coverage', float('nan')):.3f} ({h.get('n_good_inside')} good of {h.get('n_inside')} "
-            "held-out runs inside)")
+            f"{h.get('coverage', float('nan')):.3f} (the fold regions: {h.get('n_good_inside')} good of "
+            f"{h.get('n_inside')} held-out runs inside{pooled})")
 
 
 def _fmt_stats(st) -> str:
