@@ -11,6 +11,12 @@ the floor, JSBSim stopping) ends the flight with status ``departed``: it is an o
 exception. The load factor's extremes are tracked every JSBSim step by the aircraft's
 ``hfsim_load_factor`` system, from B on, so a peak between two samples is not missed; the flight
 records them as ``nz_min_g`` and ``nz_max_g``.
+
+The other extremes that define a departure (``alpha_min_rad``, ``alpha_max_rad``,
+``max_abs_pitch_rad``, ``max_abs_roll_rad``, ``airspeed_min_mps``, ``altitude_min_m``) are taken
+at the samples where the envelope is checked, from A to the end of the flight (the departing
+sample included): they see exactly what the departure test sees and add no per-step cost. The
+margin score of :mod:`hfsim.analysis.margin` is built from them.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from .performance import flight_performance_index
 from .pilot import PilotEvent, PilotSettings
 from .pilots import is_continuous, make_agent, settings_from_mapping
 from .scenario import Scenario, load_scenario
-from .schema import STATUS_DEPARTED, STATUS_OK
+from .schema import MARGIN_COLUMNS, STATUS_DEPARTED, STATUS_OK
 from .sim import Sim, TrimPoint
 from .units import DEG_PER_RAD
 
@@ -70,6 +76,18 @@ class FlightResult:
     sampled at fpi_sample_rate_hz."""
     events: tuple[PilotEvent, ...] = field(repr=False)
     wall_time_s: float = 0.0
+    alpha_min_rad: float = math.nan
+    """Smallest angle of attack at the envelope's samples (A to the end, finite values). [rad]"""
+    alpha_max_rad: float = math.nan
+    """Largest angle of attack at the envelope's samples. [rad]"""
+    max_abs_pitch_rad: float = math.nan
+    """Largest |pitch| at the envelope's samples. [rad]"""
+    max_abs_roll_rad: float = math.nan
+    """Largest |roll| at the envelope's samples. [rad]"""
+    airspeed_min_mps: float = math.nan
+    """Smallest true airspeed at the envelope's samples. [m/s]"""
+    altitude_min_m: float = math.nan
+    """Lowest altitude at the envelope's samples. [m]"""
 
     def trajectory_frame(self):
         import pandas as pd
@@ -103,6 +121,35 @@ def _departure(state: Mapping[str, float], envelope: Mapping[str, float]) -> str
     if state["altitude_m"] < envelope["min_altitude_m"]:
         return f"altitude {state['altitude_m']:.0f} m < floor {envelope['min_altitude_m']:g} m"
     return None
+
+
+class _Extremes:
+    """Running extremes of the envelope's quantities over the samples it is checked at; a
+    non-finite value is skipped (that sample departs, and the margin score gives it +inf)."""
+
+    __slots__ = ("alpha_min", "alpha_max", "pitch", "roll", "airspeed", "altitude")
+
+    def __init__(self):
+        self.alpha_min = self.airspeed = self.altitude = math.inf
+        self.alpha_max = self.pitch = self.roll = -math.inf
+
+    def update(self, alpha: float, pitch: float, roll: float, airspeed: float, altitude: float) -> None:
+        if alpha < self.alpha_min:  # NaN compares False: skipped
+            self.alpha_min = alpha
+        if alpha > self.alpha_max:
+            self.alpha_max = alpha
+        if abs(pitch) > self.pitch:
+            self.pitch = abs(pitch)
+        if abs(roll) > self.roll:
+            self.roll = abs(roll)
+        if airspeed < self.airspeed:
+            self.airspeed = airspeed
+        if altitude < self.altitude:
+            self.altitude = altitude
+
+    def values(self) -> dict[str, float]:
+        raw = (self.alpha_min, self.alpha_max, self.pitch, self.roll, self.airspeed, self.altitude)
+        return {name: float(v) if math.isfinite(v) else math.nan for name, v in zip(MARGIN_COLUMNS, raw)}
 
 
 class Flyer:
@@ -211,6 +258,8 @@ class Flyer:
         columns = {name: np.empty(n_max) for name in ("time_s", *signals)}
         watched = ("altitude_m", "pitch_rad", "roll_rad", "alpha_rad", "nz_min_g", "nz_max_g")
         readers = {name: sim.reader(name) for name in dict.fromkeys((*signals, *watched))}
+        read_airspeed = sim.reader("airspeed_mps")  # no departure test reads it: kept out of the state
+        extremes = _Extremes()
 
         def ceil_step(t_s: float) -> int | float:
             return max(0, math.ceil(t_s / dt - 1e-9)) if t_s != math.inf else math.inf
@@ -227,6 +276,9 @@ class Flyer:
                     columns[name][n] = state[name]
                 n += 1
                 next_sample += every
+                extremes.update(state["alpha_rad"], state["pitch_rad"], state["roll_rad"],
+                                read_airspeed(),
+                                state["altitude_m"])
                 reason = _departure(state, ac.envelope)
                 if reason:
                     break
@@ -286,6 +338,7 @@ class Flyer:
             trajectory=trajectory,
             events=tuple(pilot.events) if pilot else (),
             wall_time_s=time.perf_counter() - wall_start,
+            **extremes.values(),
         )
 
 

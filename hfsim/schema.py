@@ -59,9 +59,20 @@ RUN_COLUMNS: dict[str, tuple[str, str, str]] = {
     "max_abs_altitude_error_m": ("float64", "m", "Largest |altitude - reference| from B to D."),
     "nz_min_g": ("float64", "g", "Smallest normal load factor at the CG from B to D (+1 in level flight)."),
     "nz_max_g": ("float64", "g", "Largest normal load factor at the CG from B to D."),
+    "alpha_min_rad": ("float64", "rad", "Smallest angle of attack at the envelope's samples (A to the end)."),
+    "alpha_max_rad": ("float64", "rad", "Largest angle of attack at the envelope's samples."),
+    "max_abs_pitch_rad": ("float64", "rad", "Largest |pitch| at the envelope's samples."),
+    "max_abs_roll_rad": ("float64", "rad", "Largest |roll| at the envelope's samples."),
+    "airspeed_min_mps": ("float64", "m/s", "Smallest true airspeed at the envelope's samples."),
+    "altitude_min_m": ("float64", "m", "Lowest altitude at the envelope's samples."),
     "wall_time_s": ("float64", "s", "Wall-clock time of the flight in its worker."),
     "attempt": ("int32", "", "1, or 2 when the run was retried after its worker died."),
 }
+
+MARGIN_COLUMNS = ("alpha_min_rad", "alpha_max_rad", "max_abs_pitch_rad", "max_abs_roll_rad", "airspeed_min_mps",
+                  "altitude_min_m")
+"""The run columns of the departure margins (besides ``nz_min_g`` and ``nz_max_g``): datasets flown
+before them lack them (:func:`hfsim.analysis.margin.margin_score` says so)."""
 
 TRAJECTORY_COLUMNS: dict[str, tuple[str, str, str]] = {
     "run_id": ("int64", "", "Run the sample belongs to."),

@@ -40,6 +40,7 @@ import fcntl
 import functools
 import json
 import logging
+import math
 import os
 import re
 import signal
@@ -66,6 +67,7 @@ from ..schema import (
     MERGE_JOURNAL_NAME,
     MANIFEST_FORMAT_VERSION,
     MANIFEST_NAME,
+    MARGIN_COLUMNS,
     MERGED_FROM_KEY,
     RUN_COLUMNS,
     RUNS_DIR,
@@ -75,6 +77,13 @@ from ..schema import (
     trajectory_columns,
 )
 from .worker import FlightSpec, RunOutcome, RunTask
+
+EXTREME_COLUMNS = ("nz_min_g", "nz_max_g", *MARGIN_COLUMNS)
+"""The run columns a writer keeps in memory beside (status, fpi_m): what a margin score needs."""
+
+
+def _float_or_nan(value) -> float:
+    return math.nan if value is None else float(value)
 
 __all__ = [
     "FILE_OPS",
@@ -412,6 +421,7 @@ class DatasetWriter:
         self._defer = _DeferSignals()
         self._known: dict[int, tuple] = {}  # run_id -> (factors, seed entropy, spawn key)
         self._results: dict[int, tuple[str, float]] = {}  # run_id -> (status, fpi_m)
+        self._extremes: dict[int, tuple[float, ...]] = {}  # run_id -> its EXTREME_COLUMNS (NaN if absent)
         self._lock = DatasetLock(self.folder)
         self._rows: list[dict] = []
         self._trajectories: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -647,11 +657,12 @@ class DatasetWriter:
         return True
 
     def _read_done(self) -> None:
-        from ..dataset import read_shard
+        from ..dataset import read_schema, read_shard
 
         columns = ["run_id", "status", "fpi_m", "seed_entropy", "seed_spawn_key", *FACTOR_NAMES]
         for shard in shards(self.folder, RUNS_DIR):
-            table = read_shard(shard, columns, ("run_id",))
+            names = read_schema(shard).names  # a shard flown before the margin columns lacks them
+            table = read_shard(shard, columns + [c for c in EXTREME_COLUMNS if c in names], ("run_id",))
             data = table.to_pydict()
             for i, run_id in enumerate(data["run_id"]):
                 status = data["status"][i]
@@ -670,6 +681,8 @@ class DatasetWriter:
                 self._on_disk[status] += 1
                 fpi = data["fpi_m"][i]
                 self._results[run_id] = (status, np.nan if fpi is None else float(fpi))
+                self._extremes[run_id] = tuple(_float_or_nan(data[c][i] if c in data else None)
+                                               for c in EXTREME_COLUMNS)
                 self._known[run_id] = (tuple(data[n][i] for n in FACTOR_NAMES), str(data["seed_entropy"][i]),
                                        data["seed_spawn_key"][i])
             if not _MERGED_NAME.search(shard.name):
@@ -697,6 +710,10 @@ class DatasetWriter:
     def result(self, run_id: int) -> tuple[str, float]:
         """(status, fpi_m) of a run that is written or buffered."""
         return self._results[run_id]
+
+    def extremes(self, run_id: int) -> tuple[float, ...]:
+        """The :data:`EXTREME_COLUMNS` of a run that is written or buffered (NaN where absent)."""
+        return self._extremes[run_id]
 
     # -- a session --------------------------------------------------------------------------
 
@@ -733,6 +750,7 @@ class DatasetWriter:
             row = outcome.row
             fpi = row.get("fpi_m")
             self._results[run_id] = (outcome.status, np.nan if fpi is None else float(fpi))
+            self._extremes[run_id] = tuple(_float_or_nan(row.get(c)) for c in EXTREME_COLUMNS)
             self._known[run_id] = (tuple(float(row[n]) for n in FACTOR_NAMES), str(row["seed_entropy"]),
                                    int(row["seed_spawn_key"]))
             self._rows.append(row)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..factors import FACTOR_NAMES
-from ..schema import RUN_COLUMNS, STATUS_FAILED, STATUS_OK, STATUSES, trajectory_columns
+from ..schema import MARGIN_COLUMNS, RUN_COLUMNS, STATUS_FAILED, STATUS_OK, STATUSES, trajectory_columns
 
 __all__ = [
     "FlightSpec",
@@ -211,6 +211,11 @@ def _forget_flyer(spec: FlightSpec) -> None:
     getattr(_local, "flyers", {}).pop(spec.cache_key(), None)
 
 
+def _float_or_none(value) -> float | None:
+    """A margin column: null where the flyer records none (a flyer written before them)."""
+    return None if value is None else float(value)
+
+
 def fly_task(task: RunTask) -> RunOutcome:
     """Fly one run. An exception in the flight is a ``failed`` outcome, never a raise."""
     start = time.perf_counter()
@@ -233,6 +238,7 @@ def fly_task(task: RunTask) -> RunOutcome:
             max_abs_altitude_error_m=float(result.max_abs_altitude_error_m),
             nz_min_g=float(getattr(result, "nz_min_g", math.nan)),
             nz_max_g=float(getattr(result, "nz_max_g", math.nan)),
+            **{name: _float_or_none(getattr(result, name, None)) for name in MARGIN_COLUMNS},
             wall_time_s=wall_time_s,
         )
         trajectory = None

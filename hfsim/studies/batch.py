@@ -40,6 +40,10 @@ class Evaluated:
     """Flight performance index of each point; NaN where the status is not ``ok``. [m]"""
     status: np.ndarray
     """``ok``, ``departed`` (left the envelope: the worst outcome) or ``failed`` (an error)."""
+    extremes: Mapping[str, np.ndarray] | None = None
+    """The runs' load-factor and departure-margin columns (``nz_min_g``, ..., ``altitude_min_m``),
+    for a margin score (:func:`hfsim.analysis.margin.margin_score`); None where the evaluator has
+    none (an analytic function)."""
 
     def __len__(self) -> int:
         return int(self.run_id.size)
@@ -86,7 +90,8 @@ def check_batch(factors: object, columns: Mapping[str, object] | None) -> tuple[
 class FunctionEvaluator:
     """Evaluates batches with a function ``fn(factors (n, 6)) -> fpi_m (n,)``, for tests.
 
-    A NaN or infinite FPI is a ``departed`` point. Every batch is kept in :attr:`history`
+    A NaN or infinite FPI is a ``departed`` point. `fn` may instead return a mapping with an
+    ``fpi_m`` array and extreme columns (``nz_min_g``, ...), given as :attr:`Evaluated.extremes`. Every batch is kept in :attr:`history`
     (``factors``, ``columns``, ``fpi_m``), so a test can count the calls a method made.
     """
 
@@ -100,9 +105,14 @@ class FunctionEvaluator:
 
     def __call__(self, factors, columns=None) -> Evaluated:
         x, cols = check_batch(factors, columns)
-        fpi = np.asarray(self.fn(x), dtype=float).reshape(len(x))
+        out = self.fn(x)
+        extremes = None
+        if isinstance(out, Mapping):
+            extremes = {k: np.asarray(v, dtype=float).reshape(len(x)) for k, v in out.items() if k != "fpi_m"}
+            out = out["fpi_m"]
+        fpi = np.asarray(out, dtype=float).reshape(len(x))
         start = self.calls
         status = np.where(np.isfinite(fpi), STATUS_OK, STATUS_DEPARTED).astype(object)
         self.history.append({"factors": x.copy(), "columns": cols, "fpi_m": fpi.copy()})
         return Evaluated(np.arange(start, start + len(x), dtype=np.int64),
-                         np.where(np.isfinite(fpi), fpi, np.nan), status)
+                         np.where(np.isfinite(fpi), fpi, np.nan), status, extremes)

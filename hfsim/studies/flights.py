@@ -103,9 +103,13 @@ class FlightsEvaluator:
                     columns=tuple((name, kinds[name](cols[name][k])) for name in self.columns))
             for k, (i, row) in enumerate(zip(ids, x))
         ]
+        from ..campaign.store import EXTREME_COLUMNS
+
         status, fpi = fly_tasks(tasks, self.store, self.executor, progress=self.progress)
         self.next_run_id += len(x)
-        return Evaluated(ids, np.where(status == "ok", fpi, np.nan), status)
+        ext = np.array([self.store.extremes(int(i)) for i in ids], dtype=float).reshape(len(ids), len(EXTREME_COLUMNS))
+        return Evaluated(ids, np.where(status == "ok", fpi, np.nan), status,
+                         {name: ext[:, j] for j, name in enumerate(EXTREME_COLUMNS)})
 
 
 @contextlib.contextmanager
