@@ -11,6 +11,12 @@ the floor, JSBSim stopping) ends the flight with status ``departed``: it is an o
 exception. The load factor's extremes are tracked every JSBSim step by the aircraft's
 ``hfsim_load_factor`` system, from B on, so a peak between two samples is not missed; the flight
 records them as ``nz_min_g`` and ``nz_max_g``.
+
+The other extremes that define a departure (``alpha_min_rad``, ``alpha_max_rad``,
+``max_abs_pitch_rad``, ``max_abs_roll_rad``, ``airspeed_min_mps``, ``altitude_min_m``) are taken
+at the samples where the envelope is checked, from A to the end of the flight (the departing
+sample included): they see exactly what the departure test sees and add no per-step cost. The
+margin score of :mod:`hfsim.analysis.margin` is built from them.
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ from .pilots import is_continuous, make_agent, settings_for
 from .pilots.plant import identified_pitch_plant
 from .pilots.sampled import run_scan_spectral_radius
 from .scenario import Scenario, load_scenario
-from .schema import STATUS_DEPARTED, STATUS_OK
+from .schema import MARGIN_COLUMNS, STATUS_DEPARTED, STATUS_OK
 from .sim import Sim, TrimPoint
 from .tasks import compute_metrics
 from .units import DEG_PER_RAD
@@ -80,6 +86,18 @@ class FlightResult:
     """The discrete pilot's per-scan-cycle spectral radius at this run's t_d and T_RT, computed
     without flying (:func:`hfsim.pilots.sampled.run_scan_spectral_radius`); None where it does
     not apply (a continuous pilot, ``law = "integral"``, an airframe with no identified plant)."""
+    alpha_min_rad: float = math.nan
+    """Smallest angle of attack at the envelope's samples (A to the end, finite values). [rad]"""
+    alpha_max_rad: float = math.nan
+    """Largest angle of attack at the envelope's samples. [rad]"""
+    max_abs_pitch_rad: float = math.nan
+    """Largest |pitch| at the envelope's samples. [rad]"""
+    max_abs_roll_rad: float = math.nan
+    """Largest |roll| at the envelope's samples. [rad]"""
+    airspeed_min_mps: float = math.nan
+    """Smallest true airspeed at the envelope's samples. [m/s]"""
+    altitude_min_m: float = math.nan
+    """Lowest altitude at the envelope's samples. [m]"""
 
     def trajectory_frame(self):
         import pandas as pd
@@ -165,6 +183,33 @@ def _metrics(sc: Scenario, trajectory: Mapping[str, np.ndarray], window: np.ndar
     return compute_metrics(sc.metrics, window=window, time_s=trajectory["time_s"],
                            deviation_m=trajectory["altitude_m"] - trajectory["reference_altitude_m"],
                            deviation_dots=dots, pitch_error_rad=pitch_error, period_s=1.0 / sc.fpi_sample_rate_hz)
+class _Extremes:
+    """Running extremes of the envelope's quantities over the samples it is checked at; a
+    non-finite value is skipped (that sample departs, and the margin score gives it +inf)."""
+
+    __slots__ = ("alpha_min", "alpha_max", "pitch", "roll", "airspeed", "altitude")
+
+    def __init__(self):
+        self.alpha_min = self.airspeed = self.altitude = math.inf
+        self.alpha_max = self.pitch = self.roll = -math.inf
+
+    def update(self, alpha: float, pitch: float, roll: float, airspeed: float, altitude: float) -> None:
+        if alpha < self.alpha_min:  # NaN compares False: skipped
+            self.alpha_min = alpha
+        if alpha > self.alpha_max:
+            self.alpha_max = alpha
+        if abs(pitch) > self.pitch:
+            self.pitch = abs(pitch)
+        if abs(roll) > self.roll:
+            self.roll = abs(roll)
+        if airspeed < self.airspeed:
+            self.airspeed = airspeed
+        if altitude < self.altitude:
+            self.altitude = altitude
+
+    def values(self) -> dict[str, float]:
+        raw = (self.alpha_min, self.alpha_max, self.pitch, self.roll, self.airspeed, self.altitude)
+        return {name: float(v) if math.isfinite(v) else math.nan for name, v in zip(MARGIN_COLUMNS, raw)}
 
 
 class Flyer:
@@ -340,6 +385,8 @@ class Flyer:
         watched = ("altitude_m", "pitch_rad", "roll_rad", "alpha_rad", "nz_min_g", "nz_max_g",
                    *(("airspeed_mps",) if "min_airspeed_mps" in ac.envelope else ()))
         readers = {name: sim.reader(name) for name in dict.fromkeys((*signals, *watched))}
+        read_airspeed = sim.reader("airspeed_mps")  # no departure test reads it: kept out of the state
+        extremes = _Extremes()
 
         def ceil_step(t_s: float) -> int | float:
             return max(0, math.ceil(t_s / dt - 1e-9)) if t_s != math.inf else math.inf
@@ -361,6 +408,9 @@ class Flyer:
                         sim.write("altitude_hold_target_m", float(glide.path_altitude_m(x_m)))
                 n += 1
                 next_sample += every
+                extremes.update(state["alpha_rad"], state["pitch_rad"], state["roll_rad"],
+                                read_airspeed(),
+                                state["altitude_m"])
                 reason = _departure(state, ac.envelope)
                 if reason:
                     break
@@ -448,6 +498,7 @@ class Flyer:
             wall_time_s=time.perf_counter() - wall_start,
             metrics=metrics,
             scan_spectral_radius=run_scan_spectral_radius(self.pilot, factors, self._plant),
+            **extremes.values(),
         )
 
 

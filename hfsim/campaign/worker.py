@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..factors import FACTOR_NAMES
-from ..schema import RUN_COLUMNS, STATUS_FAILED, STATUS_OK, STATUSES, trajectory_columns
+from ..schema import MARGIN_COLUMNS, RUN_COLUMNS, STATUS_FAILED, STATUS_OK, STATUSES, trajectory_columns
 
 __all__ = [
     "FlightSpec",
@@ -241,6 +241,7 @@ def fly_task(task: RunTask) -> RunOutcome:
             max_abs_altitude_error_m=float(result.max_abs_altitude_error_m),
             nz_min_g=float(getattr(result, "nz_min_g", math.nan)),
             nz_max_g=float(getattr(result, "nz_max_g", math.nan)),
+            **{name: _optional_float(getattr(result, name, None)) for name in MARGIN_COLUMNS},
             wall_time_s=wall_time_s,
             scan_spectral_radius=_optional_float(getattr(result, "scan_spectral_radius", None)),
         )
