@@ -8,6 +8,8 @@ equal to what this module generates.
 from __future__ import annotations
 
 from . import pilots
+from .aircraft import SYSTEM_SETTINGS
+from .tasks import METRICS
 from .config_keys import FILES, REQUIRED, Key, Section
 from .factors import DISTRIBUTIONS, FACTOR_NAMES
 
@@ -72,8 +74,24 @@ def _section(file: str, s: Section) -> list[str]:
     lines = [f"### `{title}`", "", s.help[:1].upper() + s.help[1:] + ".", ""]
     if s.name == "factors" and file == "campaign":
         return lines + _factors() + [""]
-    if s.name == "pilot" and file == "campaign":
-        return lines + _pilot() + [""]
+    if s.name == "pilot":
+        head = (["One `[pilot.MODEL]` table per pilot family (MODEL one of "
+                 + ", ".join(f"`{m}`" for m in pilots.MODELS) + "): the airframe's defaults of that family's "
+                 "settings, below; a campaign's `[pilot]` overrides them.", ""] if file == "aircraft" else [])
+        return lines + head + _pilot() + [""]
+    if s.generated_from == "hfsim.tasks.METRICS":
+        rows = ["Each `[metrics.NAME]` table adds the column NAME to the runs table (`worse = \"higher\" | "
+                "\"lower\"`, default higher; `fpi_m`, `max_abs_altitude_error_m`, `nz_min_g` and `nz_max_g` are "
+                "always there). The metrics:", "", "| metric | unit | tasks | options | meaning |",
+                "| --- | --- | --- | --- | --- |"]
+        rows += [f"| `{name}` | {m.unit} | {', '.join(m.tasks)} | {', '.join(f'`{o}`' for o in m.options) or '-'} | "
+                 f"{m.meaning} |" for name, m in METRICS.items()]
+        return lines + rows + [""]
+    if s.generated_from == "hfsim.aircraft.SYSTEM_SETTINGS":
+        rows = ["| key | JSBSim property | system | meaning |", "| --- | --- | --- | --- |"]
+        rows += [f"| `{key}` | `{prop}` | `{system}` | a gain of the system; a key left out keeps the value its "
+                 "system file declares (the F-16's) |" for key, (prop, _, system) in SYSTEM_SETTINGS[s.name].items()]
+        return lines + rows + ([""] + _rows(s.keys) if s.keys else []) + [""]
     return lines + _rows(s.keys) + [""]
 
 

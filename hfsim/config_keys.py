@@ -58,7 +58,8 @@ class Section:
 _CAMPAIGN = (
     Section("campaign", "what is flown: the population's file, the flight's files, the design and its size", (
         Key("name", "string", "the file's stem", "the campaign's name, in the dataset's manifest"),
-        Key("scenario", "string", "paper", "scenario TOML file (beside the config) or a shipped name"),
+        Key("scenario", "string", "the aircraft's default_scenario", "scenario TOML file (beside the config) or a "
+            "shipped name (`paper` for the `f16`)"),
         Key("aircraft", "string", "f16", "aircraft TOML file (beside the config) or a shipped name"),
         Key("runs", "integer", REQUIRED, "number of runs (flights); with design = \"file\": the file's rows by "
             "default", allowed=">= 1 and <= 10000000"),
@@ -92,13 +93,21 @@ _SCENARIO = (
         Key("name", "string", "the file's stem", "the scenario's name"),
         Key("description", "string", "", "one line on what the task is"),
     )),
+    Section("task", "the kind of task flown", (
+        Key("kind", "string", "altitude_change", "the task: the paper's altitude change ([timeline], "
+            "[reference]), an ILS-style approach ([glideslope]) or the compensatory pitch task ([disturbance]); "
+            "lateral tasks are out of scope (a pitch-only pilot)", allowed="altitude_change, glideslope, "
+            "pitch_disturbance"),
+    )),
     Section("trim", "the trimmed flight at A", (
-        Key("altitude_m", "number", 3000.0, "trim altitude at A (mean sea level)", unit="m", allowed="> 0 and <= 20000"),
+        Key("altitude_m", "number", 3000.0, "trim altitude at A (mean sea level); with a glideslope the path's "
+            "height at A (refused: the path sets it)", unit="m", allowed="> 0 and <= 20000"),
         Key("airspeed_mps", "number", 263.0, "trim and autothrottle true airspeed", unit="m/s", allowed="> 0 and <= 700"),
         Key("heading_deg", "number", 0.0, "heading", unit="deg", allowed="-360 to 360"),
     )),
     Section("timeline", "the phases A-B (hold), B-C (climb), C-D (level), in seconds from A", (
-        Key("handover_time_s", "number", 10.0, "B: the pilot takes over", unit="s", allowed="0 to 3600"),
+        Key("handover_time_s", "number", 10.0, "B: the pilot takes over (default 2 s on a glideslope, 5 s for "
+            "the pitch disturbance)", unit="s", allowed="0 to 3600"),
         Key("climb_duration_s", "number", 30.0, "B to C: the reference's altitude change", unit="s",
             allowed="> 0 and <= 3600"),
         Key("level_duration_s", "number", 30.0, "C to D: the level flight after it", unit="s", allowed="0 to 3600"),
@@ -112,7 +121,42 @@ _SCENARIO = (
         Key("fpi_sample_rate_hz", "number", 10.0, "sample rate of the FPI's altitude error", unit="Hz",
             allowed="> 0 and <= 120"),
         Key("fpi_formula", "string", "rmse", "how the altitude errors make the FPI", allowed="see hfsim.performance"),
+        Key("fpi_worse", "string", "higher", "which way the FPI is worse", allowed="higher, lower"),
+        Key("fpi_window_start_s", "number", "B", "start of the FPI's window (altitude change)", unit="s",
+            allowed="B to D"),
+        Key("fpi_window_end_s", "number", "D", "end of the FPI's window (altitude change)", unit="s",
+            allowed="after its start, by D"),
+        Key("fpi_window_start_height_m", "number", 300.0, "start of the FPI's window, height above the threshold "
+            "(glideslope)", unit="m", allowed="0 to the path's height at A"),
+        Key("fpi_window_end_height_m", "number", 60.0, "end of the FPI's window (glideslope)", unit="m",
+            allowed="0 to its start height"),
     )),
+    Section("glideslope", "the approach of task.kind = \"glideslope\" (longitudinal only; no flare or touchdown)", (
+        Key("threshold_distance_m", "number", REQUIRED, "along-track distance from A to the runway threshold",
+            unit="m", allowed="100 to 200000"),
+        Key("threshold_elevation_m", "number", 0.0, "the threshold's elevation", unit="m", allowed="-500 to 5000"),
+        Key("path_angle_deg", "number", 3.0, "the glide path angle", unit="deg", allowed="> 0 and <= 10"),
+        Key("time_limit_s", "number", 600.0, "the longest the approach may last", unit="s", allowed="1 to 3600"),
+    )),
+    Section("disturbance", "the forcing of task.kind = \"pitch_disturbance\" (sum of sines at the hand)", (
+        Key("run_in_s", "number", 20.0, "run-in after the hand-over", unit="s", allowed="0 to 600"),
+        Key("window_s", "number", 80.0, "the recorded window", unit="s", allowed="10 to 1200"),
+    )),
+    Section("atmosphere", "wind and turbulence, by JSBSim's own models; seeded from the run's seed", (
+        Key("turbulence", "string", "none", "JSBSim's turbulence model", allowed="none, milspec, tustin"),
+        Key("severity", "string or integer", 0, "turbulence severity: light, moderate, severe, or JSBSim's "
+            "probability-of-exceedance index", allowed="light, moderate, severe, 0 to 7"),
+        Key("wind_at_20ft_mps", "number", 0.0, "wind speed at 20 ft (head or tail wind)", unit="m/s",
+            allowed="0 to 50"),
+        Key("crosswind_mps", "number", 0.0, "refused unless 0: a pitch-only pilot cannot correct the drift",
+            unit="m/s", allowed="0"),
+        Key("gust_up_mps", "number", 0.0, "a vertical gust's speed", unit="m/s", allowed="-30 to 30"),
+        Key("gust_start_s", "number", 0.0, "when the gust starts", unit="s", allowed="0 to 3600"),
+        Key("gust_ramp_s", "number", 1.0, "the gust's rise time", unit="s", allowed="> 0 and <= 600"),
+        Key("gust_hold_s", "number", 0.0, "how long the gust holds", unit="s", allowed="0 to 600"),
+    )),
+    Section("metrics", "extra per-run metrics, one [metrics.NAME] table each (a column of the runs table)",
+            named=True, generated_from="hfsim.tasks.METRICS"),
 )
 
 _SIGNAL_KEYS = (
@@ -129,6 +173,17 @@ _AIRCRAFT = (
         Key("remove_from_stock", "list of strings", [], "stock elements removed from the JSBSim model"),
         Key("dt_s", "number", 1.0 / 120.0, "JSBSim's integration step", unit="s", allowed="> 0 and <= 0.05"),
         Key("properties", "table", {}, "JSBSim properties set at load (name = value)"),
+        Key("default_scenario", "string", "paper", "the scenario a campaign of this aircraft flies when it names "
+            "none (a shipped name or a TOML path beside the aircraft file)"),
+        Key("tuned_for", "table or string", "f16", "the airframe its gains were tuned for ({jsbsim_model, "
+            "altitude_m, airspeed_mps}); another model warns that the airframe is untuned"),
+        Key("reuse_executive", "boolean", True, "reuse JSBSim's executive between flights (false where an engine's "
+            "state outlives the reset)"),
+    )),
+    Section("aircraft.tuned_for", "the flight condition the airframe's gains were tuned at", (
+        Key("jsbsim_model", "string", REQUIRED, "the JSBSim model tuned"),
+        Key("altitude_m", "number", None, "altitude of the tuning", unit="m"),
+        Key("airspeed_mps", "number", None, "airspeed of the tuning", unit="m/s"),
     )),
     Section("signals", "the aircraft's signal map: SI name -> JSBSim property", _SIGNAL_KEYS, named=True),
     Section("commands", "the pilot's commands: SI name -> JSBSim property", _SIGNAL_KEYS, named=True),
@@ -141,7 +196,28 @@ _AIRCRAFT = (
         Key("min_altitude_m", "number", REQUIRED, "least altitude", unit="m"),
         Key("nz_min_g", "number", REQUIRED, "least load factor", unit="g"),
         Key("nz_max_g", "number", REQUIRED, "largest load factor", unit="g"),
+        Key("min_airspeed_mps", "number", None, "least airspeed (none: not checked)", unit="m/s"),
     )),
+    Section("trim", "how the aircraft is trimmed", (
+        Key("mode", "string", "full", "JSBSim's trim", allowed="full, longitudinal"),
+        Key("elevator_warning_fraction", "number", 0.8, "warn when the trim elevator passes this share of its range"),
+    )),
+    Section("pilot", "the airframe's pilot gains: one [pilot.MODEL] table per pilot family, its settings",
+            named=True, generated_from="hfsim.pilots (each family's SETTING_NAMES)"),
+    Section("pitch_plant", "the airframe's pitch transfer function (identify's describing function)", (
+        Key("gain", "number", REQUIRED, "gain of the transfer function"),
+        Key("zeros", "list of numbers", [], "zeros", unit="rad/s"),
+        Key("poles", "list of numbers", [], "poles", unit="rad/s"),
+        Key("delay_s", "number", 0.0, "pure delay", unit="s", allowed=">= 0"),
+    )),
+    Section("sas", "the pitch SAS's gains (properties of hfsim_pitch_sas) and the elevator's range", (
+        Key("elevator_range_deg", "number or list of 2 numbers", 25.0, "the elevator's travel (r: -r to r)",
+            unit="deg"),
+        Key("elevator_scale_deg", "list of 2 numbers", "elevator_range_deg", "the elevator command's scale", unit="deg"),
+    ), generated_from="hfsim.aircraft.SYSTEM_SETTINGS"),
+    Section("wing_leveler", "the wing leveler's gains", generated_from="hfsim.aircraft.SYSTEM_SETTINGS"),
+    Section("altitude_hold", "the altitude hold's gains (before B)", generated_from="hfsim.aircraft.SYSTEM_SETTINGS"),
+    Section("autothrottle", "the autothrottle's gains", generated_from="hfsim.aircraft.SYSTEM_SETTINGS"),
 )
 
 _VARIANTS = (

@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     for name, factor in FACTORS.items():
         p.add_argument(_flag(name), type=real, default=None, metavar=factor.unit.upper(),
                        help=f"{factor.label} {factor.symbol} [{factor.unit}] (default {factor.baseline:g})")
-    p.add_argument("--scenario", default="paper", help="scenario name or TOML path (default paper)")
+    p.add_argument("--scenario", default=None,
+                   help="scenario name or TOML path (default the aircraft's default_scenario: paper for the f16)")
     p.add_argument("--aircraft", default="f16", help="aircraft name or TOML path (default f16)")
     p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
                    help="pilot family (default discrete, the paper's; see docs/pilots.md)")
@@ -58,7 +59,13 @@ def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
     phases = {"B": scenario.handover_time_s,
               "C": scenario.handover_time_s + scenario.climb_duration_s,
               "D": scenario.end_time_s}
-    save(plot_flight(result.trajectory, result.events, title=title, phases_s=phases), out_dir / "flight.png", dpi=110)
+    labels = {}
+    if scenario.glidepath is not None:  # an approach has no C, and ends at its window's end
+        phases = {"B": scenario.handover_time_s}
+        labels = {"reference_label": "glide path (at the aircraft's position)",
+                  "error_label": "deviation from the path [m]\n(+ above)"}
+    save(plot_flight(result.trajectory, result.events, title=title, phases_s=phases, **labels),
+         out_dir / "flight.png", dpi=110)
     summary = {
         "status": result.status,
         "reason": result.reason,
@@ -69,6 +76,7 @@ def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
         "n_actions": result.n_actions,
         "factors": dict(result.factors),
         "wall_time_s": result.wall_time_s,
+        **dict(result.metrics),
     }
     (out_dir / "flight.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
@@ -81,8 +89,9 @@ def _factor_values(args) -> dict[str, float]:
 
 def run(args) -> int:
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
+    from .aircraft import load_aircraft, warn_if_untuned
     from .flight import Flyer
-    from .pilots import settings_from_mapping
+    from .pilots import settings_for
 
     if args.from_dir is not None or args.run_id is not None:
         for dest in (*FACTORS, "scenario", "aircraft", "pilot_model", "error_mode", "law", "seed"):
@@ -94,8 +103,10 @@ def run(args) -> int:
     if args.law and args.pilot_model not in (None, "discrete"):
         raise must_be("--law", f"absent with --pilot-model {args.pilot_model} (a setting of the discrete pilot)",
                       args.law)
-    settings = settings_from_mapping(overrides, field="pilot")
-    flyer = Flyer(args.scenario, args.aircraft, settings, verbose=args.jsbsim_messages)
+    aircraft = load_aircraft(args.aircraft)
+    settings = settings_for(aircraft, overrides, field="pilot")
+    flyer = Flyer(args.scenario or aircraft.default_scenario, aircraft, settings, verbose=args.jsbsim_messages)
+    warn_if_untuned(aircraft, flyer.scenario)
     result = flyer.fly(factors, seed=args.seed)
     out = Path(args.out)
     title = ", ".join(f"{FACTORS[k].symbol}={v:g}" for k, v in factors.items())

@@ -27,7 +27,10 @@ MANIFEST_FORMAT_VERSION = 2
 """2: the manifest names the study (``kind``), its flight, the input hashes, study columns and
 per-session versions. Datasets of format 1 are read, not resumed."""
 SCHEMA_HASH_KEY = b"hfsim.config_hash"
-"""Key of the parquet schema metadata that carries the manifest's config hash."""
+"""Key of the parquet schema metadata that carries the config hash of the session that wrote the shard."""
+SCHEMA_IDENTITY_KEY = b"hfsim.identity_hash"
+"""Key of the parquet schema metadata that carries the dataset's identity (the config hash without
+``runs``: the same in the shards of a campaign and of its extensions)."""
 MERGED_FROM_KEY = b"hfsim.merged_from"
 """Key of the metadata of a merged shard: the JSON list of the shards it replaces (a record;
 resuming trusts it only in datasets written before the merge journal)."""
@@ -59,9 +62,25 @@ RUN_COLUMNS: dict[str, tuple[str, str, str]] = {
     "max_abs_altitude_error_m": ("float64", "m", "Largest |altitude - reference| from B to D."),
     "nz_min_g": ("float64", "g", "Smallest normal load factor at the CG from B to D (+1 in level flight)."),
     "nz_max_g": ("float64", "g", "Largest normal load factor at the CG from B to D."),
+    "alpha_min_rad": ("float64", "rad", "Smallest angle of attack at the envelope's samples (A to the end)."),
+    "alpha_max_rad": ("float64", "rad", "Largest angle of attack at the envelope's samples."),
+    "max_abs_pitch_rad": ("float64", "rad", "Largest |pitch| at the envelope's samples."),
+    "max_abs_roll_rad": ("float64", "rad", "Largest |roll| at the envelope's samples."),
+    "airspeed_min_mps": ("float64", "m/s", "Smallest true airspeed at the envelope's samples."),
+    "altitude_min_m": ("float64", "m", "Lowest altitude at the envelope's samples."),
     "wall_time_s": ("float64", "s", "Wall-clock time of the flight in its worker."),
     "attempt": ("int32", "", "1, or 2 when the run was retried after its worker died."),
+    "scan_spectral_radius": ("float64", "", "The discrete pilot's per-scan-cycle spectral radius at the run's t_d and T_RT (computed without flying; > 1: its sampled pitch loop grows); null for a continuous pilot, law = integral, or an airframe with no identified plant, and in datasets flown before it existed."),
 }
+
+METRIC_DIRECTIONS = {"fpi_m": "higher", "max_abs_altitude_error_m": "higher", "nz_max_g": "higher",
+                     "nz_min_g": "lower"}
+"""The run columns good and poor can be labelled on, by which way is worse; a scenario's extra
+metrics (``[metrics]``) add theirs in the manifest's ``metrics``."""
+MARGIN_COLUMNS = ("alpha_min_rad", "alpha_max_rad", "max_abs_pitch_rad", "max_abs_roll_rad", "airspeed_min_mps",
+                  "altitude_min_m")
+"""The run columns of the departure margins (besides ``nz_min_g`` and ``nz_max_g``): datasets flown
+before them lack them (:func:`hfsim.analysis.margin.margin_score` says so)."""
 
 TRAJECTORY_COLUMNS: dict[str, tuple[str, str, str]] = {
     "run_id": ("int64", "", "Run the sample belongs to."),
@@ -88,8 +107,23 @@ def trajectory_columns(signals: tuple[str, ...] | None = None) -> dict[str, tupl
     return out
 
 
-_SUFFIX_UNITS = {"_m": "m", "_s": "s", "_rad": "rad", "_deg": "deg", "_mps": "m/s", "_g": "g", "_db": "dB",
+_SUFFIX_UNITS = {"_dots": "dots", "_m": "m", "_s": "s", "_rad": "rad", "_deg": "deg", "_mps": "m/s", "_g": "g", "_db": "dB",
                  "_rad_s": "rad/s", "_deg_s": "deg/s", "_norm": "1", "_n": "N"}
+
+
+def metric_direction(manifest, column: str) -> str | None:
+    """``higher`` or ``lower`` (which way `column` is worse) for a metric column of a dataset with
+    `manifest`, None where the column is no metric."""
+    recorded = (manifest or {}).get("metrics") or {}
+    if isinstance(recorded, dict) and isinstance(recorded.get(column), dict):
+        return str(recorded[column].get("worse", "higher"))
+    return METRIC_DIRECTIONS.get(column)
+
+
+def metric_columns(manifest) -> tuple[str, ...]:
+    """Every metric column a dataset with `manifest` can be labelled on."""
+    recorded = (manifest or {}).get("metrics") or {}
+    return (*METRIC_DIRECTIONS, *(recorded if isinstance(recorded, dict) else ()))
 
 
 def unit_of(name: str) -> str:

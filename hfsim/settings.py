@@ -62,6 +62,8 @@ class Setting:
     """The values the flag accepts (argparse's ``choices``)."""
     aliases: tuple[str, ...] = ()
     """Other spellings of the flag (``--box`` for ``--region``)."""
+    repeat: bool = False
+    """A flag that may be written several times; its values are a tuple (default ``()``)."""
     cli: bool = True
     """False: a setting of Python callers only (no flag)."""
 
@@ -70,14 +72,16 @@ def setting(default: Any = MISSING, *, help: str, flag: str | None = None, metav
             type: Callable[[str], Any] | None = None, check: Callable[[str, Any], Any] | None = None,  # noqa: A002
             unit: str | None = None, required: bool = False, group: str | None = None,
             positional: bool = False, switch: bool = False, const: Any = None, choices: tuple | None = None,
-            aliases: tuple[str, ...] = (), cli: bool = True):
+            aliases: tuple[str, ...] = (), repeat: bool = False, cli: bool = True):
     """A settings field: ``runs: int = setting(500, help="Monte Carlo runs (default {default})",
     type=size("study-runs", 20), check=...)``."""
     meta = Setting(help=help, flag=flag, metavar=metavar, type=type, check=check, unit=unit, required=required,
                    group=group, positional=positional, switch=switch, const=const, choices=choices,
-                   aliases=aliases, cli=cli)
+                   aliases=aliases, repeat=repeat, cli=cli)
     if switch and default is MISSING:
         default = False
+    if repeat and default is MISSING:
+        default = ()
     return field(default=default, metadata={SETTING_KEY: meta})
 
 
@@ -150,6 +154,9 @@ def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] 
             options.update(nargs="?", const=s.const)
         if s.choices is not None:
             options["choices"] = s.choices
+        if s.repeat:
+            options["action"] = "append"
+            default = None  # argparse appends to a list of its own; from_args makes it a tuple
         if s.positional:
             if f.default is not MISSING:
                 options.update(nargs="?", default=default)
@@ -161,6 +168,9 @@ def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] 
 def from_args(cls, args: argparse.Namespace, **extra):
     """The settings `cls` of the parsed namespace `args` (its flags' values), with `extra` fields."""
     values = {f.name: getattr(args, f.name) for f, s in settings_of(cls) if s.cli and hasattr(args, f.name)}
+    for f, s in settings_of(cls):
+        if s.repeat and f.name in values:
+            values[f.name] = tuple(values[f.name] or ())
     values.update(extra)
     return cls(**values)
 

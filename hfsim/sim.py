@@ -13,8 +13,8 @@ import math
 import os
 from dataclasses import dataclass
 
-from .aircraft import AircraftSpec, ComposedModel, compose
-from .errors import TrimError, unknown_name
+from .aircraft import TRIM_MODES, AircraftSpec, ComposedModel, compose
+from .errors import ConfigError, TrimError, unknown_name
 from .units import FT_PER_M
 
 __all__ = ["Sim", "TrimPoint"]
@@ -89,12 +89,21 @@ class Sim:
                 raise TrimError(f"aircraft {aircraft.name!r}: JSBSim has no property {prop!r}")
             return n
 
+        for prop, _ in aircraft.properties:
+            if pm.get_node(prop, False) is None:
+                raise ConfigError(f"aircraft {aircraft.name!r}: aircraft.properties {prop!r} is not a property "
+                                  f"of JSBSim model {aircraft.jsbsim_model!r} (remove it from {aircraft.source.name})")
         self._read = {k: (node(s.property).get_double_value, s.scale) for k, s in aircraft.signals.items()}
         self._write = {k: (node(s.property).set_double_value, s.scale) for k, s in aircraft.commands.items()}
+        # the airframe's values of hfsim's system settings, then the study's tunables: JSBSim's
+        # reset puts every declared property back to its system file's value, so reset() sets them again
+        self._fixed = [(node(prop).set_double_value, value) for prop, value in aircraft.settings]
         for name, value in (tunables or {}).items():
             if name not in aircraft.tunables:
                 raise unknown_name("tunable", name, aircraft.tunables)
-            node(aircraft.tunables[name]).set_double_value(float(value))
+            self._fixed.append((node(aircraft.tunables[name]).set_double_value, float(value)))
+        for put, value in self._fixed:
+            put(value)
         self._run = fdm.run
         self.step_count = 0
         self._initial_commands = {name: self.read_command(name) for name in self._write}
@@ -104,6 +113,8 @@ class Sim:
         command at the value its system file declares. A reset executive flies bit for bit as a
         new one (tested), without loading the model again."""
         self._fdm.reset_to_initial_conditions(0)
+        for put, value in self._fixed:
+            put(value)
         for name, value in self._initial_commands.items():
             put, _ = self._write[name]
             put(value)
@@ -143,12 +154,19 @@ class Sim:
         return self.step_count * self.dt_s
 
     # --- trim and stepping --------------------------------------------------------------------
-    def trim(self, altitude_m: float, airspeed_mps: float, heading_deg: float = 0.0) -> TrimPoint:
-        """Trim in straight and level flight; raise TrimError if JSBSim cannot."""
+    def trim(self, altitude_m: float, airspeed_mps: float, heading_deg: float = 0.0, *,
+             flight_path_deg: float = 0.0, terrain_elevation_m: float | None = None) -> TrimPoint:
+        """Trim in straight flight, level or on a flight path of `flight_path_deg` (negative: a
+        descent), over terrain at `terrain_elevation_m` (default JSBSim's 0); raise TrimError if
+        JSBSim cannot. Level flight is JSBSim's full trim; a
+        descent its longitudinal trim (wings level: the full trim fails on the lateral axes in a
+        descent on some headings), the wing leveler then holding the wings."""
         fdm = self._fdm
+        if terrain_elevation_m is not None:
+            fdm["ic/terrain-elevation-ft"] = terrain_elevation_m * FT_PER_M
         fdm["ic/h-sl-ft"] = altitude_m * FT_PER_M
         fdm["ic/vt-fps"] = airspeed_mps * FT_PER_M
-        fdm["ic/gamma-deg"] = 0.0
+        fdm["ic/gamma-deg"] = flight_path_deg
         fdm["ic/psi-true-deg"] = heading_deg
         for prop, value in self.aircraft.properties:
             fdm[prop] = value
@@ -157,11 +175,16 @@ class Sim:
         for prop, value in self.aircraft.properties:  # run_ic may reset some of them
             fdm[prop] = value
         try:
-            fdm.do_trim(1)  # full longitudinal trim; success is raising nothing
+            # a descent trims longitudinally (wings level): the full trim fails on the lateral axes
+            # in a descent on some headings
+            mode = TRIM_MODES[self.aircraft.trim_mode] if flight_path_deg == 0.0 else TRIM_MODES["longitudinal"]
+            fdm.do_trim(mode)  # success is raising nothing
         except Exception as exc:  # jsbsim.TrimFailureError, or a generic RuntimeError
+            reason = " ".join(str(exc).split()) or type(exc).__name__
             raise TrimError(
-                f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, "
-                f"{airspeed_mps:g} m/s: {exc}"
+                f"JSBSim could not trim {self.aircraft.name!r} at {altitude_m:g} m, {airspeed_mps:g} m/s "
+                f"({self.aircraft.trim_mode} trim): {reason}; hint: choose a trim point inside "
+                f"the airframe's envelope (the scenario's [trim]), or set [trim] mode in {self.aircraft.source.name}"
             ) from None
         point = TrimPoint(
             altitude_m=self.read("altitude_m"),
@@ -174,6 +197,53 @@ class Sim:
         if not all(math.isfinite(v) for v in vars(point).values()):
             raise TrimError(f"JSBSim's trim of {self.aircraft.name!r} gave a non-finite state")
         return point
+
+    # --- the atmosphere (hfsim.atmosphere) -----------------------------------------------------
+    _TURBULENCE_TYPES = {"none": 0, "milspec": 3, "tustin": 4}  # JSBSim's FGWinds tType
+    _CALM = ("atmosphere/turbulence/milspec/severity", "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
+             "atmosphere/turb-type", "atmosphere/turb-north-fps", "atmosphere/turb-east-fps",
+             "atmosphere/turb-down-fps", "atmosphere/cosine-gust/magnitude-ft_sec")
+
+    def calm(self) -> None:
+        """No turbulence and no gust, as a new executive has them (before a trim)."""
+        if not hasattr(self, "_calm_values"):
+            self._calm_values = {p: self._fdm[p] for p in self._CALM}
+        for prop, value in self._calm_values.items():
+            self._fdm[prop] = value
+
+    def set_turbulence(self, model: str, severity_index: int, wind_at_20ft_mps: float, seed: int) -> None:
+        """Turn on JSBSim's turbulence `model` (after the trim), its generator seeded by `seed`."""
+        fdm = self._fdm
+        fdm["simulation/randomseed"] = int(seed)
+        fdm["atmosphere/turb-type"] = self._TURBULENCE_TYPES[model]
+        fdm["atmosphere/turbulence/milspec/severity"] = int(severity_index)
+        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = wind_at_20ft_mps * FT_PER_M
+
+    def start_gust(self, up_mps: float, ramp_s: float, hold_s: float) -> None:
+        """Start JSBSim's one-minus-cosine gust, vertical (positive up), now."""
+        fdm = self._fdm
+        fdm["atmosphere/cosine-gust/frame"] = 3  # the local (north-east-down) frame
+        fdm["atmosphere/cosine-gust/X-velocity-ft_sec"] = 0.0
+        fdm["atmosphere/cosine-gust/Y-velocity-ft_sec"] = 0.0
+        fdm["atmosphere/cosine-gust/Z-velocity-ft_sec"] = -1.0 if up_mps >= 0 else 1.0
+        fdm["atmosphere/cosine-gust/magnitude-ft_sec"] = abs(up_mps) * FT_PER_M
+        fdm["atmosphere/cosine-gust/startup-duration-sec"] = ramp_s
+        fdm["atmosphere/cosine-gust/steady-duration-sec"] = hold_s
+        fdm["atmosphere/cosine-gust/end-duration-sec"] = ramp_s
+        fdm["atmosphere/cosine-gust/start"] = 1
+
+    def along_track_reader(self, heading_deg: float):
+        """A zero-argument function: the distance flown from the trim point along `heading_deg`. [m]"""
+        psi = math.radians(heading_deg)
+        north = self._fdm.get_property_manager().get_node("position/distance-from-start-lat-mt", False)
+        east = self._fdm.get_property_manager().get_node("position/distance-from-start-lon-mt", False)
+        c, s = math.cos(psi), math.sin(psi)
+        get_n, get_e = north.get_double_value, east.get_double_value
+        return lambda: get_n() * c + get_e() * s
+
+    def density_ratio_reader(self):
+        """A zero-argument function: the air density over its sea-level value, rho/rho_0. [1]"""
+        return self._fdm.get_property_manager().get_node("atmosphere/sigma", False).get_double_value
 
     def run_steps(self, n: int) -> bool:
         """Advance `n` JSBSim steps; False if JSBSim stopped (its run() returned False)."""

@@ -82,10 +82,16 @@ def closure(roots):
     return seen
 
 
-CLI_ROOTS = ["hfsim.cli", "hfsim.__main__", "hfsim", "hfsim.fly_cli", "hfsim.campaign.cli", "hfsim.studies.tornado.cli",
-             "hfsim.analysis.cli", "hfsim.studies.validation", "hfsim.studies.gsa.cli", "hfsim.studies.boundary.cli",
-             "hfsim.studies.reliability.cli", "hfsim.studies.robustness.cli", "hfsim.studies.paper.cli",
-             "hfsim.studies.identify.cli", "hfsim.flags_doc"]
+def _command_modules():
+    """hfsim.cli's COMMAND_MODULES (every verb's module, loaded by ``hfsim --help``), read from its AST."""
+    tree = ast.parse(MODS["hfsim.cli"].read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "COMMAND_MODULES" for t in node.targets):
+            return [e.value for e in node.value.elts]
+    return []
+
+
+CLI_ROOTS = ["hfsim.cli", "hfsim.__main__", "hfsim", "hfsim.flags_doc", *_command_modules()]
 HELP_LIGHT = closure(CLI_ROOTS)
 CFG_LIGHT = closure(["hfsim.campaign.config"])
 

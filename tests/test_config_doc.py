@@ -32,12 +32,13 @@ def test_every_row_says_what_the_key_is():
 
 
 def test_the_readers_accept_the_table_keys_and_refuse_others():
-    from hfsim.aircraft import _AIRCRAFT_KEYS, _ENVELOPE_KEYS, _SECTIONS
+    from hfsim.aircraft import _AIRCRAFT_KEYS, _ENVELOPE_KEYS, _OPTIONAL_ENVELOPE_KEYS, _SECTIONS, SYSTEM_SETTINGS
     from hfsim.scenario import SCENARIO_KEYS, scenario_from_dict
 
     assert SCENARIO_KEYS == {s: key_names("scenario", s) for s in section_names("scenario")}
-    assert (_AIRCRAFT_KEYS, _ENVELOPE_KEYS, _SECTIONS) == (
+    assert (_AIRCRAFT_KEYS, _ENVELOPE_KEYS + _OPTIONAL_ENVELOPE_KEYS, _SECTIONS) == (
         key_names("aircraft", "aircraft"), key_names("aircraft", "envelope"), section_names("aircraft"))
+    assert set(SYSTEM_SETTINGS) <= set(section_names("aircraft"))  # the systems' sections are documented
     with pytest.raises(ConfigError, match=r"unknown key in \[trim\] 'altitude_ft'"):
         scenario_from_dict({"trim": {"altitude_ft": 3000}})
     # a scenario's defaults are the table's

@@ -27,17 +27,22 @@ def register(subparsers) -> None:
 
 def cmd_analyze(args) -> int:
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
+    from .labels import check_label_column
     from .report import analyze, write_report
 
     from ..dataset import check_random_sample, read_manifest
 
     refuse_inside("--out", args.out, args.dataset)
     s = from_args(AnalyzeSettings, args)
-    note = check_random_sample(read_manifest(s.dataset), s.dataset, "hfsim analyze", allow_nonrandom=s.allow_nonrandom)
+    manifest = read_manifest(s.dataset)
+    note = check_random_sample(manifest, s.dataset, "hfsim analyze", allow_nonrandom=s.allow_nonrandom)
+    if s.label_column != "fpi_m":
+        check_label_column(manifest, s.label_column)
     result = analyze(
         s.dataset, fpm_m=s.fpm_m, poor_fraction=s.poor_fraction, metric=s.metric,
         **{k: v for k, v in (("n_bootstrap", s.n_bootstrap), ("n_permutations", s.n_permutations)) if v is not None},
         prim_threshold=s.box_density, box_index=s.box_index, feature_repeats=s.feature_repeats, seed=s.seed,
+        label_column=s.label_column,
     )
     files = write_report(result, args.out, figures=not s.no_figures)
     if args.quiet:
@@ -47,7 +52,8 @@ def cmd_analyze(args) -> int:
     lab, ranking = result.labels, result.ranking.to_frame()
     top = ranking.iloc[0]
     significant = ranking["significant"].astype(bool) if "significant" in ranking.columns else None
-    print(f"FPM {lab.fpm_m:.4g} m: {lab.n_good} good, {lab.n_poor} poor, {lab.n_failed} failed (left out)")
+    print(f"{'' if lab.column == 'fpi_m' else lab.column + ' '}FPM {lab.fpm_m:.4g} {lab.unit}: {lab.n_good} good, "
+          f"{lab.n_poor} poor, {lab.n_failed} failed (left out)")
     if significant is not None and not significant.any():
         print("no factor is significant")
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)

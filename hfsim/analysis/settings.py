@@ -32,10 +32,14 @@ class AnalyzeSettings(Settings):
     dataset: str = setting(positional=True, metavar="DIR", help="dataset folder (manifest.json + runs/)")
     fpm_m: float | None = setting(None, flag="--fpm", metavar="M", unit="m", group="margin",
                                   type=number("a finite number >= 0 [m]", lambda v: math.isfinite(v) and v >= 0),
-                                  help="flight performance margin [m]")
+                                  help="flight performance margin [m; in the --label-column's unit]")
     poor_fraction: float | None = setting(None, metavar="P", group="margin",
                                           type=number("a number in (0, 1)", lambda v: 0 < v < 1),
                                           help="set FPM so that this fraction of runs is poor (default 0.5)")
+    label_column: str = setting("fpi_m", metavar="COLUMN",
+                                help="label good and poor on this metric column of the runs table, by its direction "
+                                "(default {default}; --fpm is then in its unit); the region files record it for "
+                                "hfsim validate")
     metric: str = setting("tv", choices=METRICS, help="distance between the KDEs (default {default})")
     n_bootstrap: int | None = setting(None, flag="--bootstrap", metavar="N", type=size("bootstrap", 10),
                                       help="bootstrap resamples of the ranking (default 1000, at most 100000)")

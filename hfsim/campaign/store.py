@@ -40,6 +40,7 @@ import fcntl
 import functools
 import json
 import logging
+import math
 import os
 import re
 import signal
@@ -58,27 +59,45 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import package_versions
-from ..dataset import canonical_hash, merged_from, read_manifest, read_shard, shards
+from ..dataset import (
+    canonical_hash,
+    config_identity,
+    merged_from,
+    read_manifest,
+    read_schema,
+    read_shard,
+    shards,
+)
 from ..errors import ConfigError, DatasetError, HfsimError, Terminated, check_file_name, must_be
 from ..factors import FACTOR_NAMES
 from ..files import write_failed
 from ..flight import flight_inputs
+from ..scenario import load_scenario
 from ..schema import (
     LOCK_NAME,
     MANIFEST_FORMAT,
     MANIFEST_FORMAT_VERSION,
     MANIFEST_NAME,
+    MARGIN_COLUMNS,
     MERGED_FROM_KEY,
     MERGE_JOURNAL_KEY,
     MERGE_JOURNAL_NAME,
     RUNS_DIR,
     RUN_COLUMNS,
     SCHEMA_HASH_KEY,
+    SCHEMA_IDENTITY_KEY,
     STATUSES,
     TRAJECTORIES_DIR,
     trajectory_columns,
 )
 from .worker import FlightSpec, RunOutcome, RunTask
+
+EXTREME_COLUMNS = ("nz_min_g", "nz_max_g", *MARGIN_COLUMNS)
+"""The run columns a writer keeps in memory beside (status, fpi_m): what a margin score needs."""
+
+
+def _float_or_nan(value) -> float:
+    return math.nan if value is None else float(value)
 
 __all__ = [
     "FILE_OPS",
@@ -112,23 +131,24 @@ def _now() -> str:
 
 
 
-def _schema(columns: Mapping[str, str], config_hash: str, extra_metadata: Mapping[bytes, bytes] | None = None):
+def _schema(columns: Mapping[str, str], config_hash: str, identity_hash: str | None = None):
     fields = [pa.field(name, getattr(pa, typ)()) for name, typ in columns.items()]
-    metadata = {SCHEMA_HASH_KEY: config_hash.encode(), **(extra_metadata or {})}
+    metadata = {SCHEMA_HASH_KEY: config_hash.encode(), SCHEMA_IDENTITY_KEY: (identity_hash or config_hash).encode()}
     return pa.schema(fields, metadata=metadata)
 
 
-def run_schema(config_hash: str, study_columns: Mapping[str, str] | None = None):
+def run_schema(config_hash: str, study_columns: Mapping[str, str] | None = None, identity_hash: str | None = None):
     """Arrow schema of ``runs/`` shards: the run columns, then the study's; the metadata carries
-    the config hash."""
+    the config hash of the session and the dataset's identity (default: the config hash)."""
     columns = {name: typ for name, (typ, _, _) in RUN_COLUMNS.items()}
     columns.update(study_columns or {})
-    return _schema(columns, config_hash)
+    return _schema(columns, config_hash, identity_hash)
 
 
-def trajectory_schema(config_hash: str, signals: tuple[str, ...] | None = None):
+def trajectory_schema(config_hash: str, signals: tuple[str, ...] | None = None, identity_hash: str | None = None):
     """Arrow schema of ``trajectories/`` shards (run_id, time_s, reference and the signals)."""
-    return _schema({name: typ for name, (typ, _, _) in trajectory_columns(signals).items()}, config_hash)
+    return _schema({name: typ for name, (typ, _, _) in trajectory_columns(signals).items()}, config_hash,
+                   identity_hash)
 
 
 # --- writing files -----------------------------------------------------------------------------------
@@ -283,6 +303,17 @@ class DatasetSpec:
     seed: int | None = None
     columns: dict = field(default_factory=dict, hash=False)
     """The study's own columns of the runs table: name -> arrow type (``int64``, ``float64``, ``string``)."""
+    metrics: dict = field(default_factory=dict, hash=False)
+    """The scenario's extra metric columns: name -> {worse, unit[, band]} (in the manifest when any)."""
+    identity: str | None = None
+    """The config's identity (:func:`hfsim.dataset.config_identity`: its hash without ``runs``)
+    where a larger ``runs`` extends the dataset (a campaign of an mc or file design); None: the
+    config hash, so any change of the config is refused."""
+    extensible: bool = False
+    """A resume with another ``runs`` (the same identity) extends the dataset; False refuses it
+    in one line (lhs, sobol: their points depend on the number of runs)."""
+    config_dir: str | None = None
+    """The folder of the config file, which its relative paths are read from: in the manifest."""
 
     def __post_init__(self):
         for name, typ in self.columns.items():
@@ -293,6 +324,11 @@ class DatasetSpec:
 
     @classmethod
     def for_flight(cls, kind: str, name: str, config: Mapping, flight: FlightSpec, **kwargs) -> DatasetSpec:
+        """The spec of a dataset of `flight`s, with the scenario's metric columns (``[metrics]``)."""
+        metrics = flight_metrics(flight)
+        if metrics:
+            kwargs["columns"] = {**{m: "float64" for m in metrics}, **kwargs.get("columns", {})}
+            kwargs["metrics"] = metrics
         return cls(kind, name, dict(config), flight, inputs_of(flight), **kwargs)
 
     @property
@@ -302,6 +338,20 @@ class DatasetSpec:
     @property
     def inputs_hash(self) -> str:
         return canonical_hash(self.inputs)
+
+    @property
+    def identity_hash(self) -> str:
+        """What resuming compares and the shards carry: :attr:`identity`, else the config hash."""
+        return self.identity or self.config_hash
+
+
+def flight_metrics(flight: FlightSpec) -> dict[str, dict[str, object]]:
+    """The extra per-run metrics of the flight's scenario: column -> {worse, unit[, band]}
+    (none for a test's flyer)."""
+    if flight.fake:
+        return {}
+
+    return load_scenario(flight.scenario).metric_columns()
 
 
 def inputs_of(flight: FlightSpec) -> dict[str, str]:
@@ -410,6 +460,7 @@ class DatasetWriter:
         self._defer = _DeferSignals()
         self._known: dict[int, tuple] = {}  # run_id -> (factors, seed entropy, spawn key)
         self._results: dict[int, tuple[str, float]] = {}  # run_id -> (status, fpi_m)
+        self._extremes: dict[int, tuple[float, ...]] = {}  # run_id -> its EXTREME_COLUMNS (NaN if absent)
         self._lock = DatasetLock(self.folder)
         self._rows: list[dict] = []
         self._trajectories: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -421,6 +472,7 @@ class DatasetWriter:
         self._session: dict | None = None
         self._session_start = 0.0
         self._marked_complete = False
+        self._resized: tuple | None = None  # (runs before, runs now) of a resized campaign
 
     # -- opening ----------------------------------------------------------------------------
 
@@ -459,6 +511,7 @@ class DatasetWriter:
                 self._recover_merge()
                 self._clean_shards()
                 self._read_done()
+                self._check_resized()
                 self._manifest[MERGE_JOURNAL_KEY] = 1
                 self._write_manifest()
         except BaseException:
@@ -490,12 +543,15 @@ class DatasetWriter:
             "name": spec.name,
             "config": spec.config,
             "config_hash": self.config_hash,
+            "identity_hash": spec.identity_hash,
+            **({"config_dir": spec.config_dir} if spec.config_dir is not None else {}),
             "flight": spec.flight.to_dict(),
             "inputs": spec.inputs,
             "inputs_hash": spec.inputs_hash,
             "seed": spec.seed,
             "runs_total": spec.runs_total,
             "columns": spec.columns,
+            **({"metrics": spec.metrics} if spec.metrics else {}),
             "started_at": _now(),
             "ended_at": None,
             "complete": False,
@@ -524,7 +580,9 @@ class DatasetWriter:
             )
         if manifest.get("kind") != self.spec.kind:
             raise ConfigError(f"{where!r} holds a {manifest.get('kind')} dataset, not a {self.spec.kind}; use another --out")
-        if manifest.get("config_hash") != self.config_hash:
+        if manifest.get("config_hash") != self.config_hash and self._same_identity(manifest):
+            self._resize(manifest)
+        elif manifest.get("config_hash") != self.config_hash:
             raise ConfigError(
                 f"{where!r} holds a {self.spec.kind} with another config "
                 f"({_difference(manifest.get('config', {}), self.spec.config, self.spec.kind)}); "
@@ -539,7 +597,34 @@ class DatasetWriter:
                 f"{where!r} was flown with other inputs than these ({what}); its runs would not be "
                 "comparable: restore the inputs to resume it, or use another --out"
             )
+        if self.spec.config_dir is not None:  # a moved study folder: its config is read from here now
+            manifest["config_dir"] = self.spec.config_dir
+        manifest["flight"] = self.spec.flight.to_dict()
         self._manifest = manifest
+
+    def _same_identity(self, manifest: Mapping) -> bool:
+        """True where the dataset's config and this one differ in ``runs`` only (their identity).
+        A manifest written before identities is given the identity of its config."""
+        if self.spec.identity is None:
+            return False
+        stored = manifest.get("identity_hash") or config_identity(manifest.get("config", {}))
+        return stored == self.spec.identity
+
+    def _resize(self, manifest: dict) -> None:
+        """Take the new number of runs (an extension, or fewer runs that the dataset does not
+        exceed: checked once the runs on disk are read); refused where the design depends on it."""
+        where = str(self.folder)
+        old = (manifest.get("config", {}).get("campaign") or {}).get("runs", manifest.get("runs_total"))
+        new = self.spec.runs_total
+        if not self.spec.extensible:
+            design = (self.spec.config.get("campaign") or {}).get("design", self.spec.kind)
+            raise ConfigError(
+                f"{where!r} holds {old} runs of an {design} design, which cannot be extended to {new}: its points "
+                "depend on the number of runs (the first runs would not be the same); use another --out")
+        logger.info("%s: runs %s -> %s (same config otherwise)", where, old, new)
+        manifest.update(config=self.spec.config, config_hash=self.config_hash, identity_hash=self.spec.identity,
+                        runs_total=new, ended_at=None)
+        self._resized = (old, new)
 
     # -- merges: the journal, and datasets written before it -----------------------------------
 
@@ -642,7 +727,8 @@ class DatasetWriter:
     def _read_done(self) -> None:
         columns = ["run_id", "status", "fpi_m", "seed_entropy", "seed_spawn_key", *FACTOR_NAMES]
         for shard in shards(self.folder, RUNS_DIR):
-            table = read_shard(shard, columns, ("run_id",))
+            names = read_schema(shard).names  # a shard flown before the margin columns lacks them
+            table = read_shard(shard, columns + [c for c in EXTREME_COLUMNS if c in names], ("run_id",))
             data = table.to_pydict()
             for i, run_id in enumerate(data["run_id"]):
                 status = data["status"][i]
@@ -661,10 +747,21 @@ class DatasetWriter:
                 self._on_disk[status] += 1
                 fpi = data["fpi_m"][i]
                 self._results[run_id] = (status, np.nan if fpi is None else float(fpi))
+                self._extremes[run_id] = tuple(_float_or_nan(data[c][i] if c in data else None)
+                                               for c in EXTREME_COLUMNS)
                 self._known[run_id] = (tuple(data[n][i] for n in FACTOR_NAMES), str(data["seed_entropy"][i]),
                                        data["seed_spawn_key"][i])
             if not _MERGED_NAME.search(shard.name):
                 self._unmerged.append((shard.name, table.num_rows))
+
+    def _check_resized(self) -> None:
+        """Fewer runs than the dataset holds are refused (its runs beyond them would be orphans)."""
+        total = self.spec.runs_total
+        if self._resized is None or total is None or not self.done_ids or max(self.done_ids) < total:
+            return
+        raise ConfigError(
+            f"{self.spec.kind}.runs must be >= {max(self.done_ids) + 1}, the runs {str(self.folder)!r} holds "
+            f"already; got {total}")
 
     # -- what is known ----------------------------------------------------------------------
 
@@ -688,6 +785,10 @@ class DatasetWriter:
     def result(self, run_id: int) -> tuple[str, float]:
         """(status, fpi_m) of a run that is written or buffered."""
         return self._results[run_id]
+
+    def extremes(self, run_id: int) -> tuple[float, ...]:
+        """The :data:`EXTREME_COLUMNS` of a run that is written or buffered (NaN where absent)."""
+        return self._extremes[run_id]
 
     # -- a session --------------------------------------------------------------------------
 
@@ -724,6 +825,7 @@ class DatasetWriter:
             row = outcome.row
             fpi = row.get("fpi_m")
             self._results[run_id] = (outcome.status, np.nan if fpi is None else float(fpi))
+            self._extremes[run_id] = tuple(_float_or_nan(row.get(c)) for c in EXTREME_COLUMNS)
             self._known[run_id] = (tuple(float(row[n]) for n in FACTOR_NAMES), str(row["seed_entropy"]),
                                    int(row["seed_spawn_key"]))
             self._rows.append(row)
@@ -749,7 +851,7 @@ class DatasetWriter:
                 if self._trajectories:
                     path = self.folder / TRAJECTORIES_DIR / name
                     _write_atomic(self._fs, _parquet_bytes(self._trajectory_table(), path), path)
-                schema = run_schema(self.config_hash, self.spec.columns)
+                schema = run_schema(self.config_hash, self.spec.columns, self.spec.identity_hash)
                 path = self.folder / RUNS_DIR / name
                 _write_atomic(self._fs, _parquet_bytes(pa.Table.from_pylist(rows, schema=schema), path), path)
             except DatasetError:
@@ -766,7 +868,7 @@ class DatasetWriter:
     def _trajectory_table(self):
         parts = sorted(self._trajectories, key=lambda item: item[0])
         n = [len(traj["time_s"]) for _, traj in parts]
-        schema = trajectory_schema(self.config_hash, self.spec.flight.signals)
+        schema = trajectory_schema(self.config_hash, self.spec.flight.signals, self.spec.identity_hash)
         columns = {"run_id": np.repeat(np.array([rid for rid, _ in parts], dtype=np.int64), n)}
         for name in schema.names:
             if name != "run_id":

@@ -7,6 +7,8 @@ same task gives the same row in any process, on any executor, in any order.
 
 The flight itself comes from a *flyer factory*, ``factory(scenario, aircraft, pilot) -> flyer``
 with ``flyer.fly(factors, seed) -> FlightResult``. The default builds ``hfsim.flight.Flyer``. A
+result may carry ``columns``, a dict of the study's own columns it measured: they go into the row
+(and are written where the dataset's spec declares them). A
 flyer holds a JSBSim instance, which cannot be pickled, so each worker process (and thread)
 builds its own and keeps it for the next runs. Tests pass their own factories (a picklable,
 hashable, module-level callable).
@@ -25,10 +27,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..aircraft import load_aircraft
 from ..factors import FACTOR_NAMES
 from ..flight import Flyer
-from ..pilots import settings_from_mapping
-from ..schema import RUN_COLUMNS, STATUSES, STATUS_FAILED, STATUS_OK, trajectory_columns
+from ..pilots import settings_for
+from ..schema import MARGIN_COLUMNS, RUN_COLUMNS, STATUSES, STATUS_FAILED, STATUS_OK, trajectory_columns
 
 __all__ = [
     "FlightSpec",
@@ -48,8 +51,9 @@ FlyerFactory = Callable[[str, str, "Mapping[str, object] | None"], object]
 
 def jsbsim_flyer(scenario: str, aircraft: str, pilot: Mapping[str, object] | None, *, signals=None):
     """The default flyer factory: ``hfsim.flight.Flyer`` with the campaign's pilot settings."""
-    settings = None if pilot is None else settings_from_mapping(pilot, field="campaign.pilot")
-    return Flyer(scenario=scenario, aircraft=aircraft, pilot=settings, signals=signals)
+    spec = load_aircraft(aircraft)
+    settings = settings_for(spec, pilot, field="campaign.pilot")
+    return Flyer(scenario=scenario, aircraft=spec, pilot=settings, signals=signals)
 
 
 @dataclass(frozen=True)
@@ -210,6 +214,10 @@ def _forget_flyer(spec: FlightSpec) -> None:
     getattr(_local, "flyers", {}).pop(spec.cache_key(), None)
 
 
+def _optional_float(x) -> float | None:
+    return None if x is None else float(x)
+
+
 def fly_task(task: RunTask) -> RunOutcome:
     """Fly one run. An exception in the flight is a ``failed`` outcome, never a raise."""
     start = time.perf_counter()
@@ -232,8 +240,13 @@ def fly_task(task: RunTask) -> RunOutcome:
             max_abs_altitude_error_m=float(result.max_abs_altitude_error_m),
             nz_min_g=float(getattr(result, "nz_min_g", math.nan)),
             nz_max_g=float(getattr(result, "nz_max_g", math.nan)),
+            **{name: _optional_float(getattr(result, name, None)) for name in MARGIN_COLUMNS},
             wall_time_s=wall_time_s,
+            scan_spectral_radius=_optional_float(getattr(result, "scan_spectral_radius", None)),
         )
+        row.update({name: float(value) for name, value in getattr(result, "metrics", {}).items()})
+        # a study's flyer may measure its own columns (hfsim identify --runs): kept where declared
+        row.update({k: v for k, v in (getattr(result, "columns", None) or {}).items() if k not in RUN_COLUMNS})
         trajectory = None
         if task.spec.trajectories:
             kept = {k: result.trajectory[k] for k in trajectory_columns(task.spec.signals) if k != "run_id"}

@@ -23,7 +23,7 @@ import numpy as np
 from ..campaign import LocalExecutor
 from ..campaign.fly import fly_tasks
 from ..campaign.progress import CampaignProgress
-from ..campaign.store import DatasetSpec, DatasetWriter
+from ..campaign.store import DatasetSpec, DatasetWriter, EXTREME_COLUMNS
 from ..campaign.worker import FlightSpec, RunTask
 from ..factors import FACTOR_NAMES
 from .batch import Evaluated, check_batch
@@ -101,9 +101,12 @@ class FlightsEvaluator:
                     columns=tuple((name, kinds[name](cols[name][k])) for name in self.columns))
             for k, (i, row) in enumerate(zip(ids, x))
         ]
+
         status, fpi = fly_tasks(tasks, self.store, self.executor, progress=self.progress)
         self.next_run_id += len(x)
-        return Evaluated(ids, np.where(status == "ok", fpi, np.nan), status)
+        ext = np.array([self.store.extremes(int(i)) for i in ids], dtype=float).reshape(len(ids), len(EXTREME_COLUMNS))
+        return Evaluated(ids, np.where(status == "ok", fpi, np.nan), status,
+                         {name: ext[:, j] for j, name in enumerate(EXTREME_COLUMNS)})
 
 
 @contextlib.contextmanager

@@ -47,7 +47,7 @@ def _original(original):
     layout = {k: v for k, v in (dataset.config or {}).items() if k in ("campaign", "output", "factors", "pilot")}
     if "campaign" not in layout:
         raise must_be(f"manifest of {str(dataset.path)!r}", "that of a campaign (with its population)", "none")
-    return dataset, CampaignConfig.from_dict(layout)
+    return dataset, CampaignConfig.from_dict(layout, base_dir=dataset.manifest.get("config_dir"))
 
 
 def validation_spec(config, region, *, runs: int, seed: int, mode: str, original_hash: str):
@@ -218,6 +218,8 @@ def cmd_validate(args) -> int:
     print(f"region {r['region']}: {r['restrictions']}")
     print(f"{r['good']}/{r['runs']} good = {f(r['good_ratio'])} [{f(r['ci_low'])}, {f(r['ci_high'])}] "
           f"({r['interval']}); claimed density {f(r['density_in_sample'])} in sample, "
-          f"{f(r['density_held_out'])} held out (binomial p {f(r['p_value_held_out'], '.2g')})")
+          f"{f(r['density_held_out'])} [{f(r['claim_low'])}, {f(r['claim_high'])}] held out: the claim "
+          f"{'holds' if r['claim_holds'] else 'is not borne out'} (predicted {f(r['predicted_low'])} to "
+          f"{f(r['predicted_high'])} at {r['runs']} runs, p {f(r['p_value_claim'], '.2g')})")
     print(f"wrote {report}", file=sys.stdout)
     return 0

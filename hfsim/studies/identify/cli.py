@@ -1,12 +1,15 @@
-"""``hfsim identify [CONFIG] --out DIR [--factor NAME=VALUE ...] [--runs N] [--pilot-model M] [--analytic] [--quiet]``."""
+"""``hfsim identify [CONFIG] --out DIR [--factor NAME=VALUE ...] [--runs N] [--pilot-model M] [--analytic]
+[executor flags] [--quiet]``."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from ...cli_args import output_folder, size
+from ...cli_args import output_folder, refuse_unused
 from ...errors import must_be
+from ...settings import ExecutorSettings, add_settings, from_args
+from .settings import IdentifySettings
 
 __all__ = ["register"]
 
@@ -22,44 +25,36 @@ def register(sub: argparse._SubParsersAction) -> None:
         "discrete pilot, the scan cycle's spectral radius). Writes DIR/identify.json and DIR/bode.png. "
         "See docs/pilots.md.",
     )
-    p.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
-                   help="campaign TOML path or shipped name: its scenario, aircraft, [pilot] (default paper)")
+    add_settings(p, IdentifySettings, only=("config",))
     p.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="output folder")
-    p.add_argument("--factor", action="append", default=[], metavar="NAME=VALUE",
-                   help="a factor's value, by canonical name (reaction_time_s=0.4) or paper symbol (T_RT=0.4); repeatable")
-    p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
-                   help="override CONFIG's [pilot] model (its family's defaults)")
-    p.add_argument("--runs", type=size("study-runs"), default=None, metavar="N",
-                   help="N pilots of CONFIG's population instead of one: DIR/identify.csv, one row each (resumable)")
-    p.add_argument("--analytic", action="store_true",
-                   help="discrete pilot only: no flights; the scan cycle's spectral radius and describing-function margins")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_settings(p, IdentifySettings, skip=("config",))
+    add_settings(p, ExecutorSettings)  # with --runs; --quiet in every mode
     p.set_defaults(func=cmd_identify)
 
 
 def cmd_identify(args) -> int:
 
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
-    from .run import identify, identify_population, parse_factors
+    from .run import check_setup, identify, identify_population, parse_factors
 
-    factors = parse_factors(args.factor)  # a bad flag is one line before anything flies
-    if args.runs is not None:
+    s = from_args(IdentifySettings, args)
+    factors = parse_factors(list(s.factor))  # a bad flag is one line before anything flies
+    if s.runs is not None:
         if factors:
-            raise must_be("--factor", "absent with --runs (the population gives the factors)", args.factor)
-
-        def show(done: int, total: int) -> None:
-            if not args.quiet:
-                print(f"\r{done}/{total} pilots identified", end="" if done < total else "\n", flush=True)
-
-        path = identify_population(args.config, Path(args.out), args.runs, pilot_model=args.pilot_model,
-                                   analytic=args.analytic, progress=show)
+            raise must_be("--factor", "absent with --runs (the population gives the factors)", list(s.factor))
+        check_setup(s.config, s.pilot_model, s.analytic)  # before any worker starts
+        with from_args(ExecutorSettings, args).executor() as executor:
+            path = identify_population(s.config, Path(args.out), s.runs, pilot_model=s.pilot_model,
+                                       analytic=s.analytic, executor=executor, quiet=args.quiet)
         if not args.quiet:
             print(f"wrote {path}")
         return 0
-    summary = identify(args.config, Path(args.out), factors, pilot_model=args.pilot_model, analytic=args.analytic)
+    for dest in ("workers", "scheduler", "dask_local", "runs_per_task"):
+        refuse_unused(args, dest, "without --runs (one pilot flies in this process)")
+    summary = identify(s.config, Path(args.out), factors, pilot_model=s.pilot_model, analytic=s.analytic)
     if not args.quiet:
         shown = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in summary.items()
                           if k not in ("factors", "pilot_settings"))
         print(shown)
-        print(f"wrote {args.out}/identify.json" + ("" if args.analytic else ", bode.png"))
+        print(f"wrote {args.out}/identify.json" + ("" if s.analytic else ", bode.png"))
     return 0

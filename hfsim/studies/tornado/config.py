@@ -11,10 +11,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ... import pilots
+from ...aircraft import default_scenario_of
 from ...campaign.config import CampaignConfig
 from ...errors import check_integer, check_name, check_number, must_be, unknown_name
 from ...factors import FACTORS, table2_baseline, validate_factor_values
 from ...resources import read_toml, resolve
+from ...scenario import load_scenario
 from ...seeds import check_seed_value
 from .settings import ATOL_M, RTOL
 
@@ -27,7 +29,7 @@ ROOT = "tornado"
 
 _SECTIONS = ("tornado", "baseline", "low", "high", "pilot")
 _TORNADO_KEYS = ("name", "scenario", "aircraft", "fraction", "replicates", "seed")
-_DEFAULTS = {"scenario": "paper", "aircraft": "f16", "fraction": 0.2, "replicates": 20, "seed": 2014}
+_DEFAULTS = {"aircraft": "f16", "fraction": 0.2, "replicates": 20, "seed": 2014}
 LEVELS = ("low", "baseline", "high")
 MAX_REPLICATES = 100_000
 """The most flights per point (13 points: 1.3 million flights)."""
@@ -81,7 +83,10 @@ class TornadoConfig:
         for key in head:
             if key not in _TORNADO_KEYS:
                 raise unknown_name(f"key in [{ROOT}]", str(key), _TORNADO_KEYS)
+        given = set(head)
         head = {**_DEFAULTS, **head}
+        if "scenario" not in given:  # the aircraft's own scenario (paper for the f16)
+            head["scenario"] = default_scenario_of(check_name(f"{ROOT}.aircraft", head["aircraft"]))
         if "name" not in head:
             head["name"] = default_name or ROOT
         return cls(
@@ -127,9 +132,15 @@ class TornadoConfig:
         return str((self.pilot or {}).get("error_mode", "bias"))
 
     @property
+    def stochastic_atmosphere(self) -> bool:
+        """True where the scenario's ``[atmosphere]`` has turbulence (each flight a random draw)."""
+        return load_scenario(self.scenario).atmosphere.stochastic
+
+    @property
     def flights_per_point(self) -> int:
-        """R with noise errors, 1 with bias errors (a bias flight is deterministic)."""
-        return self.replicates if self.error_mode == "noise" else 1
+        """R with noise errors or a turbulent atmosphere, 1 otherwise (a bias flight in still or
+        steady air is deterministic)."""
+        return self.replicates if self.error_mode == "noise" or self.stochastic_atmosphere else 1
 
     def values(self, name: str) -> dict[str, float]:
         """The low, baseline and high value of one factor. [see glossary]"""

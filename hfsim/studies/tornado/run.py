@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...aircraft import load_aircraft
+from ...aircraft import load_aircraft, warn_if_untuned
 from ...campaign import LocalExecutor
 from ...campaign.fly import fly_tasks
 from ...campaign.progress import CampaignProgress
@@ -64,8 +64,7 @@ def run_tornado(
     if not isinstance(config, TornadoConfig):
         config = load_tornado(config)
     if flyer_factory is None:
-        load_scenario(config.scenario)
-        load_aircraft(config.aircraft)
+        warn_if_untuned(load_aircraft(config.aircraft), load_scenario(config.scenario))
     tasks = tornado_tasks(config, flyer_factory=flyer_factory)
     own = executor is None
     executor = LocalExecutor() if own else executor
