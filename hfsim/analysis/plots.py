@@ -399,7 +399,7 @@ def _common_pair(regions: Sequence[Region]) -> tuple[str, str]:
 
 def plot_validations(validations: Sequence[RegionValidation], *, pair: tuple[str, str] | None = None) -> Figure:
     """Fig 8: each region's validation good ratio (Wilson interval) beside the densities it claims
-    (in sample, and held out with its interval), and each campaign's runs in one pair of factors
+    (in sample, and the claim for new pilots with its interval: the in-sample density less the optimism measured by cross-validation), and each campaign's runs in one pair of factors
     (default: the pair most regions restrict) with its region drawn."""
     validations = list(validations)
     regions = [v.region for v in validations]
@@ -422,7 +422,7 @@ def plot_validations(validations: Sequence[RegionValidation], *, pair: tuple[str
         if np.isfinite(d):
             err = [[d - lo], [hi - d]] if lo is not None and hi is not None and np.isfinite(lo) else None
             ax.errorbar([i + 0.22], [d], yerr=err, fmt="D", color="tab:orange", ms=7, capsize=4,
-                        label="density held out (CV; all runs for a box not fit on them)" if i == 0 else None)
+                        label="claimed density for new pilots (in sample less the CV optimism; all runs for a box not fit on them)" if i == 0 else None)
         ax.annotate(f"{v.good}/{v.runs}", (i, v.ci_low), xytext=(0, -15), textcoords="offset points",
                     ha="center", fontsize=10)
     ax.set_xticks(xs, [f"{v.region.name}\n(n = {v.runs})" for v in validations], fontsize=10)
