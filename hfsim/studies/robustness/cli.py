@@ -19,6 +19,14 @@ __all__ = ["register"]
 _RUNS, _VALIDATION_RUNS = 500, 120  # study.DEFAULT_RUNS, DEFAULT_VALIDATION_RUNS (not imported: --help stays light)
 
 
+def _shipped_count() -> int:
+    """The number of variants of the shipped file, counted from its text (--help parses no TOML)."""
+    from ...resources import shipped_folder
+
+    text = (shipped_folder("variants") / "default.toml").read_text()
+    return sum(1 for line in text.splitlines() if line.startswith("[variants."))
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "robustness",
@@ -28,9 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "unspecified (a 300 m climb, true integrals, noise errors, T_RT as a pure delay, ...). Writes "
         "DIR/findings.csv (one row per variant), the factor ranks, a heat map and DIR/report/index.html, which "
         "says which findings are robust and which depend on a reading. The variants' datasets fly at once on "
-        "one executor and resume; a finished variant stage is reused. With the shipped variants file (10 "
-        "variants) and the default sizes it flies about 7800 flights and runs 10 analyses: about 10 minutes "
-        "on 2 idle cores, longer on a busy machine.",
+        "one executor and resume; a finished variant stage is reused. With the shipped variants file "
+        f"({_shipped_count()} variants) and the default sizes it flies about {780 * _shipped_count()} flights and "
+        f"runs {_shipped_count()} analyses: about a minute a variant on 2 idle cores, longer on a busy machine.",
     )
     p.add_argument("--variants", metavar="FILE", default=None,
                    help="variants TOML file, or a shipped name (default: the shipped 'default', data/variants/default.toml)")
