@@ -20,7 +20,7 @@ import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import ConfigError, UnknownNameError, check_file_name, check_number, check_table, must_be, unknown_name
@@ -117,7 +117,7 @@ class AircraftSpec:
     default_scenario: str = "paper"
     """The scenario a campaign, fly, tornado or identify that names this aircraft and no scenario
     flies: a shipped name, or an absolute path (resolved relative to the aircraft file)."""
-    tuned_for: Mapping[str, object] = None  # type: ignore[assignment]
+    tuned_for: Mapping[str, object] = field(default_factory=lambda: {"jsbsim_model": "f16"})
     """What the SAS and the pilot gains were tuned on: ``jsbsim_model`` and, where given, the
     trim point (``altitude_m``, ``airspeed_mps``). Absent: ``{"jsbsim_model": "f16"}``."""
     settings: tuple[tuple[str, float], ...] = ()
@@ -130,7 +130,7 @@ class AircraftSpec:
     trim_mode: str = "full"
     elevator_warning_fraction: float = 0.8
     """A trim elevator beyond this fraction of its side of elevator_range_deg warns."""
-    pilot_defaults: Mapping[str, Mapping[str, object]] = None  # type: ignore[assignment]
+    pilot_defaults: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
     """Each pilot family's default settings on this airframe (``[pilot.<model>]``)."""
     pitch_plant: Mapping[str, object] | None = None
     """The identified hand-elevator-to-pitch plant (``[pitch_plant]``), for ``gain_rule =
