@@ -4,6 +4,7 @@ wording, and the flags that choose where runs are flown."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -176,3 +177,11 @@ def refuse_inside(flag: str, out, dataset) -> None:
     if out_path == data_path or data_path in out_path.parents:
         raise ConfigError(f"{flag} must be a folder outside the dataset {str(dataset)!r}, which is read, "
                           f"never written; got {str(out)!r}")
+
+
+def __getattr__(name: str):
+    """The executor flags' old home (``add_executor_arguments``, ``executor_from_args``): they are
+    :mod:`hfsim.settings`'s now; kept here for one release for code written against it."""
+    if name in ("add_executor_arguments", "executor_from_args"):
+        return getattr(importlib.import_module("hfsim.settings"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
