@@ -32,6 +32,7 @@ result:
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
@@ -72,10 +73,13 @@ def main() -> int:
 
     cmd = [sys.executable, "-m", "hfsim.cli", "analyze", str(data), "--out", str(report),
            "--bootstrap", str(args.bootstrap), "--permutations", str(args.permutations)]
+    load_before = os.getloadavg()[0]
     t = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t
-    peak_gb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024 / 1e9  # kB on Linux
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    peak_gb = usage.ru_maxrss * 1024 / 1e9  # kB on Linux
+    cpu_s = usage.ru_utime + usage.ru_stime
     if proc.returncode != 0:
         print(proc.stderr)
         return 1
@@ -85,6 +89,8 @@ def main() -> int:
     print(f"\n`hfsim analyze` on {args.runs:,} runs ({args.bootstrap} bootstrap resamples, {args.permutations} "
           f"permutations): {wall:.1f} s wall, peak resident memory {peak_gb:.2f} GB "
           f"({'PASS' if ok else 'FAIL'}, targets {args.target_s:.0f} s and {args.target_gb:g} GB)")
+    print(f"  CPU time {cpu_s:.1f} s (user + system); load average {load_before:.1f} before, "
+          f"{os.getloadavg()[0]:.1f} after (on a shared machine the wall time is the CPU time stretched)")
     print(f"  {steps} (the rest is Python/library imports and the figures)")
 
     if not args.no_checks:

@@ -240,7 +240,8 @@ class CampaignConfig:
     # -- serialisation --------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, object]:
-        """The TOML layout as plain data; ``from_dict(to_dict())`` gives an equal config."""
+        """The TOML layout as plain data, paths as the file wrote them; ``from_dict(to_dict(),
+        base_dir=config.base_dir)`` gives an equal config."""
         as_written = {**{k: getattr(self, k) for k in _PATH_KEYS}, **self.written}
         data: dict[str, object] = {
             "campaign": {
