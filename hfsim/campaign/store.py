@@ -40,6 +40,7 @@ import fcntl
 import functools
 import json
 import logging
+import math
 import os
 import re
 import signal
@@ -66,6 +67,7 @@ from ..schema import (
     MERGE_JOURNAL_NAME,
     MANIFEST_FORMAT_VERSION,
     MANIFEST_NAME,
+    MARGIN_COLUMNS,
     MERGED_FROM_KEY,
     RUN_COLUMNS,
     RUNS_DIR,
@@ -76,6 +78,13 @@ from ..schema import (
     trajectory_columns,
 )
 from .worker import FlightSpec, RunOutcome, RunTask
+
+EXTREME_COLUMNS = ("nz_min_g", "nz_max_g", *MARGIN_COLUMNS)
+"""The run columns a writer keeps in memory beside (status, fpi_m): what a margin score needs."""
+
+
+def _float_or_nan(value) -> float:
+    return math.nan if value is None else float(value)
 
 __all__ = [
     "FILE_OPS",
@@ -286,6 +295,8 @@ class DatasetSpec:
     seed: int | None = None
     columns: dict = field(default_factory=dict, hash=False)
     """The study's own columns of the runs table: name -> arrow type (``int64``, ``float64``, ``string``)."""
+    metrics: dict = field(default_factory=dict, hash=False)
+    """The scenario's extra metric columns: name -> {worse, unit[, band]} (in the manifest when any)."""
     identity: str | None = None
     """The config's identity (:func:`hfsim.dataset.config_identity`: its hash without ``runs``)
     where a larger ``runs`` extends the dataset (a campaign of an mc or file design); None: the
@@ -305,6 +316,11 @@ class DatasetSpec:
 
     @classmethod
     def for_flight(cls, kind: str, name: str, config: Mapping, flight: FlightSpec, **kwargs) -> DatasetSpec:
+        """The spec of a dataset of `flight`s, with the scenario's metric columns (``[metrics]``)."""
+        metrics = flight_metrics(flight)
+        if metrics:
+            kwargs["columns"] = {**{m: "float64" for m in metrics}, **kwargs.get("columns", {})}
+            kwargs["metrics"] = metrics
         return cls(kind, name, dict(config), flight, inputs_of(flight), **kwargs)
 
     @property
@@ -319,6 +335,16 @@ class DatasetSpec:
     def identity_hash(self) -> str:
         """What resuming compares and the shards carry: :attr:`identity`, else the config hash."""
         return self.identity or self.config_hash
+
+
+def flight_metrics(flight: FlightSpec) -> dict[str, dict[str, object]]:
+    """The extra per-run metrics of the flight's scenario: column -> {worse, unit[, band]}
+    (none for a test's flyer)."""
+    if flight.fake:
+        return {}
+    from ..scenario import load_scenario
+
+    return load_scenario(flight.scenario).metric_columns()
 
 
 def inputs_of(flight: FlightSpec) -> dict[str, str]:
@@ -428,6 +454,7 @@ class DatasetWriter:
         self._defer = _DeferSignals()
         self._known: dict[int, tuple] = {}  # run_id -> (factors, seed entropy, spawn key)
         self._results: dict[int, tuple[str, float]] = {}  # run_id -> (status, fpi_m)
+        self._extremes: dict[int, tuple[float, ...]] = {}  # run_id -> its EXTREME_COLUMNS (NaN if absent)
         self._lock = DatasetLock(self.folder)
         self._rows: list[dict] = []
         self._trajectories: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -518,6 +545,7 @@ class DatasetWriter:
             "seed": spec.seed,
             "runs_total": spec.runs_total,
             "columns": spec.columns,
+            **({"metrics": spec.metrics} if spec.metrics else {}),
             "started_at": _now(),
             "ended_at": None,
             "complete": False,
@@ -696,11 +724,12 @@ class DatasetWriter:
         return True
 
     def _read_done(self) -> None:
-        from ..dataset import read_shard
+        from ..dataset import read_schema, read_shard
 
         columns = ["run_id", "status", "fpi_m", "seed_entropy", "seed_spawn_key", *FACTOR_NAMES]
         for shard in shards(self.folder, RUNS_DIR):
-            table = read_shard(shard, columns, ("run_id",))
+            names = read_schema(shard).names  # a shard flown before the margin columns lacks them
+            table = read_shard(shard, columns + [c for c in EXTREME_COLUMNS if c in names], ("run_id",))
             data = table.to_pydict()
             for i, run_id in enumerate(data["run_id"]):
                 status = data["status"][i]
@@ -719,6 +748,8 @@ class DatasetWriter:
                 self._on_disk[status] += 1
                 fpi = data["fpi_m"][i]
                 self._results[run_id] = (status, np.nan if fpi is None else float(fpi))
+                self._extremes[run_id] = tuple(_float_or_nan(data[c][i] if c in data else None)
+                                               for c in EXTREME_COLUMNS)
                 self._known[run_id] = (tuple(data[n][i] for n in FACTOR_NAMES), str(data["seed_entropy"][i]),
                                        data["seed_spawn_key"][i])
             if not _MERGED_NAME.search(shard.name):
@@ -756,6 +787,10 @@ class DatasetWriter:
         """(status, fpi_m) of a run that is written or buffered."""
         return self._results[run_id]
 
+    def extremes(self, run_id: int) -> tuple[float, ...]:
+        """The :data:`EXTREME_COLUMNS` of a run that is written or buffered (NaN where absent)."""
+        return self._extremes[run_id]
+
     # -- a session --------------------------------------------------------------------------
 
     def begin_session(self, executor: dict[str, object]) -> None:
@@ -791,6 +826,7 @@ class DatasetWriter:
             row = outcome.row
             fpi = row.get("fpi_m")
             self._results[run_id] = (outcome.status, np.nan if fpi is None else float(fpi))
+            self._extremes[run_id] = tuple(_float_or_nan(row.get(c)) for c in EXTREME_COLUMNS)
             self._known[run_id] = (tuple(float(row[n]) for n in FACTOR_NAMES), str(row["seed_entropy"]),
                                    int(row["seed_spawn_key"]))
             self._rows.append(row)

@@ -230,7 +230,7 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
             if name in v.index:
                 r = v.loc[name]
                 held = r["density_held_out"]
-                ok = bool(np.isfinite(held) and r["ci_low"] <= held <= r["ci_high"])
+                ok = bool(r["claim_holds"]) if "claim_holds" in r.index else bool(np.isfinite(held) and r["ci_low"] <= held <= r["ci_high"])
                 rows.append({"finding": f"validation of {label}: good ratio against its held-out density",
                              "paper": "(the paper validates one box)",
                              "hfsim": f"{r['good_ratio']:.1%} [{r['ci_low']:.1%}, {r['ci_high']:.1%}] against "
@@ -369,7 +369,12 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append(_table(comparison.rename(columns={"paper": "the paper", "agrees": "agrees?"})))
     parts.append(_robustness_link(out_dir, report_dir))
 
-    parts.append("<h2>9. Settings, versions and stage times</h2>")
+    from ...campaign.config import as_campaign
+    from .human import human_section
+
+    parts.append(human_section(as_campaign(settings.campaign), report_dir, 9))
+
+    parts.append("<h2>10. Settings, versions and stage times</h2>")
     times = pd.DataFrame([{"stage": s, "wall time [s]": f"{stages[s]['seconds']:.1f}"
                            if "seconds" in stages.get(s, {}) else "(this page, being written)"}
                           for s in STAGES if s in stages or s == "report"])
