@@ -484,7 +484,7 @@ def test_morris_figure_axis_has_the_unit():
      "unknown factor 'dwell_time'; did you mean 'dwell_time_s'?"),
     (lambda: sobol_design(_uniform_specs(0, 1, names=()), 64, seed=0),
      "specs must be a population with at least 1 random factor; got 'all constant'"),
-    (lambda: morris_design(ISHIGAMI_SPECS, 3, seed=0), "trajectories must be an integer >= 10; got 3"),
+    (lambda: morris_design(ISHIGAMI_SPECS, 3, seed=0), "trajectories must be an integer >= 10 and <= 1000000; got 3"),
     (lambda: morris_design(ISHIGAMI_SPECS, 10, levels=5, seed=0),
      "levels must be an even integer (Morris steps of levels/(2(levels-1)) need it); got 5"),
     (lambda: from_data_indices(synthetic_runs(200, seed=0), "rbdfast", seed=0),
