@@ -451,10 +451,16 @@ class TuningWarning(UserWarning):
 
 
 def warn_if_untuned(spec: AircraftSpec, sc) -> None:
-    """Issue :func:`tuning_warnings` as a :class:`TuningWarning` (Python shows each once per
-    process; the command line prints it on one line on stderr, even with --quiet)."""
+    """Issue :func:`tuning_warnings` as a :class:`TuningWarning`: each text once per process,
+    whichever stage of a command flies the airframe (one registry for every caller, so the
+    campaign and the tornado of `hfsim study` do not each print it; a change of the warning
+    filters, as ``pytest.warns`` makes, starts it afresh). The command line prints it on one
+    line on stderr, even with --quiet."""
     for text in tuning_warnings(spec, sc):
-        warnings.warn(text, TuningWarning, stacklevel=2)
+        warnings.warn_explicit(text, TuningWarning, __file__, 0, module=__name__, registry=_TUNING_WARNED)
+
+
+_TUNING_WARNED: dict = {}
 
 
 def default_scenario_of(aircraft: str | Path) -> str:

@@ -10,7 +10,7 @@ import time
 from ...cli_args import output_folder
 from ..core import ExecutorSettings, add_settings, from_args
 from .settings import PaperSettings, StudySettings
-from .stages import STAGES, STAGE_TITLES
+from .stages import STAGES, STAGE_TITLES, STUDY_STAGE_TITLES
 
 __all__ = ["register"]
 
@@ -61,10 +61,12 @@ def cmd_paper(args, config: str | None = None) -> int:
     settings = from_args(PaperSettings, args)
     started = time.perf_counter()
 
+    titles = STAGE_TITLES if config is None else STUDY_STAGE_TITLES
+
     def announce(number: int, name: str, what: str) -> None:
         if not args.quiet:
             verb = "reusing" if what == "reused" else "running"
-            tqdm.write(f"[{number}/{len(STAGES)}] {verb} {STAGE_TITLES[name]}", file=sys.stderr)
+            tqdm.write(f"[{number}/{len(STAGES)}] {verb} {titles[name]}", file=sys.stderr)
 
     with from_args(ExecutorSettings, args).executor() as executor:
         if config is None:
