@@ -17,6 +17,7 @@ from ...cli_args import (
     add_executor_arguments,
     executor_from_args,
     fpm,
+    integer,
     number,
     output_folder,
     refuse_unused,
@@ -27,12 +28,13 @@ from ...cli_args import (
 __all__ = ["register"]
 
 # Shown in the help without importing the library (tests check that they match it).
-_METHODS = ("subset", "ak-subset")
+_METHODS = ("subset", "ak-subset", "nais")
 _DEFAULT_P0 = 0.1
-_DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000}
+_DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000, "nais": 1000}
 _DEFAULT_AK_TARGET = 0.1
-_DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000}
+_DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
 _DEFAULT_AK_BATCH = 10
+_MAX_REPEATS = 1000
 
 _p0 = number("a number > 0 and <= 0.5", lambda v: 0 < v <= 0.5)
 _cov = number("a number > 0 and < 1", lambda v: 0 < v < 1)
@@ -72,8 +74,16 @@ def register(subparsers) -> None:
                      help="restrict the population to a region: a box.json or a region file of hfsim "
                      "analyze (default: the whole population); the estimate is then P(failure | region)")
     run.add_argument("--method", default="subset", metavar="METHOD",
-                     help=f"{' or '.join(_METHODS)}: subset simulation on flights, or on a Gaussian-process "
-                     "surrogate that flies only the points it is unsure of (default subset)")
+                     help=f"{', '.join(_METHODS)}: subset simulation on the margin score, subset simulation on a "
+                     "Gaussian-process surrogate of the FPI that flies only the points it is unsure of, or "
+                     "nonparametric adaptive importance sampling on the margin score (recommended where "
+                     "departures matter; default subset)")
+    run.add_argument("--repeats", type=integer(1, _MAX_REPEATS), default=None, metavar="R",
+                     help="subset and nais: R independent runs (default 1; 4 recommended for nais), the "
+                     "interval from their spread; with --target-cov more are run until it is met")
+    run.add_argument("--screen", default=None, metavar="FACTOR",
+                     help="nais: write DIR/reliability/screen_risk.csv and screen_risk.png, P(departure | "
+                     "FACTOR <= x) over x by reweighting the run (no new flights), with the ESS at each x")
     run.add_argument("--target-cov", type=_cov, default=None, metavar="T",
                      help="subset: run independent subset simulations of --per-level flights per level "
                      "until the CoV of their mean is at most T, or another would pass --max-flights "
@@ -120,10 +130,18 @@ def summary_lines(result) -> list[str]:
         how += (f", {run.rounds} rounds; CoV sampling {run.cov_sampling:.3f}, surrogate {run.cov_surrogate:.3f}"
                 + ("" if run.converged else ", budget spent before the surrogate converged"))
     elif result.repeats > 1:
-        how += f", mean of {result.repeats} independent runs"
+        how += f", mean of {result.repeats} independent runs" + (" (interval from their spread)"
+                                                                  if result.interval_from_spread else "")
     thresholds = ", ".join(f"{t:.3g}" for t in result.thresholds_m)
     how += f"; {result.levels} levels" + (f", thresholds {thresholds} m" if thresholds else "")
     lines.append("  " + how)
+    if result.parts:
+        dep, poor = result.parts["departure"], result.parts["poor_no_departure"]
+        lines.append(f"  departure {_fmt_p(dep[0])} [{_fmt_p(dep[2])}, {_fmt_p(dep[3])}], poor without departure "
+                     f"{_fmt_p(poor[0])} [{_fmt_p(poor[2])}, {_fmt_p(poor[3])}]")
+    poor_diag = (result.diagnostics or {}).get("poor")
+    if poor_diag:
+        lines.append("  DIAGNOSTICS POOR, the CoV is not to be trusted: " + "; ".join(poor_diag))
     if result.target_cov is not None:
         lines.append(f"  target CoV {result.target_cov:g}: {'reached' if result.target_reached else 'not reached'}")
     lines.append(f"  {result.wall_time_s:.1f} s")
@@ -131,25 +149,29 @@ def summary_lines(result) -> list[str]:
 
 
 _FLAGS = {"fpm_m": "--fpm", "p0": "--p0", "per_level": "--per-level", "target_cov": "--target-cov",
-          "max_flights": "--max-flights", "batch_size": "--batch", "seed": "--seed"}
+          "max_flights": "--max-flights", "batch_size": "--batch", "seed": "--seed", "repeats": "--repeats",
+          "screen": "--screen"}
 
 
 def _run(args: argparse.Namespace) -> int:
     from ...errors import ConfigError
     from .study import reliability_study
 
-    if args.method == "subset":
-        refuse_unused(args, "batch", "with --method subset (its flights fly level by level; --batch is the "
-                      "round of ak-subset)")
-        if args.target_cov is None:
-            refuse_unused(args, "max_flights", "without --target-cov under --method subset (one subset "
-                          "simulation runs to its end; the budget bounds repeated ones)")
+    if args.method in ("subset", "nais"):
+        refuse_unused(args, "batch", f"with --method {args.method} (its flights fly level by level; --batch is "
+                      "the round of ak-subset)")
+        if args.target_cov is None and (args.repeats or 1) <= 1:
+            refuse_unused(args, "max_flights", f"without --target-cov or --repeats under --method {args.method} "
+                          "(one run goes to its end; the budget bounds repeated ones)")
     try:
         study = reliability_study(args.config, fpm_m=args.fpm, method=args.method, region=args.region, p0=args.p0,
                                   per_level=args.per_level, target_cov=args.target_cov,
-                                  max_flights=args.max_flights, batch_size=args.batch, seed=args.seed)
+                                  max_flights=args.max_flights, batch_size=args.batch, seed=args.seed,
+                                  repeats=args.repeats, screen=args.screen)
     except ConfigError as exc:  # the library names its arguments; say the flags
         text = str(exc)
+        if text.startswith("unknown screen factor"):
+            raise type(exc)("unknown --screen factor" + text[len("unknown screen factor"):]) from None
         for name, flag in _FLAGS.items():
             if text.startswith(f"{name} must be "):
                 raise type(exc)(flag + text[len(name):]) from None

@@ -64,6 +64,8 @@ __all__ = [
     "chain_gamma",
     "draw_population",
     "estimate",
+    "estimate_parts",
+    "level0_failure_share",
     "next_threshold",
     "run_levels",
 ]
@@ -75,7 +77,16 @@ MAX_REJECTION_DRAWS = 1000
 """Level 0 draws at most this many times N population points to find N inside the region."""
 
 Response = Callable[[np.ndarray, int, np.ndarray, int], np.ndarray]
-"""``respond(u (n, d), level, chain (n,), step) -> y (n,)``: +inf departed, NaN failed."""
+"""``respond(u (n, d), level, chain (n,), step) -> y (n,)``: +inf departed, NaN failed; or
+``(y, departed (n,) bool)`` where a departed sample may have a finite margin score."""
+
+
+def _split(answer, n: int) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(answer, tuple):
+        y, dep = answer
+        return np.asarray(y, dtype=float), np.asarray(dep, dtype=bool)
+    y = np.asarray(answer, dtype=float)
+    return y, y == math.inf
 
 
 @dataclass(frozen=True)
@@ -179,6 +190,10 @@ class Level:
     """Chain correlation factor of the indicator of `threshold_out`."""
     reason: str = ""
     """Why the level is final: ``failures``, ``max_levels``, ``stalled`` or ``""``."""
+    dep: np.ndarray | None = None
+    """Whether each sample departed, shape (chains, length), where the response says (else None)."""
+    root: np.ndarray | None = None
+    """The level-0 sample each sample descends from (its index there), shape (chains, length)."""
 
     @property
     def n(self) -> int:
@@ -244,6 +259,48 @@ def estimate(levels: list[Level], upto: int | None = None, limit: float | None =
     closing = _cov2(n_fail, lv.n, chain_gamma(ind) if lv.index else 0.0)
 
     return interval(prior * n_fail / lv.n, cov_sum + math.sqrt(closing), math.nan, math.sqrt(cov2 + closing))
+
+
+def estimate_parts(levels: list[Level], limit: float | None = None) -> dict[str, Estimate]:
+    """The estimate split into its two disjoint parts, ``departure`` (failures that departed) and
+    ``poor_no_departure`` (the others): the product of the levels before the last times each
+    part's fraction of the last one, with the CoV of :func:`estimate` (its closing term from the
+    part's own count and chain correlation). The two ``p`` add up to :func:`estimate`'s."""
+    lv = levels[-1]
+    limit = lv.threshold_out if limit is None else limit
+    prior, cov_sum = 1.0, 0.0
+    for prev in levels[:-1]:
+        prior *= prev.p
+        cov_sum += math.sqrt(prev.cov2)
+    fail = lv.y > limit
+    dep = lv.dep if lv.dep is not None else lv.y == math.inf
+    out = {}
+    for name, ind in (("departure", fail & dep), ("poor_no_departure", fail & ~dep)):
+        k = int(np.count_nonzero(ind))
+        if k == 0:
+            out[name] = interval(0.0, math.nan, prior * zero_count_upper(lv.n))
+            continue
+        closing = _cov2(k, lv.n, chain_gamma(ind) if lv.index else 0.0)
+        out[name] = interval(prior * k / lv.n, cov_sum + math.sqrt(closing), math.nan)
+    return out
+
+
+def level0_failure_share(levels: list[Level], limit: float | None = None) -> float:
+    """The largest share, over the two kinds of failure of the last level (departed, and poor
+    without departure), of its samples that descend from a sample that was already a failure at
+    level 0 (NaN with one level, or no failure). Near 1, the levels never reached that kind of
+    failure: they only carried level 0's plain Monte Carlo count of it forward, and the CoV they
+    report understates its error (it is that of the few level-0 failures)."""
+    if len(levels) < 2:
+        return math.nan
+    lv = levels[-1]
+    limit = lv.threshold_out if limit is None else limit
+    fail = lv.y > limit
+    failed0 = levels[0].y.ravel() > limit
+    from_level0 = failed0[lv.root]
+    dep = lv.dep if lv.dep is not None else lv.y == math.inf
+    shares = [float(from_level0[kind].mean()) for kind in (fail & dep, fail & ~dep) if kind.any()]
+    return max(shares) if shares else math.nan
 
 
 def chain_gamma(indicator: np.ndarray) -> float:
@@ -324,11 +381,12 @@ def run_levels(
     """Run the levels from the level-0 sample `u0` (shape (per_level, dim)); see the module."""
     n_seeds = round(p0 * per_level)
     dim = u0.shape[1]
-    y0 = np.asarray(respond(u0, 0, np.full(len(u0), -1), 0), dtype=float)
+    y0, dep0 = _split(respond(u0, 0, np.full(len(u0), -1), 0), len(u0))
     good = ~np.isnan(y0)
     level = Level(0, u0[good][:, None, :], y0[good][:, None], -math.inf, flights=len(u0),
-                  proposals=len(u0), departed=int(np.count_nonzero(y0 == math.inf)),
-                  failed=int(np.count_nonzero(~good)))
+                  proposals=len(u0), departed=int(np.count_nonzero(dep0)),
+                  failed=int(np.count_nonzero(~good)), dep=dep0[good][:, None],
+                  root=np.arange(int(good.sum()))[:, None])
     levels = [level]
     while True:
         y = level.y
@@ -371,8 +429,12 @@ def _next_level(respond, prev: Level, n_seeds, per_level, dim, chain_seed, insid
     u = np.empty((n_chains, length, dim))
     y = np.empty((n_chains, length))
     u[:, 0], y[:, 0] = flat_u[above], flat_y[above]
+    dep = np.empty((n_chains, length), dtype=bool)
+    root = np.empty((n_chains, length), dtype=np.int64)
+    dep[:, 0], root[:, 0] = prev.dep.ravel()[above], prev.root.ravel()[above]
+    root[:] = root[:, :1]  # a chain's states all descend from its seed
     t = prev.threshold_out
-    level = Level(index, u, y, t, flights=0)
+    level = Level(index, u, y, t, flights=0, dep=dep, root=root)
 
     chains = np.arange(n_chains)
     for step in range(1, length):
@@ -384,16 +446,17 @@ def _next_level(respond, prev: Level, n_seeds, per_level, dim, chain_seed, insid
             ok = np.asarray(inside_u(xi[idx]), dtype=bool)
             level.outside += int(np.count_nonzero(~ok))
             moved[idx[~ok]] = False
-        new_u, new_y = cur_u.copy(), cur_y.copy()
+        new_u, new_y, new_dep = cur_u.copy(), cur_y.copy(), dep[:, step - 1].copy()
         if moved.any():
             idx = np.flatnonzero(moved)
-            y_c = np.asarray(respond(xi[idx], index, chains[idx], step), dtype=float)
+            y_c, dep_c = _split(respond(xi[idx], index, chains[idx], step), idx.size)
             level.flights += idx.size
-            level.departed += int(np.count_nonzero(y_c == math.inf))
+            level.departed += int(np.count_nonzero(dep_c))
             level.failed += int(np.count_nonzero(np.isnan(y_c)))
             acc = y_c > t  # NaN (failed) compares False: rejected
             new_u[idx[acc]] = xi[idx[acc]]
             new_y[idx[acc]] = y_c[acc]
+            new_dep[idx[acc]] = dep_c[acc]
             level.moves += int(np.count_nonzero(acc))
-        u[:, step], y[:, step] = new_u, new_y
+        u[:, step], y[:, step], dep[:, step] = new_u, new_y, new_dep
     return level

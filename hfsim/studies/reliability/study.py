@@ -94,19 +94,22 @@ log = logging.getLogger(__name__)
 
 RELIABILITY_KIND = "reliability"
 """The manifest kind of a reliability study's dataset."""
-METHODS = ("subset", "ak-subset")
+METHODS = ("subset", "ak-subset", "nais")
 RESULTS_DIR = "reliability"
 """The study's results go in ``out_dir/reliability/``."""
 LEVELS_CSV = "levels.csv"
 CONVERGENCE_CSV = "convergence.csv"
 LEVELS_PNG = "levels.png"
 CONVERGENCE_PNG = "convergence.png"
+SCREEN_CSV = "screen_risk.csv"
+SCREEN_PNG = "screen_risk.png"
 STUDY_COLUMNS = {
     "subset": {"repeat": "int64", "level": "int64", "chain": "int64", "step": "int64"},
     "ak-subset": {"round": "int64", "level": "int64", "chain": "int64"},
+    "nais": {"repeat": "int64", "iteration": "int64"},
 }
 """The study columns of each method's runs table."""
-DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000}
+DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
 """The flight budget when none is given (subset: only with a target CoV, which repeats runs)."""
 DEFAULT_AK_TARGET_COV = 0.1
 MAX_REPEATS = 1000
@@ -124,6 +127,11 @@ _DESIGN_STREAM = 0
 """The estimators' seeds are ``SeedSequence(seed, spawn_key=(0, r))``: two words, so never a
 run's seed ``SeedSequence(seed, spawn_key=(k,))``."""
 _MASS_STREAM = 1
+RESPONSE = ("margin score: y = nanmax(FPI/FPM, load-factor, alpha, attitude, airspeed and altitude terms of the "
+            "envelope), failure y > 1, a departure without margin +inf (hfsim.analysis.margin)")
+"""What subset and nais climb (pinned in the manifest); ak-subset stays on the FPI, a departure +inf."""
+_T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447, 8: 2.365, 9: 2.306, 10: 2.262}
+"""Student's t 97.5 % quantile by number of repeats (degrees of freedom R - 1); 1.96 beyond."""
 
 
 # --- the result ---------------------------------------------------------------------------------
@@ -176,6 +184,17 @@ class ReliabilityResult:
     dataset: str = ""
     files: Mapping[str, str] = field(default_factory=dict)
     """What :func:`write_reliability` wrote: name -> path."""
+    parts: Mapping[str, tuple[float, float, float, float]] = field(default_factory=dict)
+    """``departure`` and ``poor_no_departure``: (p, cov, ci_low, ci_high), disjoint, adding up to
+    `p_failure` (subset and nais; ak-subset has none)."""
+    diagnostics: Mapping[str, object] = field(default_factory=dict)
+    """ESS, largest weight's share, failures found only at level 0, failure clusters, and
+    ``poor``: why they are poor (empty when they are not); see :mod:`.diagnostics`."""
+    interval_from_spread: bool = False
+    """The interval is from the spread of the repeats (``repeats >= 2``)."""
+    screen: str | None = None
+    screen_rows: tuple = field(default=(), repr=False)
+    """With a screen: the rows of ``screen_risk.csv`` (:func:`.screen.screen_rows`)."""
 
     @property
     def repeats(self) -> int:
@@ -184,7 +203,9 @@ class ReliabilityResult:
     @property
     def question(self) -> str:
         where = f" | region {self.region['name']!r}" if self.region else ""
-        return f"P(FPI > {self.fpm_m:g} m or departed{where})"
+        if self.method == "ak-subset":
+            return f"P(FPI > {self.fpm_m:g} m or departed{where})"
+        return f"P(margin score > 1: FPI > {self.fpm_m:g} m, past an envelope limit or departed{where})"
 
     def to_frame(self):
         """One row per level of each repeat (the estimator's level table and a ``repeat`` column)."""
@@ -209,7 +230,8 @@ class ReliabilityResult:
         rows, flights = [], self.runs[0].flights
         for r in range(1, self.repeats):
             flights += self.runs[r].flights
-            est = combine_repeats(self.runs[: r + 1])
+            est = (spread_interval([x.p_failure for x in self.runs[: r + 1]]) if self.interval_from_spread
+                   else combine_repeats(self.runs[: r + 1]))
             rows.append({"repeat": r, "level": math.nan, "flights": flights, "p_failure": est[0], "cov": est[1],
                          "ci_low": est[2], "ci_high": est[3], "p_threshold": math.nan})
         return pd.concat([first, pd.DataFrame(rows)], ignore_index=True)
@@ -217,10 +239,15 @@ class ReliabilityResult:
     def to_dict(self) -> dict:
         """``summary.json``: NaN as null."""
         first = self.runs[0].to_dict()
+        if self.repeats == 1:
+            how = first.get("interval")
+        elif self.interval_from_spread:
+            how = "lognormal from the spread of the repeats (Student's t, R - 1 degrees of freedom), 95 %"
+        else:
+            how = "lognormal from the CoV of the mean of the repeats, 95 %"
         out = {
             "question": self.question,
-            **summary_head(self, first.get("interval") if self.repeats == 1 else
-                           "lognormal from the CoV of the mean of the repeats, 95 %"),
+            **summary_head(self, how),
             "departed_rule": DEPARTED_RULE,
             "departed": self.departed,
             "failed": self.failed,
@@ -236,6 +263,16 @@ class ReliabilityResult:
             "dataset": self.dataset,
             "wall_time_s": self.wall_time_s,
         }
+        from .subset import parts_dict
+
+        out.update(parts_dict(self.parts))
+        out["diagnostics"] = dict(self.diagnostics)
+        if self.method != "ak-subset":
+            out["response"] = RESPONSE
+        if self.method == "nais":
+            from .screen import return_levels
+
+            out["fpi_return_levels_m"] = return_levels(self.runs)
         if self.method == "ak-subset":
             for key in ("cov_sampling", "cov_surrogate", "converged", "rounds"):
                 out[key] = first[key]
@@ -249,6 +286,48 @@ class ReliabilityResult:
             out["cov_per_repeat"] = [r.cov for r in self.runs]
         out["runs"] = [r.to_dict() for r in self.runs]
         return json_safe(out)
+
+
+@dataclass(frozen=True)
+class _Part:
+    p_failure: float
+    cov: float
+    ci_low: float
+    ci_high: float
+
+
+def spread_interval(estimates) -> tuple[float, float, float, float]:
+    """``(p, cov, ci_low, ci_high)`` of the mean of R independent estimates, from their spread:
+    ``cov = sd / (mean sqrt(R))``, the interval lognormal with Student's t quantile of R - 1
+    degrees of freedom in place of 1.96 (an interval from R = 2 is wide, as it must be)."""
+    p = np.asarray(estimates, dtype=float)
+    mean = float(p.mean())
+    if mean <= 0.0:
+        return 0.0, math.nan, 0.0, math.nan
+    cov = float(p.std(ddof=1) / (mean * math.sqrt(len(p))))
+    t = _T975.get(len(p), 1.959963984540054)
+    sd = math.sqrt(math.log1p(cov * cov))
+    return mean, cov, mean * math.exp(-t * sd), mean * math.exp(t * sd)
+
+
+def _diagnostics(runs) -> dict:
+    """The diagnostics of the repeats: the worst of each (the smallest ESS, ...), and why poor."""
+    from .diagnostics import verdict
+
+    diags = [dict(getattr(r, "diagnostics", {}) or {}) for r in runs]
+    if not any(diags):
+        return {}
+    out: dict[str, object] = {}
+    for key, pick in (("ess", min), ("largest_weight_share", max), ("level0_failure_share", max),
+                      ("failure_clusters", max)):
+        values = [d[key] for d in diags if d.get(key) is not None and not (isinstance(d[key], float) and math.isnan(d[key]))]
+        if values:
+            out[key] = pick(values)
+    out["cluster_method"] = diags[0].get("cluster_method")
+    if len(runs) > 1:
+        out["over"] = f"the worst of {len(runs)} repeats"
+    out["poor"] = verdict(out)
+    return out
 
 
 def combine_repeats(runs) -> tuple[float, float, float, float]:
@@ -317,6 +396,12 @@ class ReliabilityStudy:
     """(mass, 95 % low, 95 % high): the share of the population inside the region. [1]"""
     space: object = field(repr=False)
     flyer_factory: object = field(default=None, repr=False)
+    repeats: int = 1
+    """Independent runs at least (subset, nais); with two or more the interval is their spread's."""
+    screen: str | None = None
+    """A factor to screen (nais): P(departure | factor <= x) by reweighting (:mod:`.screen`)."""
+    envelope: Mapping[str, float] = field(default_factory=dict, repr=False)
+    """The aircraft's envelope, whose limits make the margin score."""
 
     @property
     def columns(self) -> dict[str, str]:
@@ -335,6 +420,12 @@ class ReliabilityStudy:
         if self.method == "ak-subset":
             head["batch_size"] = self.batch_size
             head["n_initial"] = _ak_initial(self.space.dim)
+        else:
+            head["response"] = RESPONSE
+        if self.method == "nais":
+            from .nais import DEFAULT_DEFENSIVE
+
+            head["defensive"] = DEFAULT_DEFENSIVE
         region = _region_content(self.region) if self.region is not None else None
         return study_config("reliability", head, c, region=region)
 
@@ -354,43 +445,77 @@ class ReliabilityStudy:
         spec = self.dataset_spec()
         inside = None if self.region is None else self.region.contains
         with open_study(Path(out_dir), spec, executor, quiet=quiet, progress=progress) as (evaluate, store):
-            if self.method == "subset":
-                runs = self._subset(evaluate, inside)
-            else:
+            if self.method == "ak-subset":
                 runs = (self._ak(evaluate, inside),)
+            else:
+                runs = self._repeat(evaluate, inside)
             store.mark_complete()
         result = self._result(runs, time.perf_counter() - start, str(out_dir))
+        if self.screen:
+            from .screen import screen_rows
+
+            result = replace(result, screen_rows=tuple(screen_rows(runs, self.space, self.screen)))
         files = write_reliability(result, out_dir)
         return replace(result, files={k: str(v) for k, v in files.items()})
 
     def _design_seed(self, repeat: int) -> np.random.SeedSequence:
         return np.random.SeedSequence(self.seed, spawn_key=(_DESIGN_STREAM, repeat))
 
-    def _subset(self, evaluate, inside) -> tuple:
+    def _once(self, evaluate, inside, r: int):
+        from .nais import nais
+        from .score import margin_scorer
         from .subset import subset_simulation
 
+        score = margin_scorer(self.envelope, self.fpm_m)
+        ev = _WithColumns(evaluate, repeat=r)
+        if self.method == "nais":
+            mass = None
+            if self.region_mass is not None:
+                m = self.region_mass[0]
+                mass = (m, math.sqrt((1.0 - m) / (m * REGION_MASS_DRAWS)))
+            return nais(ev, self.space, self.fpm_m, p0=self.p0, per_level=self.per_level, max_levels=self.max_levels,
+                        inside=inside, region_mass=mass, seed=self._design_seed(r), score=score)
+        return subset_simulation(ev, self.space, self.fpm_m, p0=self.p0, per_level=self.per_level,
+                                 max_levels=self.max_levels, inside=inside, seed=self._design_seed(r), score=score)
+
+    def _repeat(self, evaluate, inside) -> tuple:
+        """At least `repeats` independent runs, more (with a target CoV) until it is reached or
+        another would pass the budget."""
         runs: list = []
         flights = 0
         while True:
             r = len(runs)
-            run = subset_simulation(_WithColumns(evaluate, repeat=r), self.space, self.fpm_m, p0=self.p0,
-                                    per_level=self.per_level, max_levels=self.max_levels, inside=inside,
-                                    seed=self._design_seed(r))
+            run = self._once(evaluate, inside, r)
             runs.append(run)
             flights += run.flights
+            if len(runs) < self.repeats:
+                if self.max_flights is not None and flights + flights / len(runs) > self.max_flights:
+                    log.warning("%s: stopped at %d of %d repeats (%d flights): another would pass the budget of "
+                                "%d flights", self.method, len(runs), self.repeats, flights, self.max_flights)
+                    break
+                continue
             if self.target_cov is None:
                 break
-            p, cov, _, _ = combine_repeats(runs)
-            log.info("subset repeat %d: p = %.4g (cov %.3f); mean of %d: p = %.4g, cov %.3f, %d flights",
+            p, cov, _, _ = self._combine(runs)
+            log.info("%s repeat %d: p = %.4g (cov %.3f); mean of %d: p = %.4g, cov %.3f, %d flights", self.method,
                      r, run.p_failure, run.cov, len(runs), p, cov, flights)
             if math.isfinite(cov) and cov <= self.target_cov:
                 break
             if flights + flights / len(runs) > self.max_flights or len(runs) >= MAX_REPEATS:
-                log.warning("subset: stopped at %d repeats (%d flights): another would pass the budget of %d "
-                            "flights; CoV %.3g, target %.3g", len(runs), flights, self.max_flights, cov,
+                log.warning("%s: stopped at %d repeats (%d flights): another would pass the budget of %d "
+                            "flights; CoV %.3g, target %.3g", self.method, len(runs), flights, self.max_flights, cov,
                             self.target_cov)
                 break
         return tuple(runs)
+
+    def _combine(self, runs) -> tuple[float, float, float, float]:
+        """The estimate of several repeats: from their spread when repeats were asked for."""
+        if len(runs) == 1:
+            r = runs[0]
+            return r.p_failure, r.cov, r.ci_low, r.ci_high
+        if self.repeats >= 2:
+            return spread_interval([r.p_failure for r in runs])
+        return combine_repeats(runs)
 
     def _ak(self, evaluate, inside):
         from .ak_subset import ak_subset
@@ -402,10 +527,7 @@ class ReliabilityStudy:
 
     def _result(self, runs, wall_time_s: float, dataset: str) -> ReliabilityResult:
         first = runs[0]
-        if len(runs) == 1:
-            p, cov, lo, hi = first.p_failure, first.cov, first.ci_low, first.ci_high
-        else:
-            p, cov, lo, hi = combine_repeats(runs)
+        p, cov, lo, hi = self._combine(runs)
         reached = None if self.target_cov is None else bool(math.isfinite(cov) and cov <= self.target_cov)
         region = None
         if self.region is not None:
@@ -420,8 +542,23 @@ class ReliabilityStudy:
             seed=self.seed, target_cov=self.target_cov, target_reached=reached, max_flights=self.max_flights,
             departed=int(sum(r.departed for r in runs)), failed=int(sum(r.failed for r in runs)),
             population=self.config.name, region=region, runs=tuple(runs), wall_time_s=wall_time_s,
-            dataset=dataset,
+            dataset=dataset, parts=self._parts(runs), diagnostics=_diagnostics(runs),
+            interval_from_spread=len(runs) > 1 and self.repeats >= 2, screen=self.screen,
         )
+
+    def _parts(self, runs) -> dict:
+        """``departure`` and ``poor_no_departure``: (p, cov, ci_low, ci_high) over the repeats."""
+        if not all(getattr(r, "parts", None) for r in runs):
+            return {}
+        out = {}
+        for name in runs[0].parts:
+            if len(runs) == 1:
+                out[name] = tuple(runs[0].parts[name])
+            elif self.repeats >= 2:
+                out[name] = spread_interval([r.parts[name][0] for r in runs])
+            else:
+                out[name] = combine_repeats([_Part(*r.parts[name]) for r in runs])
+        return out
 
 
 class _WithColumns:
@@ -470,6 +607,8 @@ def reliability_study(
     batch_size: int | None = None,
     seed: int | None = None,
     flyer_factory=None,
+    repeats: int | None = None,
+    screen: str | None = None,
 ) -> ReliabilityStudy:
     """Check every setting (nothing is flown, nothing written) and return the study.
 
@@ -503,7 +642,14 @@ def reliability_study(
         Seed of the estimator and of every run (default: the campaign's).
     flyer_factory
         Replaces the JSBSim flight (tests).
+    repeats
+        subset and nais: independent runs at least (default 1; 4 recommended for nais); with two
+        or more the interval is from their spread.
+    screen
+        nais: a random factor of the population; writes ``screen_risk.csv`` and
+        ``screen_risk.png``, P(departure | factor <= x) by reweighting the run (:mod:`.screen`).
     """
+    from ...aircraft import load_aircraft
     from ...campaign.config import as_campaign, check_names
     from ..transform import FactorSpace
     from .ak_subset import DEFAULT_AK_PER_LEVEL
@@ -531,11 +677,21 @@ def reliability_study(
         least = _ak_initial(space.dim) if method == "ak-subset" else 1
         max_flights = check_integer("max_flights", max_flights, minimum=least)
     batch_size = DEFAULT_AK_BATCH if batch_size is None else check_integer("batch_size", batch_size, minimum=1)
+    repeats = 1 if repeats is None else check_integer("repeats", repeats, minimum=1, maximum=MAX_REPEATS)
+    if repeats > 1 and method == "ak-subset":
+        raise must_be("repeats", "1 with method ak-subset (its CoV is the surrogate's and its sampling's)", repeats)
+    if screen is not None:
+        if not isinstance(screen, str) or screen not in space.names:
+            raise unknown_name("screen factor", str(screen), space.names)
+        if method != "nais":
+            raise must_be("screen", "used with method nais (it reweights one importance-sampling run)", method)
     region = _region(region)
     mass = _region_mass(space, region, seed) if region is not None else None
+    envelope = dict(load_aircraft(config.aircraft).envelope)
     return ReliabilityStudy(config=config, method=method, fpm_m=fpm_m, p0=p0, per_level=per_level,
                             max_levels=max_levels, seed=seed, target_cov=target_cov, max_flights=max_flights,
-                            batch_size=batch_size, region=region, region_mass=mass, space=space, flyer_factory=flyer_factory)
+                            batch_size=batch_size, region=region, region_mass=mass, space=space, flyer_factory=flyer_factory,
+                            repeats=repeats, screen=screen, envelope=envelope)
 
 
 def run_reliability(
@@ -556,6 +712,8 @@ def run_reliability(
     quiet: bool = True,
     progress=None,
     flyer_factory=None,
+    repeats: int | None = None,
+    screen: str | None = None,
 ) -> ReliabilityResult:
     """Estimate ``P(FPI > fpm_m or departed)`` over the population of `config` (or a region of
     it), flying into the dataset folder `out_dir` (or resuming it there); write
@@ -567,7 +725,8 @@ def run_reliability(
     """
     study = reliability_study(config, fpm_m=fpm_m, method=method, region=region, p0=p0, per_level=per_level,
                               target_cov=target_cov, max_flights=max_flights, max_levels=max_levels,
-                              batch_size=batch_size, seed=seed, flyer_factory=flyer_factory)
+                              batch_size=batch_size, seed=seed, flyer_factory=flyer_factory, repeats=repeats,
+                              screen=screen)
     return study.run(out_dir, executor, quiet=quiet, progress=progress)
 
 
@@ -586,12 +745,24 @@ def write_reliability(result: ReliabilityResult, out_dir: str | Path) -> dict[st
     paths = {"summary": folder / SUMMARY_JSON, "levels_table": folder / LEVELS_CSV,
              "convergence_table": folder / CONVERGENCE_CSV, "levels_figure": folder / LEVELS_PNG,
              "convergence_figure": folder / CONVERGENCE_PNG}
+    if result.screen:
+        paths["screen_table"] = folder / SCREEN_CSV
+        paths["screen_figure"] = folder / SCREEN_PNG
     write_json_atomic(result.to_dict(), paths["summary"])
     try:
         result.to_frame().to_csv(paths["levels_table"], index=False)
         result.convergence_frame().to_csv(paths["convergence_table"], index=False)
         save(plot_levels(result), paths["levels_figure"])
         save(plot_convergence(result), paths["convergence_figure"])
+        if result.screen:
+            import pandas as pd
+
+            from .screen import plot_screen
+
+            pd.DataFrame(list(result.screen_rows)).to_csv(paths["screen_table"], index=False)
+            title = (f"one NAIS run reweighted: {result.flights} flights, "
+                     f"P(departure) = {result.parts.get('departure', (math.nan,))[0]:.3g}")
+            save(plot_screen(result.screen_rows, result.screen, title), paths["screen_figure"])
     except OSError as exc:
         raise write_failed(folder, exc) from None
     return paths

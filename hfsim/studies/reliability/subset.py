@@ -60,11 +60,14 @@ from ...files import json_safe
 from ...seeds import check_seed, child
 from ..batch import Evaluator
 from ..transform import FactorSpace
+from .diagnostics import failure_clusters, verdict
 from .levels import (
     Level,
     LevelTables,
     draw_population,
     estimate,
+    estimate_parts,
+    level0_failure_share,
     run_levels,
 )
 
@@ -90,6 +93,10 @@ class SubsetResult(LevelTables):
     convergence_rows: tuple[Mapping[str, object], ...] = field(repr=False)
     cov_uncorrelated: float = math.nan
     method: str = "subset"
+    parts: Mapping[str, tuple[float, float, float, float]] = field(default_factory=dict)
+    """``departure`` and ``poor_no_departure``: (p, cov, ci_low, ci_high) of each disjoint part."""
+    diagnostics: Mapping[str, object] = field(default_factory=dict)
+    """ESS, failures found only at level 0, failure clusters (:mod:`.diagnostics`)."""
 
     @property
     def plain_mc(self) -> bool:
@@ -98,17 +105,10 @@ class SubsetResult(LevelTables):
 
     def to_dict(self) -> dict:
         """The summary (summary.json): NaN as null."""
-        return json_safe({
-            **self.summary_head(INTERVAL_METHOD),
-            "p0": self.p0,
-            "per_level": self.per_level,
-            "reason": self.reason,
-            "departed": self.departed,
-            "failed": self.failed,
+        return json_safe(run_summary(self, INTERVAL_METHOD, {
             "conditional_probabilities": [r["conditional_probability"] for r in self.level_rows],
             "gammas": [r["gamma"] for r in self.level_rows],
-            "per_level_table": [dict(r) for r in self.level_rows],
-        })
+        }))
 
 
 def check_common(space, fpm_m, p0, per_level, max_levels, inside, spread) -> tuple[float, float, int, int, float]:
@@ -144,6 +144,23 @@ def region_test(space: FactorSpace, inside) -> Callable[[np.ndarray], np.ndarray
         return ans.astype(bool)
 
     return inside_u
+
+
+def run_summary(result, interval: str, extra: Mapping[str, object]) -> dict:
+    """The summary of one run of subset simulation or NAIS (its entry of summary.json's ``runs``)."""
+    return {**result.summary_head(interval), "p0": result.p0, "per_level": result.per_level,
+            "reason": result.reason, "departed": result.departed, "failed": result.failed, **extra,
+            **parts_dict(result.parts), "diagnostics": dict(result.diagnostics),
+            "per_level_table": [dict(r) for r in result.level_rows]}
+
+
+def parts_dict(parts: Mapping[str, tuple[float, float, float, float]]) -> dict:
+    """``p_departure``, ``p_departure_cov``, ``_ci_low``, ``_ci_high`` and the same of
+    ``p_poor_no_departure`` (summary.json)."""
+    out = {}
+    for name, (p, cov, lo, hi) in parts.items():
+        out.update({f"p_{name}": p, f"p_{name}_cov": cov, f"p_{name}_ci_low": lo, f"p_{name}_ci_high": hi})
+    return out
 
 
 def response_of(out, n: int) -> np.ndarray:
@@ -205,6 +222,7 @@ def subset_simulation(
     inside: Callable[[np.ndarray], np.ndarray] | None = None,
     proposal_std: float = DEFAULT_SPREAD,
     seed: int | np.random.SeedSequence = 0,
+    score: Callable | None = None,
 ) -> SubsetResult:
     """Estimate ``P(FPI > fpm_m or departed)`` by subset simulation (see the module).
 
@@ -229,6 +247,10 @@ def subset_simulation(
         Standard deviation of the Gaussian proposal of each u component. [1]
     seed
         Seed of the level-0 draws and of the chains (int or SeedSequence).
+    score
+        ``score(evaluated) -> (y_m (n,), departed (n,))``: the response to climb, in metres, whose
+        values above `fpm_m` fail (the study's margin score times the FPM); default the FPI with
+        a departed flight at +inf (the formulation before the margin score).
     """
     fpm_m, p0, per_level, max_levels, spread = check_common(
         space, fpm_m, p0, per_level, max_levels, inside, proposal_std)
@@ -241,7 +263,11 @@ def subset_simulation(
         n = len(u)
         cols = {"level": np.full(n, level, dtype=np.int64), "chain": np.asarray(chain, dtype=np.int64),
                 "step": np.full(n, step, dtype=np.int64)}
-        return response_of(evaluate(space.to_factors(u), cols), n)
+        out = evaluate(space.to_factors(u), cols)
+        if score is None:
+            return response_of(out, n)
+        y, dep = score(out)
+        return np.asarray(y, dtype=float), np.asarray(dep, dtype=bool)
 
     def on_level(lv: Level) -> None:
         log.info("subset level %d: %d samples, %d flights, threshold %.4g m, p = %.4g, gamma = %.2f",
@@ -251,6 +277,14 @@ def subset_simulation(
     levels = run_levels(respond, u0, limit=fpm_m, p0=p0, per_level=per_level, max_levels=max_levels,
                         chain_seed=child(ss, 1), inside_u=inside_u, spread=spread, on_level=on_level)
     est = estimate(levels)
+    last = levels[-1]
+    fail = last.y > fpm_m
+    diag = {"ess": float(np.count_nonzero(fail) / (1.0 + last.gamma)),
+            "level0_failure_share": level0_failure_share(levels, fpm_m),
+            "failure_clusters": failure_clusters(last.u[fail]),
+            "cluster_method": "DBSCAN in u-space, eps 1.0, min_samples 5, on the last level's distinct failures"}
+    diag["poor"] = verdict(diag)
+    parts = {k: (e.p, e.cov, e.ci_low, e.ci_high) for k, e in estimate_parts(levels, fpm_m).items()}
     return SubsetResult(
         p_failure=est.p, cov=est.cov, ci_low=est.ci_low, ci_high=est.ci_high,
         flights=sum(lv.flights for lv in levels), levels=len(levels),
@@ -258,5 +292,5 @@ def subset_simulation(
         p0=p0, per_level=per_level, reason=levels[-1].reason,
         departed=sum(lv.departed for lv in levels), failed=sum(lv.failed for lv in levels),
         level_rows=tuple(level_rows(levels)), convergence_rows=tuple(convergence_rows(levels, fpm_m)),
-        cov_uncorrelated=est.cov_uncorrelated,
+        cov_uncorrelated=est.cov_uncorrelated, parts=parts, diagnostics=diag,
     )
