@@ -5,6 +5,7 @@
     python scripts/bench_reliability.py rare --reference /tmp/reference-4000 --out /tmp/bench-rel --workers 2 \\
         --method ak-subset --seeds 1 2 [--fpm-multiple 2] [--region FILE] [--per-level N] [--max-flights N]
     python scripts/bench_reliability.py rare ... --method subset --per-level 500 --seeds 1
+    python scripts/bench_reliability.py analytic --seeds 30      # NAIS on the island problems and RP111 (no flights)
 
 * ``reference``: flies (or resumes, or reuses) the Monte Carlo reference of the Table 1
   population, ``hfsim campaign run paper --runs N --out REF``, so that other benchmarks can
@@ -20,6 +21,11 @@
   paper``; or ``--region FILE``). Each seed is one study; with two seeds, whether each estimate
   lies in the other's interval. The reference's own count inside the region is printed as a
   rough check (it sees only probabilities above about 1 / runs inside).
+
+* ``analytic``: NAIS on the margin score (defaults: N 1000, p0 0.1) on the island problem at
+  P = 2e-3, 4e-5 and 1e-6 and on RP111 (8.0e-7), no flights: over seeds 1000 .. 1000 + S - 1,
+  the mean of estimate / exact, the empirical CoV, how often the 95 % interval covers the exact
+  value and the evaluations per run. ``--oracle`` is not implemented (OpenTURNS was not installed).
 
 Each study is a normal ``hfsim reliability`` dataset under ``--out`` (resumable: run the same
 command again to reuse it). Prints one line per result and writes ``--out/bench_*.json``.
@@ -186,9 +192,34 @@ def part_rare(args) -> dict:
             "studies": out, "seeds_agree": agree}
 
 
+def part_analytic(seeds: int) -> list[str]:
+    """NAIS on the island problems and RP111 over `seeds` seeds (see the module)."""
+    import numpy as np
+
+    from hfsim.studies.batch import FunctionEvaluator
+    from hfsim.studies.reliability.nais import nais
+    from hfsim.studies.reliability.problems import ISLAND_ENVELOPE, island_problem, rp111_problem
+    from hfsim.studies.reliability.score import margin_scorer
+
+    lines = []
+    for name, problem in (("island 2e-3", island_problem(2e-3)), ("island 4e-5", island_problem(4e-5)),
+                          ("island 1e-6", island_problem(1e-6)), ("RP111", rp111_problem())):
+        ratio, cover, flights = [], [], []
+        for seed in range(1000, 1000 + seeds):
+            run = nais(FunctionEvaluator(problem.fpi_m), problem.space, problem.fpm_m, seed=seed,
+                       score=margin_scorer(ISLAND_ENVELOPE, problem.fpm_m))
+            ratio.append(run.p_failure / problem.p_failure)
+            cover.append(run.ci_low <= problem.p_failure <= run.ci_high)
+            flights.append(run.flights)
+        r = np.array(ratio)
+        lines.append(f"{name}: {seeds} seeds, mean/exact {r.mean():.3f}, empirical CoV {r.std() / r.mean():.3f}, "
+                     f"95 % coverage {np.mean(cover):.2f}, evaluations {np.mean(flights):.0f} (max {max(flights)})")
+    return lines
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("part", choices=("reference", "p05", "rare"))
+    parser.add_argument("part", choices=("reference", "p05", "rare", "analytic"))
     parser.add_argument("--reference", type=Path, default=Path("/tmp/reference-4000"),
                         help="Monte Carlo reference dataset folder (flown if missing; default /tmp/reference-4000)")
     parser.add_argument("--runs", type=int, default=4000, help="runs of the reference (default 4000)")
@@ -212,6 +243,10 @@ def main(argv=None) -> int:
         for noisy in ("hfsim.campaign", "distributed"):
             logging.getLogger(noisy).setLevel(logging.WARNING)
     t0 = time.perf_counter()
+    if args.part == "analytic":
+        for line in part_analytic(len(args.seeds) if len(args.seeds) > 1 else args.seeds[0]):
+            _say(line)
+        return 0
     if args.part == "reference":
         ensure_reference(args.reference, args.runs, args.workers)
         runs, usable = _reference(args.reference)
