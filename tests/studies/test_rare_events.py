@@ -115,6 +115,15 @@ def test_nais_through_the_dataset_with_repeats_a_screen_and_a_resume(tmp_path):
     assert again.p_failure == result.p_failure and len(read_runs(out)) == len(runs)
 
 
+def test_one_nais_run_writes_its_summary(tmp_path):
+    factory, exact = _island_factory(2e-2)
+    result = run_reliability("paper", tmp_path / "one", InlineExecutor(), fpm_m=10.0, method="nais", seed=3,
+                             per_level=200, flyer_factory=factory)
+    s = _summary(tmp_path / "one")
+    assert s["method"] == "nais" and s["repeats"] == 1 and s["p_failure"] == result.p_failure
+    assert s["p_departure"] + s["p_poor_no_departure"] == pytest.approx(s["p_failure"], rel=1e-12)
+
+
 def test_spread_interval_uses_student_t():
     p, cov, lo, hi = spread_interval([1.0, 3.0])
     assert p == 2.0 and cov == pytest.approx(math.sqrt(2.0) / (2.0 * math.sqrt(2.0)))

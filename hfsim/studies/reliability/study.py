@@ -278,9 +278,10 @@ class ReliabilityResult:
                 out[key] = first[key]
         else:
             one = self.repeats == 1  # else each repeat's are in "runs"
-            out["cov_uncorrelated"] = self.runs[0].cov_uncorrelated if one else None
-            out["gammas"] = first["gammas"] if one else None
-            out["conditional_probabilities"] = first["conditional_probabilities"] if one else None
+            if self.method == "subset":
+                out["cov_uncorrelated"] = self.runs[0].cov_uncorrelated if one else None
+                out["gammas"] = first["gammas"] if one else None
+                out["conditional_probabilities"] = first["conditional_probabilities"] if one else None
             out["levels_per_repeat"] = [r.levels for r in self.runs]
             out["p_failure_per_repeat"] = [r.p_failure for r in self.runs]
             out["cov_per_repeat"] = [r.cov for r in self.runs]
