@@ -58,6 +58,7 @@ SIZE_LIMITS: dict[str, SizeLimit] = {
     "per-level": SizeLimit(1_000_000, "samples of one subset-simulation level: flights (subset) or "
                            "surrogate samples (ak-subset), 48 MB of factor values a level"),
     "max-flights": SizeLimit(10_000_000, "flights of a reliability study, within a campaign's 1e7"),
+    "repeats": SizeLimit(1000, "independent runs of a reliability study (subset, nais), each a whole estimate"),
     "bootstrap": SizeLimit(100_000, "bootstrap resamples of the ranking: each a pass over the runs"),
     "permutations": SizeLimit(1_000_000, "permutations of the ranking's test: each a pass over the runs"),
     "feature-repeats": SizeLimit(1000, "extra-trees fits of the feature scores"),

@@ -17,7 +17,6 @@ from ...cli_args import (
     add_executor_arguments,
     executor_from_args,
     fpm,
-    integer,
     number,
     output_folder,
     refuse_unused,
@@ -34,7 +33,6 @@ _DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000, "nais": 1000}
 _DEFAULT_AK_TARGET = 0.1
 _DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
 _DEFAULT_AK_BATCH = 10
-_MAX_REPEATS = 1000
 
 _p0 = number("a number > 0 and <= 0.5", lambda v: 0 < v <= 0.5)
 _cov = number("a number > 0 and < 1", lambda v: 0 < v < 1)
@@ -78,7 +76,7 @@ def register(subparsers) -> None:
                      "Gaussian-process surrogate of the FPI that flies only the points it is unsure of, or "
                      "nonparametric adaptive importance sampling on the margin score (recommended where "
                      "departures matter; default subset)")
-    run.add_argument("--repeats", type=integer(1, _MAX_REPEATS), default=None, metavar="R",
+    run.add_argument("--repeats", type=size("repeats"), default=None, metavar="R",
                      help="subset and nais: R independent runs (default 1; 4 recommended for nais), the "
                      "interval from their spread; with --target-cov more are run until it is met")
     run.add_argument("--screen", default=None, metavar="FACTOR",
