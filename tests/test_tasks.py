@@ -145,3 +145,27 @@ def test_pitch_disturbance_is_a_campaign_task(tmp_path):
     runs = read_runs(out).to_pandas()
     assert list(runs["status"]) == ["ok", "ok"] and runs["pitch_rms_error_rad"].gt(0).all()
     assert read_manifest(out)["metrics"]["pitch_rms_error_rad"]["worse"] == "higher"
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("scenario, aircraft", [("approach", "f16"), ("approach_c172p", "c172p"),
+                                                ("approach_b737", "b737")])
+def test_an_approach_flown_after_other_flights_equals_it_flown_first(scenario, aircraft):
+    """The rows must not depend on which runs a worker flew before: one Flyer flies three
+    Table 1 pilots in turn, and each equals the same pilot flown by a new Flyer, bit for bit (the
+    737's reset executive once flew the approach 1e-11 m apart; it now loads afresh)."""
+    from hfsim.design import design_factors
+    from hfsim.campaign.config import load_campaign
+    from hfsim.design import run_seed
+    from hfsim.factors import FACTOR_NAMES
+    from hfsim.flight import Flyer
+
+    config = load_campaign("paper").replace(runs=3)
+    pilots = [dict(zip(FACTOR_NAMES, map(float, row))) for row in design_factors(config)]
+    seeds = [run_seed(config.seed, i) for i in range(3)]
+    shared = Flyer(scenario, aircraft)
+    in_turn = [shared.fly(p, s) for p, s in zip(pilots, seeds)]
+    for p, s, seen in zip(pilots, seeds, in_turn):
+        first = Flyer(scenario, aircraft).fly(p, s)
+        assert (first.status, first.fpi_m, first.metrics) == (seen.status, seen.fpi_m, seen.metrics)
