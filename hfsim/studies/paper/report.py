@@ -306,7 +306,9 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
     parts.append(_figure(report_dir, report_dir / "fig2_trajectories.png",
                          "Altitude of ten flights spread over the FPI distribution, and the reference trajectory."))
     parts.append(_figure(report_dir, report_dir / "fpi_histogram.png",
-                         "Distribution of FPI (RMSE of altitude minus reference from B to D) and the FPM."))
+                         "Distribution of FPI (RMSE of altitude minus reference from B to D) and the FPM." if paper else
+                         "Distribution of FPI (the scenario's flight performance index: its [performance] "
+                         "formula and window) and the FPM."))
 
     parts.append("<h2>2. Sensitivity tornado (Table 2, Fig 3)</h2>" if paper else
                  "<h2>2. Sensitivity tornado (Fig 3)</h2>")
@@ -516,14 +518,15 @@ def _settings_table(values: object) -> str:
 
 
 def _with_contents(parts: list[str]) -> list[str]:
-    """The page's parts with an id on each numbered section heading and a table of contents after
-    the introduction."""
+    """The page's parts with an id on each numbered section heading, numbered in order, and a
+    table of contents after the introduction."""
     items, out = [], []
     for part in parts:
         m = re.match(r"<h2>(\d+)\. (.*?)</h2>", part)
-        if m:
-            items.append(f'<li><a href="#s{m.group(1)}">{m.group(2)}</a></li>')
-            part = f'<h2 id="s{m.group(1)}">{m.group(1)}. {m.group(2)}</h2>' + part[m.end():]
+        if m:  # numbered in order of appearance: a study without the paper's section has no gap
+            number = len(items) + 1
+            items.append(f'<li><a href="#s{number}">{m.group(2)}</a></li>')
+            part = f'<h2 id="s{number}">{number}. {m.group(2)}</h2>' + part[m.end():]
         out.append(part)
     return out[:2] + ['<nav class="toc"><b>Contents</b><ol>' + "".join(items) + "</ol></nav>"] + out[2:]
 
@@ -602,8 +605,9 @@ def _second_opinions(ranking: pd.DataFrame, tornado: pd.DataFrame, indices, feat
     if sets and all(s == sets[0] for s in sets):
         sentence = "All agree on the top three."
     else:
-        sentence = (f"They agree on {_names([f for f in kde + torn if f in common][:3]) or 'no factor'}; "
-                    "the tornado measures the FPI's response to a factor at the Table 2 point, the others how "
+        agreed = [f for f in dict.fromkeys(kde + torn) if f in common][:3]  # each factor once, in rank order
+        sentence = (f"They agree on {_names(agreed) or 'no factor'}; "
+                    "the tornado measures the FPI's response to a factor at its baseline point, the others how "
                     "the factor separates good from poor pilots over the whole population, so a factor that "
                     "matters only in combination (the e_theta x e_de band) or only far from the baseline ranks "
                     "differently.")
