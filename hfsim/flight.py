@@ -114,6 +114,12 @@ class FlightResult:
         return pd.DataFrame(list(self.events), columns=list(PilotEvent._fields))
 
 
+GROUND_CONTACT_HEIGHT_M = 5.0
+"""On an approach, the altitude floor is this far above the terrain (the threshold's elevation):
+the aircraft's reference point is within it when its wheels are on the ground (the gear holds
+it 2-4 m up, so a flight into the ground short of the threshold would otherwise end "ok"). [m]"""
+
+
 def _departure(state: Mapping[str, float], envelope: Mapping[str, float]) -> str | None:
     for name, value in state.items():
         if not math.isfinite(value):
@@ -133,7 +139,7 @@ def _departure(state: Mapping[str, float], envelope: Mapping[str, float]) -> str
     if state["nz_min_g"] < envelope["nz_min_g"]:
         return f"load factor {state['nz_min_g']:+.1f} g < {envelope['nz_min_g']:+g} g (structural limit)"
     if state["altitude_m"] < envelope["min_altitude_m"]:
-        return f"altitude {state['altitude_m']:.0f} m < floor {envelope['min_altitude_m']:g} m"
+        return f"altitude {state['altitude_m']:.1f} m < floor {envelope['min_altitude_m']:g} m"
     if "min_airspeed_mps" in envelope and state["airspeed_mps"] < envelope["min_airspeed_mps"]:
         return f"airspeed {state['airspeed_mps']:.1f} m/s < {envelope['min_airspeed_mps']:g} m/s"
     return None
@@ -332,6 +338,10 @@ class Flyer:
             return self._fly_disturbance(sim, factors, seed, wall_start)
         glide = sc.glidepath
         atmosphere = sc.atmosphere
+        envelope = ac.envelope
+        if glide is not None:  # over the approach's terrain, touching the ground departs (no landing is flown)
+            envelope = {**envelope, "min_altitude_m": max(envelope["min_altitude_m"],
+                                                          glide.threshold_elevation_m + GROUND_CONTACT_HEIGHT_M)}
         if atmosphere.still and glide is None:
             trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg)
         else:
@@ -410,7 +420,7 @@ class Flyer:
                 extremes.update(state["alpha_rad"], state["pitch_rad"], state["roll_rad"],
                                 read_airspeed(),
                                 state["altitude_m"])
-                reason = _departure(state, ac.envelope)
+                reason = _departure(state, envelope)
                 if reason:
                     break
                 if glide is not None and x_m >= x_end_m:

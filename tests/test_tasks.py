@@ -169,3 +169,18 @@ def test_an_approach_flown_after_other_flights_equals_it_flown_first(scenario, a
     for p, s, seen in zip(pilots, seeds, in_turn):
         first = Flyer(scenario, aircraft).fly(p, s)
         assert (first.status, first.fpi_m, first.metrics) == (seen.status, seen.fpi_m, seen.metrics)
+
+
+@pytest.mark.jsbsim
+def test_an_approach_into_the_ground_departs():
+    """Over the approach's terrain the altitude floor is GROUND_CONTACT_HEIGHT_M above the
+    threshold's elevation: a pilot who flies the F-16 down onto its gear short of the threshold
+    (a -0.06 rad pitch misreading holds it about 3 deg below the path) departs, it does not end ok."""
+    from hfsim.flight import GROUND_CONTACT_HEIGHT_M, Flyer
+
+    flyer = Flyer("approach", "f16")
+    result = flyer.fly(dict(ideal_factors(), pitch_observation_error_rad=0.06), 0)
+    floor = flyer.scenario.glidepath.threshold_elevation_m + GROUND_CONTACT_HEIGHT_M
+    assert result.status == "departed" and result.reason.startswith("altitude ")
+    assert result.reason.endswith(f"< floor {floor:g} m")
+    assert result.altitude_min_m < floor

@@ -114,6 +114,8 @@ def _trajectory_figure(campaign_dir: Path, runs: pd.DataFrame, fpm_m: float, sce
         labels.append(f"run {run_id}: FPI {fpi:.1f} m ({'good' if fpi <= fpm_m else 'poor'})")
     sc = scenario
     phases = {"B": sc.handover_time_s, "C": sc.handover_time_s + sc.climb_duration_s, "D": sc.end_time_s}
+    if getattr(sc, "kind", "altitude_change") != "altitude_change":  # an approach ends by height, not at D
+        phases = {"B": sc.handover_time_s}
     save(plot_trajectories(trajectories, labels, phases_s=phases,
                            title="Sample of Monte Carlo flights, from the best to the worst FPI (Fig 2)"), path, dpi=110)
 
