@@ -30,7 +30,8 @@ from .cli_args import output_folder, size
 from .errors import check_integer
 
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
-           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY"]
+           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY",
+           "Flag", "flag", "out_flag", "verbose_flag", "Part", "part", "add_command", "add_command_group"]
 
 SETTING_KEY = "hfsim.setting"
 """The key of a field's :class:`Setting` in its ``dataclasses.field`` metadata."""
@@ -178,6 +179,73 @@ def from_args(cls, args: argparse.Namespace, **extra):
 def out_setting(default: Any = MISSING, *, help: str, required: bool = False, metavar: str = "DIR"):
     """The output folder of a study (``--out``), checked writable before any work is done."""
     return setting(default, help=help, metavar=metavar, type=output_folder("--out"), required=required)
+
+
+# --- a verb's parser as data ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A hand-written flag of a command, not a setting: ``parser.add_argument(*names, **options)``."""
+
+    names: tuple[str, ...]
+    options: dict
+
+
+def flag(*names: str, **options) -> Flag:
+    """One :class:`Flag` (argparse's own words)."""
+    return Flag(names, options)
+
+
+def out_flag(help: str, **options) -> Flag:  # noqa: A002
+    """The required output folder ``--out DIR``, checked writable before any work is done."""
+    return flag("--out", **{"required": True, "metavar": "DIR", "type": output_folder("--out"), "help": help,
+                            **options})
+
+
+def verbose_flag(help: str = "log each step") -> Flag:  # noqa: A002
+    """``--verbose``: log what the command does."""
+    return flag("--verbose", action="store_true", help=help)
+
+
+@dataclass(frozen=True)
+class Part:
+    """Some of the flags of a settings class (:func:`add_settings`'s `only` and `skip`)."""
+
+    cls: type
+    only: tuple[str, ...] | None = None
+    skip: tuple[str, ...] = ()
+
+
+def part(cls, *, only: tuple[str, ...] | None = None, skip: tuple[str, ...] = ()) -> Part:
+    """The flags of `cls` named in `only` (default: all), but those in `skip`."""
+    return Part(cls, only, skip)
+
+
+def add_command(subparsers, name: str, *, help: str, description: str, flags=(),  # noqa: A002
+                func: Callable | None = None) -> argparse.ArgumentParser:
+    """The subcommand `name` of `subparsers`, its `flags` in order (a settings class: all its flags;
+    a :class:`Part`: some of them; a :class:`Flag`: one hand-written flag), running `func`."""
+    parser = subparsers.add_parser(name, help=help, description=description)
+    for item in flags:
+        if isinstance(item, Flag):
+            parser.add_argument(*item.names, **item.options)
+        elif isinstance(item, Part):
+            add_settings(parser, item.cls, only=item.only, skip=item.skip)
+        else:
+            add_settings(parser, item)
+    if func is not None:
+        parser.set_defaults(func=func)
+    return parser
+
+
+def add_command_group(subparsers, name: str, *, help: str, description: str):  # noqa: A002
+    """The verb `name` of subcommands (``hfsim NAME SUBCOMMAND``, one required): its subparsers."""
+    parser = subparsers.add_parser(name, help=help, description=description)
+    sub = parser.add_subparsers(dest=name.replace("-", "_") + "_command", metavar="SUBCOMMAND",
+                                parser_class=type(parser))
+    sub.required = True
+    return sub
 
 
 def _workers(flag: str, value):

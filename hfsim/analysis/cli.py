@@ -2,27 +2,23 @@
 
 from __future__ import annotations
 
-from ..cli_args import output_folder, refuse_inside
-from ..settings import add_settings, from_args
+from ..cli_args import refuse_inside
+from ..settings import add_command, flag, from_args, out_flag, part, verbose_flag
 from .settings import AnalyzeSettings
 
 __all__ = ["register", "cmd_analyze"]
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "analyze",
+    add_command(
+        subparsers, "analyze",
         help="rank factors (KDE), k-NN maps, good regions (PRIM box, oblique region) of a dataset",
         description="Label runs good/poor by FPM, rank the factors by the distance between their good "
         "and poor KDEs, map the k-NN boundary of the top factors, and find the good regions: PRIM's box, "
         "an oblique region (PCA-PRIM), with held-out densities and PRIM's reproducibility.",
-    )
-    add_settings(p, AnalyzeSettings, only=("dataset",))
-    p.add_argument("--out", metavar="DIR", required=True, type=output_folder("--out"), help="report folder to write")
-    add_settings(p, AnalyzeSettings, skip=("dataset",))
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--verbose", action="store_true", help="log each step")
-    p.set_defaults(func=cmd_analyze)
+        flags=(part(AnalyzeSettings, only=("dataset",)), out_flag("report folder to write"),
+               part(AnalyzeSettings, skip=("dataset",)), flag("--quiet", action="store_true", help="print nothing but errors"),
+               verbose_flag()), func=cmd_analyze)
 
 
 def cmd_analyze(args) -> int:

@@ -8,9 +8,10 @@ from collections import Counter
 
 from dataclasses import dataclass
 
-from ..cli_args import output_folder, seed_type, size
+from ..cli_args import seed_type, size
 from ..seeds import check_seed_value
-from ..settings import ExecutorSettings, Settings, add_settings, from_args, setting
+from ..settings import (ExecutorSettings, Settings, add_command, add_command_group, flag, from_args, out_flag, part,
+                        setting, verbose_flag)
 
 __all__ = ["register", "RunSettings"]
 
@@ -26,32 +27,19 @@ class RunSettings(Settings):
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "campaign",
-        help="run Monte Carlo campaigns into Parquet datasets",
-        description="Run a Monte Carlo campaign into a dataset folder, or report on one.",
-    )
-    sub = parser.add_subparsers(dest="campaign_command", metavar="SUBCOMMAND", parser_class=type(parser))
-    sub.required = True
-
-    run = sub.add_parser(
-        "run",
+    sub = add_command_group(subparsers, "campaign", help="run Monte Carlo campaigns into Parquet datasets",
+                            description="Run a Monte Carlo campaign into a dataset folder, or report on one.")
+    add_command(
+        sub, "run",
         help="fly a campaign (or resume it) into --out DIR",
         description="Fly a campaign into a dataset folder. Running it again on the same folder "
         "flies only the runs that are missing.",
-    )
-    add_settings(run, RunSettings, skip=("runs", "seed"))
-    run.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="dataset folder")
-    add_settings(run, RunSettings, skip=("config",))
-    add_settings(run, ExecutorSettings)
-    run.add_argument("--verbose", action="store_true", help="log what the campaign does")
-    run.set_defaults(func=_run)
-
-    status = sub.add_parser("status", help="counts by status, progress and throughput of a dataset",
-                            description="Report on a dataset folder: runs done by status, throughput, "
-                            "the sessions that wrote it (killed ones too), whether it is complete.")
-    status.add_argument("dir", metavar="DIR", help="dataset folder")
-    status.set_defaults(func=_status)
+        flags=(part(RunSettings, skip=("runs", "seed")), out_flag("dataset folder"), part(RunSettings, skip=("config",)),
+               ExecutorSettings, verbose_flag("log what the campaign does")), func=_run)
+    add_command(sub, "status", help="counts by status, progress and throughput of a dataset",
+                description="Report on a dataset folder: runs done by status, throughput, "
+                "the sessions that wrote it (killed ones too), whether it is complete.",
+                flags=(flag("dir", metavar="DIR", help="dataset folder"),), func=_status)
 
 
 def _run(args: argparse.Namespace) -> int:

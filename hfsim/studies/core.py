@@ -28,19 +28,28 @@ from ..settings import (
     ExecutorSettings,
     Setting,
     Settings,
+    Flag,
+    Part,
+    add_command,
+    add_command_group,
     add_executor_arguments,
     add_settings,
     check_settings,
     executor_from_args,
     flag_of,
     from_args,
+    flag,
+    out_flag,
     out_setting,
+    part,
     setting,
     settings_of,
+    verbose_flag,
 )
 
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
            "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY",
+           "Flag", "flag", "out_flag", "verbose_flag", "Part", "part", "add_command", "add_command_group",
            "StageRecord", "stage_key"]
 
 

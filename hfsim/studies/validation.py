@@ -25,7 +25,8 @@ from pathlib import Path
 from ..cli_args import fpm, output_folder, refuse_unused, seed_type, size
 from ..errors import ConfigError, check_integer, must_be, unknown_name
 from ..seeds import check_seed_value
-from .core import Settings, add_executor_arguments, add_settings, executor_from_args, from_args, setting
+from .core import (ExecutorSettings, Settings, add_command, executor_from_args, from_args, out_flag, part, setting,
+                   verbose_flag)
 
 __all__ = ["SAMPLING_MODES", "run_region_validation", "run_region_validations", "validation_spec",
            "validation_tasks", "register"]
@@ -163,22 +164,16 @@ class ValidateSettings(Settings):
 
 
 def register(subparsers) -> None:
-    v = subparsers.add_parser(
-        "validate",
+    add_command(
+        subparsers, "validate",
         help="fly a campaign inside a good region and compare its good ratio with the region's claims (Fig 8)",
         description="Fly a validation campaign whose pilots are drawn from the original campaign's "
         "population restricted to a region (a box.json, region_oblique.json or any region file of "
         "hfsim analyze), then compare its good ratio, with a binomial interval, against the region's "
         "density in sample and held out.",
-    )
-    add_settings(v, ValidateSettings, only=("dataset", "region"))
-    v.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
-                   help="validation dataset folder (resumable)")
-    add_settings(v, ValidateSettings, skip=("dataset", "region", "allow_nonrandom"))
-    add_executor_arguments(v)
-    add_settings(v, ValidateSettings, only=("allow_nonrandom",))
-    v.add_argument("--verbose", action="store_true", help="log each step")
-    v.set_defaults(func=cmd_validate)
+        flags=(part(ValidateSettings, only=("dataset", "region")), out_flag("validation dataset folder (resumable)"),
+               part(ValidateSettings, skip=("dataset", "region", "allow_nonrandom")), ExecutorSettings,
+               part(ValidateSettings, only=("allow_nonrandom",)), verbose_flag()), func=cmd_validate)
 
 
 def cmd_validate(args) -> int:

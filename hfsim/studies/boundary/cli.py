@@ -18,28 +18,24 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
-from ...cli_args import output_folder
 from ...errors import check_output_folder, must_be
 from ...files import SUMMARY_JSON, write_parquet_atomic, write_text_atomic
-from ..core import ExecutorSettings, add_settings, from_args
+from ..core import ExecutorSettings, add_command, add_command_group, flag, from_args, out_flag, verbose_flag
 from .settings import BoundarySettings, GOOD_DESIGN_RUNS, GOOD_LEVEL
 
 __all__ = ["register", "summary_lines"]
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "boundary",
+    sub = add_command_group(
+        subparsers, "boundary",
         help="learn the good/poor boundary with few flights (active learning), then predict with it",
         description="Active learning of the boundary between good and poor flights: a Gaussian-process "
         "surrogate of the flights chooses each next batch where the label is most uncertain, so that "
         "P(poor) and the good region are learned with a hundred or so flights instead of thousands.",
     )
-    sub = parser.add_subparsers(dest="boundary_command", metavar="SUBCOMMAND", parser_class=type(parser))
-    sub.required = True
-
-    run = sub.add_parser(
-        "run",
+    add_command(
+        sub, "run",
         help="learn the boundary {FPI = FPM} with at most --budget flights, flying into --out DIR",
         description="Learn the boundary between good flights (ok and FPI <= FPM) and poor ones of the "
         "campaign's population, with at most --budget flights: a Latin hypercube of 3 flights per random "
@@ -54,28 +50,20 @@ def register(subparsers) -> None:
         "hyperparameters), history.csv, convergence.png, boundary_map.png (beside a k-NN map), "
         f"region_good.json (the good region P(good) >= {GOOD_LEVEL:g}) and good_design.parquet "
         f"({GOOD_DESIGN_RUNS} pilots drawn inside it, a design file to validate it).",
-    )
-    add_settings(run, BoundarySettings)
-    run.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
-                     help="dataset folder of the study's flights, with the results in DIR/boundary/")
-    add_settings(run, ExecutorSettings)
-    run.add_argument("--verbose", action="store_true", help="log what the study does, round by round")
-    run.set_defaults(func=_run)
-
-    predict = sub.add_parser(
-        "predict",
+        flags=(BoundarySettings, out_flag("dataset folder of the study's flights, with the results in DIR/boundary/"),
+               ExecutorSettings, verbose_flag("log what the study does, round by round")), func=_run)
+    add_command(
+        sub, "predict",
         help="P(good) and the label of each row of a table of factor values, from a finished study",
         description="Predict with the surrogate of a finished boundary study: for each row of POINTS "
         "(Parquet or CSV with the six factor columns by canonical name, in their units; other columns "
         "are kept), p_good (the surrogate's probability of a good flight) and label (good or poor), in "
         "input order. The surrogate is rebuilt from DIR/boundary/model.json and the dataset's flights.",
-    )
-    predict.add_argument("dir", metavar="DIR", help="the folder of a finished hfsim boundary run")
-    predict.add_argument("points", metavar="POINTS", help="Parquet or CSV file of factor values, one point a row")
-    predict.add_argument("--out", required=True, metavar="PRED",
-                         help="file to write: .parquet or .csv, the rows of POINTS with p_good and label")
-    predict.add_argument("--verbose", action="store_true", help="log what is read")
-    predict.set_defaults(func=_predict)
+        flags=(flag("dir", metavar="DIR", help="the folder of a finished hfsim boundary run"),
+               flag("points", metavar="POINTS", help="Parquet or CSV file of factor values, one point a row"),
+               flag("--out", required=True, metavar="PRED",
+                    help="file to write: .parquet or .csv, the rows of POINTS with p_good and label"),
+               verbose_flag("log what is read")), func=_predict)
 
 
 def _fmt(p) -> str:

@@ -18,69 +18,56 @@ from __future__ import annotations
 import argparse
 import time
 
-from ...cli_args import output_folder, refuse_inside
+from ...cli_args import refuse_inside
 from ...errors import ConfigError, unknown_name
 from ...factors import FACTORS
-from ..core import ExecutorSettings, add_settings, executor_from_args, from_args
+from ..core import ExecutorSettings, add_command, add_command_group, executor_from_args, from_args, out_flag, verbose_flag
 from .settings import FROM_DATA_METHODS, FromDataSettings, MorrisSettings, SobolSettings
 
 __all__ = ["register"]
 
 
-def _add(parser: argparse.ArgumentParser, settings, out_help: str) -> None:
+def _flags(settings, out_help: str) -> tuple:
     """A subcommand's flags: its settings, --out, the executor's, --verbose."""
-    add_settings(parser, settings)
-    parser.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help=out_help)
-    add_settings(parser, ExecutorSettings)
-    parser.add_argument("--verbose", action="store_true", help="log what the study does")
+    return settings, out_flag(out_help), ExecutorSettings, verbose_flag("log what the study does")
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "gsa",
+    sub = add_command_group(
+        subparsers, "gsa",
         help="global sensitivity indices of the FPI (Sobol', Morris, given data)",
         description="Global sensitivity analysis of the FPI: a Saltelli (Sobol') or Morris design "
         "flown as a dataset, or indices of an existing campaign dataset. Each writes "
         "DIR/indices.csv (factor, method, index, value, conf_low, conf_high), indices.json and "
         "the bar chart indices.png.",
     )
-    sub = parser.add_subparsers(dest="gsa_command", metavar="SUBCOMMAND", parser_class=type(parser))
-    sub.required = True
-
-    sobol = sub.add_parser(
-        "sobol",
+    add_command(
+        sub, "sobol",
         help="Sobol' indices (S1, ST) of a Saltelli design flown into --out DIR",
         description="Fly a Saltelli design over the campaign's population (each factor through its "
         "own inverse CDF, so Rayleigh factors keep their Table 1 form) into the dataset folder DIR, "
         "and write its first- and total-order Sobol' indices with 95 % intervals. N (D + 2) "
         "flights for D random factors (8 N for Table 1), N (2 D + 2) with --second-order. Running "
         "it again on DIR flies only the missing runs; another N on DIR is refused.",
-    )
-    _add(sobol, SobolSettings, "dataset folder of the design's flights, with indices.csv, indices.json, indices.png")
-    sobol.set_defaults(func=_sobol)
-
-    morris = sub.add_parser(
-        "morris",
+        flags=_flags(SobolSettings, "dataset folder of the design's flights, with indices.csv, indices.json, indices.png"),
+        func=_sobol)
+    add_command(
+        sub, "morris",
         help="Morris screening (mu_star, sigma) of trajectories flown into --out DIR",
         description="Fly R Morris trajectories over the campaign's population into the dataset "
         "folder DIR (R (D + 1) flights, 7 R for Table 1), and write mu_star, sigma and mu with 95 % "
         "intervals. A step moves one factor by half of its population in probability; the effects "
         "are in metres of FPI per unit probability. Running it again on DIR flies only the missing runs.",
-    )
-    _add(morris, MorrisSettings, "dataset folder of the trajectories' flights, with indices.csv, indices.json, "
-         "indices.png")
-    morris.set_defaults(func=_morris)
-
-    data = sub.add_parser(
-        "from-data",
+        flags=_flags(MorrisSettings, "dataset folder of the trajectories' flights, with indices.csv, indices.json, "
+                     "indices.png"), func=_morris)
+    add_command(
+        sub, "from-data",
         help="indices of an existing campaign dataset (delta, PAWN, RBD-FAST, HDMR)",
         description="Compute given-data sensitivity indices from the runs of a campaign dataset "
         "(a random sample of the population: mc, lhs or sobol design). The dataset is read, never "
         "written; --out DIR receives indices.csv, indices.json and indices.png. Nothing is flown "
         "(the executor flags are accepted, and unused).",
-    )
-    _add(data, FromDataSettings, "folder for indices.csv, indices.json and indices.png")
-    data.set_defaults(func=_from_data)
+        flags=_flags(FromDataSettings, "folder for indices.csv, indices.json and indices.png"), func=_from_data)
 
 
 # --- the commands ----------------------------------------------------------------------------------

@@ -6,17 +6,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ...cli_args import output_folder, refuse_unused
+from ...cli_args import refuse_unused
 from ...errors import must_be
-from ...settings import ExecutorSettings, add_settings, from_args
+from ...settings import ExecutorSettings, add_command, from_args, out_flag, part
 from .settings import IdentifySettings
 
 __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "identify",
+    add_command(
+        sub, "identify",
         help="identify a pilot-plus-aircraft pitch loop with a multisine disturbance",
         description="Fly the compensatory pitch-attitude disturbance task (altitude term off, theta_c the trim "
         "pitch, a sum of 10 sines added to the hand after the neuromuscular dynamics, 80 s window after a 20 s "
@@ -24,12 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and estimate the loop: crossover, phase and gain margins, effective delay, linear fraction (and, for the "
         "discrete pilot, the scan cycle's spectral radius). Writes DIR/identify.json and DIR/bode.png. "
         "See docs/pilots.md.",
-    )
-    add_settings(p, IdentifySettings, only=("config",))
-    p.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="output folder")
-    add_settings(p, IdentifySettings, skip=("config",))
-    add_settings(p, ExecutorSettings)  # with --runs; --quiet in every mode
-    p.set_defaults(func=cmd_identify)
+        # the executor's flags serve --runs; --quiet serves every mode
+        flags=(part(IdentifySettings, only=("config",)), out_flag("output folder"),
+               part(IdentifySettings, skip=("config",)), ExecutorSettings), func=cmd_identify)
 
 
 def cmd_identify(args) -> int:

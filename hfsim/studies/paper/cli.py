@@ -7,8 +7,7 @@ import argparse
 import sys
 import time
 
-from ...cli_args import output_folder
-from ..core import ExecutorSettings, add_settings, from_args
+from ..core import ExecutorSettings, add_command, flag, from_args, out_flag, verbose_flag
 from .settings import PaperSettings, StudySettings
 from .stages import STAGES, STAGE_TITLES
 
@@ -16,22 +15,17 @@ __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "paper",
+    add_command(
+        sub, "paper",
         help="the whole study: campaign, tornado, analysis, validation, report",
         description="Reproduce Yang et al. (2014) end to end: the Table 1 Monte Carlo campaign, "
         "the Table 2 tornado, the KDE/k-NN/PRIM analysis, a validation campaign inside the "
         "good-region box, and DIR/report/index.html. Run it again to resume or reuse stages.",
-    )
-    p.add_argument("--out", default="out/paper", metavar="DIR", type=output_folder("--out"),
-                   help="output folder (default out/paper)")
-    add_settings(p, PaperSettings)
-    add_settings(p, ExecutorSettings)
-    p.add_argument("--verbose", action="store_true", help="log each step")
-    p.set_defaults(func=cmd_paper)
+        flags=(out_flag("output folder (default out/paper)", required=False, default="out/paper"),
+               PaperSettings, ExecutorSettings, verbose_flag()), func=cmd_paper)
 
-    s = sub.add_parser(
-        "study",
+    add_command(
+        sub, "study",
         help="the whole study of any campaign config: campaign, tornado, analysis, validation, report",
         description="hfsim paper's stages for any campaign config (its aircraft, scenario, pilot and "
         "population): the Monte Carlo campaign, the tornado (from the config's [tornado] section, else the "
@@ -39,13 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "given-data sensitivity, the validation of the found regions, and DIR/report/index.html. The "
         "comparison with the paper's findings is shown for the paper's config only. Run it again to resume "
         "or reuse stages.",
-    )
-    s.add_argument("config", metavar="CONFIG", help="campaign TOML file or a shipped name")
-    s.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"), help="output folder")
-    add_settings(s, StudySettings)
-    add_settings(s, ExecutorSettings)
-    s.add_argument("--verbose", action="store_true", help="log each step")
-    s.set_defaults(func=cmd_study)
+        flags=(flag("config", metavar="CONFIG", help="campaign TOML file or a shipped name"), out_flag("output folder"),
+               StudySettings, ExecutorSettings, verbose_flag()), func=cmd_study)
 
 
 def cmd_study(args) -> int:

@@ -6,16 +6,15 @@ import argparse
 import sys
 import time
 
-from ...cli_args import output_folder
-from ..core import ExecutorSettings, add_settings, from_args
+from ..core import ExecutorSettings, add_command, flag, from_args, out_flag, verbose_flag
 from .settings import RobustnessSettings
 
 __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "robustness",
+    add_command(
+        sub, "robustness",
         help="the whole study under each named reading of the paper: which findings hold",
         description="Repeat the study (campaign, tornado, analysis, validation inside the paper's box and the "
         "oblique region) under each variant of a variants file: named readings of what the paper leaves "
@@ -26,15 +25,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "one executor and resume; a finished variant stage is reused. With the shipped variants file (13 "
         "variants) and the default sizes it flies about 10300 flights and runs 13 analyses: about 13 minutes "
         "on 2 idle cores, longer on a busy machine.",
-    )
-    p.add_argument("--variants", metavar="FILE", default=None,
-                   help="variants TOML file, or a shipped name (default: the shipped 'default', data/variants/default.toml)")
-    p.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
-                   help="output folder: DIR/variants/<name>/ per variant, findings.csv, report/ (resumable)")
-    add_settings(p, RobustnessSettings)
-    add_settings(p, ExecutorSettings)
-    p.add_argument("--verbose", action="store_true", help="log each step")
-    p.set_defaults(func=cmd_robustness)
+        flags=(flag("--variants", metavar="FILE", default=None, help="variants TOML file, or a shipped name (default: "
+                    "the shipped 'default', data/variants/default.toml)"),
+               out_flag("output folder: DIR/variants/<name>/ per variant, findings.csv, report/ (resumable)"),
+               RobustnessSettings, ExecutorSettings, verbose_flag()), func=cmd_robustness)
 
 
 def cmd_robustness(args) -> int:

@@ -19,24 +19,20 @@ from pathlib import Path
 
 from ...cli_args import output_file, refuse_unused
 from ...errors import ConfigError
-from ..core import ExecutorSettings, add_settings, from_args
+from ..core import ExecutorSettings, add_command, from_args, verbose_flag
 from .settings import SHIPPED, TornadoSettings
 
 __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "tornado",
+    add_command(
+        subparsers, "tornado",
         help="one-at-a-time sensitivity (Fig 3) and its regression check",
         description="Fly the tornado of Table 2: the baseline, then each factor alone at its low "
         "and high value. Write tornado.csv and tornado.png (--out), and/or check the result "
         "against a stored baseline (--check), or rewrite that baseline (--check FILE --update).",
-    )
-    add_settings(parser, TornadoSettings)
-    add_settings(parser, ExecutorSettings)
-    parser.add_argument("--verbose", action="store_true", help="log what the tornado does")
-    parser.set_defaults(func=_tornado)
+        flags=(TornadoSettings, ExecutorSettings, verbose_flag("log what the tornado does")), func=_tornado)
 
 
 def _table(result) -> str:
