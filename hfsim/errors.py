@@ -27,6 +27,7 @@ __all__ = [
     "must_be",
     "unknown_name",
     "check_table",
+    "check_optional_object",
     "check_name",
     "check_integer",
     "check_number",
@@ -86,6 +87,15 @@ def check_table(field: str, value: object) -> dict:
     """A TOML table (a mapping), as a dict."""
     if not isinstance(value, Mapping):
         raise must_be(field, "a table", value)
+    return dict(value)
+
+
+def check_optional_object(field: str, value: object) -> dict:
+    """An optional object of a JSON file (a mapping; None: empty), as a dict."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise must_be(field, "an object", value)
     return dict(value)
 
 

@@ -61,7 +61,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import binom
 
-from ..errors import ConfigError, check_integer, check_number, must_be, unknown_name
+from ..errors import ConfigError, check_integer, check_number, check_optional_object, must_be, unknown_name
 from ..factors import FACTOR_NAMES
 from ..files import json_safe, read_json, write_json_atomic
 from ..seeds import check_seed
@@ -167,7 +167,8 @@ class Box:
             raise must_be(f"{where}.fpm_m", "a number or null", fpm)
         return cls(
             limits, str(data.get("method", "manual")), fpm, restricted,
-            _object(f"{where}.stats", data.get("stats")), _object(f"{where}.details", data.get("details")),
+            check_optional_object(f"{where}.stats", data.get("stats")),
+            check_optional_object(f"{where}.details", data.get("details")),
         )
 
     def to_frame(self) -> pd.DataFrame:
@@ -180,23 +181,21 @@ class Box:
         return pd.DataFrame(rows, columns=["factor", "low", "high", "low_restricted", "high_restricted"])
 
 
-def _object(field: str, value) -> dict:
-    """An optional object of a box file, as a dict (a one-line error when it is not one)."""
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise must_be(field, "an object", value)
-    return dict(value)
+def read_format_file(path: str | Path, kind: str, existing: str, formats: str) -> tuple[Path, object]:
+    """The path and the JSON of the `kind` file `path` (``box file``), which must exist (`existing`
+    says what it must be) and, as an object, have a ``format`` key (`formats` says which)."""
+    path = Path(path)
+    if not path.exists():
+        raise must_be(kind, existing, str(path))
+    data = read_json(path, kind)
+    if isinstance(data, Mapping) and "format" not in data:
+        raise ConfigError(f"{kind} {path.name!r} must have {formats}; got no format key")
+    return path, data
 
 
 def read_box(path: str | Path) -> Box:
     """Read a ``box.json``; a one-line `ConfigError` if it is not one or names an unknown factor."""
-    path = Path(path)
-    if not path.exists():
-        raise must_be("box file", "an existing box.json", str(path))
-    data = read_json(path, "box file")
-    if isinstance(data, Mapping) and "format" not in data:
-        raise ConfigError(f"box file {path.name!r} must have \"format\": \"{BOX_FORMAT}\"; got no format key")
+    path, data = read_format_file(path, "box file", "an existing box.json", f"\"format\": \"{BOX_FORMAT}\"")
     return Box.from_dict(data, where=path.name)
 
 

@@ -60,10 +60,10 @@ import pandas as pd
 from scipy.stats import norm
 from sklearn.model_selection import StratifiedKFold
 
-from ..errors import ConfigError, check_integer, check_number, must_be, unknown_name
+from ..errors import check_integer, check_number, check_optional_object, must_be, unknown_name
 from ..factors import DistributionSpec, FACTORS, FACTOR_NAMES, parse_distribution, table1_population
-from ..files import json_safe, read_json, write_json_atomic
-from .boxes import BOX_FORMAT, Box, subset_labels
+from ..files import json_safe, write_json_atomic
+from .boxes import BOX_FORMAT, Box, read_format_file, subset_labels
 from .intervals import wilson_interval
 from .labels import Labels
 from .surrogate_predictor import SurrogatePredictor
@@ -402,7 +402,8 @@ class Region:
         fmt = data.get("format")
         if fmt == BOX_FORMAT:
             box = Box.from_dict(data, where=where)
-            region = as_region(box, name=data.get("name"), held_out=_table(f"{where}.held_out", data.get("held_out")))
+            held_out = check_optional_object(f"{where}.held_out", data.get("held_out"))
+            region = as_region(box, name=data.get("name"), held_out=held_out)
             return replace(region, label_column=_label_column(data, where))
         if fmt != REGION_FORMAT:
             raise must_be(f"{where}.format", f"{REGION_FORMAT!r} or {BOX_FORMAT!r}", fmt)
@@ -434,7 +435,8 @@ class Region:
         surrogate = data.get("surrogate")
         if surrogate is not None and not isinstance(surrogate, Mapping):
             raise must_be(f"{where}.surrogate", "a predictor object", type(surrogate).__name__)
-        tables = {key: _table(f"{where}.{key}", data.get(key)) for key in ("stats", "held_out", "settings")}
+        tables = {key: check_optional_object(f"{where}.{key}", data.get(key))
+                  for key in ("stats", "held_out", "settings")}
         return cls(str(name), limits, restricted, spaces, extent, str(data.get("method", "manual")), fpm,
                    _from_json(tables["stats"]), _from_json(tables["held_out"]), tables["settings"],
                    None if surrogate is None else dict(surrogate), _label_column(data, where))
@@ -445,15 +447,6 @@ def _label_column(data: Mapping, where: str) -> str:
     if not isinstance(column, str) or not column:
         raise must_be(f"{where}.label_column", "a column name", column)
     return column
-
-
-def _table(field: str, value) -> dict:
-    """An optional object of a region file, as a dict (a one-line error when it is not one)."""
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise must_be(field, "an object", value)
-    return dict(value)
 
 
 def _from_json(obj) -> dict:
@@ -494,13 +487,9 @@ def as_region(obj: Region | Box, *, name: str | None = None, held_out: Mapping |
 
 def read_region(path: str | Path) -> Region:
     """Read a region file (``"hfsim-region"``) or a ``box.json`` (``"hfsim-box"``); one-line errors."""
-    path = Path(path)
-    if not path.exists():
-        raise must_be("region file", "an existing region or box JSON file", str(path))
-    data = read_json(path, "region file")
-    if isinstance(data, Mapping) and "format" not in data:
-        raise ConfigError(f"region file {path.name!r} must have \"format\": \"{REGION_FORMAT}\" or "
-                          f"\"{BOX_FORMAT}\" (a hand-written box: \"{BOX_FORMAT}\"); got no format key")
+    path, data = read_format_file(path, "region file", "an existing region or box JSON file",
+                                  f"\"format\": \"{REGION_FORMAT}\" or \"{BOX_FORMAT}\" (a hand-written box: "
+                                  f"\"{BOX_FORMAT}\")")
     return Region.from_dict(data, where=path.name)
 
 

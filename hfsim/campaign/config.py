@@ -110,6 +110,22 @@ class OutputConfig:
         return out
 
 
+def head_table(data: Mapping, root: str, keys, defaults: Mapping) -> dict:
+    """The table ``[root]`` of a config file's `data`: its keys among `keys`, with `defaults`
+    for those it does not give, and the aircraft's own scenario unless it names one."""
+    head = check_table(root, data.get(root, {}))
+    for key in head:
+        if key not in keys:
+            raise unknown_name(f"key in [{root}]", str(key), keys)
+    given = set(head)
+    head = {**defaults, **head}
+    if "scenario" not in given:  # the aircraft's own scenario (paper for the f16)
+        from ..aircraft import default_scenario_of
+
+        head["scenario"] = default_scenario_of(check_name(f"{root}.aircraft", head["aircraft"]))
+    return head
+
+
 @dataclass(frozen=True)
 class CampaignConfig:
     """A validated campaign. Build it with :func:`load_campaign` or :meth:`from_dict`."""
@@ -157,16 +173,7 @@ class CampaignConfig:
         for key in data:
             if key not in _SECTIONS:
                 raise unknown_name("section in the campaign file", str(key), _SECTIONS)
-        head = check_table(f"{ROOT}", data.get("campaign", {}))
-        for key in head:
-            if key not in _CAMPAIGN_KEYS:
-                raise unknown_name(f"key in [{ROOT}]", str(key), _CAMPAIGN_KEYS)
-        given = set(head)
-        head = {**_CAMPAIGN_DEFAULTS, **head}
-        if "scenario" not in given:  # the aircraft's own scenario (paper for the f16)
-            from ..aircraft import default_scenario_of
-
-            head["scenario"] = default_scenario_of(check_name(f"{ROOT}.aircraft", head["aircraft"]))
+        head = head_table(data, ROOT, _CAMPAIGN_KEYS, _CAMPAIGN_DEFAULTS)
         if "name" not in head and default_name is not None:
             head["name"] = default_name
         name = check_name(f"{ROOT}.name", head.get("name"))

@@ -169,13 +169,8 @@ def run_sobol(
     for departed runs (``cap`` or ``rank``: :mod:`hfsim.studies.gsa.indices`). Everything is
     checked before any flight.
     """
-    if departed not in DEPARTED_RULES:
-        raise unknown_name("departed rule", str(departed), DEPARTED_RULES)
-    config = load_population(config)
-    design = make_design(config, "sobol", seed=seed, n=n, second_order=second_order)
-    status, fpi = run_design(config, design, out_dir, executor, quiet=quiet, progress=progress,
-                             flyer_factory=flyer_factory)
-    return sobol_indices(design, fpi, status=status, seed=design.settings["seed"], departed=departed)
+    return _fly_indices(config, "sobol", out_dir, executor, seed=seed, departed=departed, quiet=quiet,
+                        progress=progress, flyer_factory=flyer_factory, n=n, second_order=second_order)
 
 
 def run_morris(
@@ -199,13 +194,22 @@ def run_morris(
     (default 4). `seed`, `departed`, `executor`, `quiet`, `progress`, `flyer_factory` as for
     :func:`run_sobol`.
     """
+    return _fly_indices(config, "morris", out_dir, executor, seed=seed, departed=departed, quiet=quiet,
+                        progress=progress, flyer_factory=flyer_factory, trajectories=trajectories, levels=levels)
+
+
+def _fly_indices(config, method: str, out_dir, executor, *, seed, departed: str, quiet: bool, progress,
+                 flyer_factory, **design_settings):
+    """The design `method` (``sobol`` or ``morris``) of `design_settings` over the population of
+    `config`, flown into `out_dir`, and its indices (everything checked before any flight)."""
     if departed not in DEPARTED_RULES:
         raise unknown_name("departed rule", str(departed), DEPARTED_RULES)
     config = load_population(config)
-    design = make_design(config, "morris", seed=seed, trajectories=trajectories, levels=levels)
+    design = make_design(config, method, seed=seed, **design_settings)
     status, fpi = run_design(config, design, out_dir, executor, quiet=quiet, progress=progress,
                              flyer_factory=flyer_factory)
-    return morris_indices(design, fpi, status=status, seed=design.settings["seed"], departed=departed)
+    indices = sobol_indices if method == "sobol" else morris_indices
+    return indices(design, fpi, status=status, seed=design.settings["seed"], departed=departed)
 
 
 def _shipped_campaigns() -> list[str]:

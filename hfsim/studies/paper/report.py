@@ -69,6 +69,14 @@ def _symbol(name: str) -> str:
     return FACTORS[name].symbol if name in FACTORS else name
 
 
+def _regions_html(table: pd.DataFrame, frame: pd.DataFrame) -> list[str]:
+    """The HTML table `table` of the regions of `frame` (columns region, restrictions), then the
+    list of each region with its restrictions."""
+    return [_table(table, numeric=NUMERIC_COLUMNS),
+            "<ul>" + "".join(f"<li><b>{html.escape(str(r))}</b>: {html.escape(str(t))}</li>"
+                             for r, t in zip(frame["region"], frame["restrictions"])) + "</ul>"]
+
+
 def _table(frame: pd.DataFrame, numeric_format: str = "{:.4g}", numeric: frozenset[str] = frozenset()) -> str:
     """An HTML table of `frame`; numbers, and the text of the `numeric` columns (numbers already
     formatted), right-aligned."""
@@ -354,9 +362,7 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
 
     parts.append("<h2>5. Good regions: PRIM's box, the oblique band, the paper's box</h2>")
     if regions is not None and not regions.empty:
-        parts.append(_table(_regions_table(regions), numeric=NUMERIC_COLUMNS))
-        parts.append("<ul>" + "".join(f"<li><b>{html.escape(str(r))}</b>: {html.escape(str(t))}</li>"
-                                      for r, t in zip(regions["region"], regions["restrictions"])) + "</ul>")
+        parts.extend(_regions_html(_regions_table(regions), regions))
     parts.append("<p>coverage: share of the good runs inside; density: share of the runs inside that are good, on the "
                  "runs the region was fitted to (in sample) and by 5-fold cross-validation of the whole fit (held "
                  "out); mass: share of all runs inside. The PRIM box is the best coverage x density among PRIM's "
@@ -371,9 +377,7 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
                          "Good ratio of each region's validation campaign with its 95 % Wilson interval, beside "
                          "the region's densities in sample and held out."))
     if validations is not None:
-        parts.append(_table(_validations_table(validations), numeric=NUMERIC_COLUMNS))
-        parts.append("<ul>" + "".join(f"<li><b>{html.escape(str(r))}</b>: {html.escape(str(t))}</li>"
-                                      for r, t in zip(validations["region"], validations["restrictions"])) + "</ul>")
+        parts.extend(_regions_html(_validations_table(validations), validations))
         parts.append("<p>Each campaign draws new pilots from the Table 1 population restricted to the region (by "
                      "rejection) and is compared with what the region claims, never with the population; "
                      "p: two-sided exact binomial test against the held-out density. The paper's box has no "

@@ -11,8 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ... import pilots
-from ...aircraft import default_scenario_of
-from ...campaign.config import CampaignConfig
+from ...campaign.config import CampaignConfig, head_table
 from ...errors import check_integer, check_name, check_number, must_be, unknown_name
 from ...factors import FACTORS, table2_baseline, validate_factor_values
 from ...resources import read_toml, resolve
@@ -77,16 +76,7 @@ class TornadoConfig:
         for key in data:
             if key not in _SECTIONS:
                 raise unknown_name("section in the tornado file", str(key), _SECTIONS)
-        head = data.get("tornado", {})
-        if not isinstance(head, Mapping):
-            raise must_be(ROOT, "a table", head)
-        for key in head:
-            if key not in _TORNADO_KEYS:
-                raise unknown_name(f"key in [{ROOT}]", str(key), _TORNADO_KEYS)
-        given = set(head)
-        head = {**_DEFAULTS, **head}
-        if "scenario" not in given:  # the aircraft's own scenario (paper for the f16)
-            head["scenario"] = default_scenario_of(check_name(f"{ROOT}.aircraft", head["aircraft"]))
+        head = head_table(data, ROOT, _TORNADO_KEYS, _DEFAULTS)
         if "name" not in head:
             head["name"] = default_name or ROOT
         return cls(
