@@ -41,6 +41,7 @@ from ...pilots import settings_from_mapping
 from ...plots import plot_trajectories, save
 from ...scenario import load_scenario
 from ...schema import MANIFEST_NAME
+from ..report_style import report_style
 from ..robustness.findings import TIE_M, tornado_groups
 from ..tornado.config import level_labels, study_tornado
 from .human import human_section
@@ -48,21 +49,14 @@ from .stages import STAGES
 
 __all__ = ["write_paper_report", "paper_comparison", "golden_numbers"]
 
-_STYLE = """
-body { font-family: system-ui, -apple-system, Segoe UI, Helvetica, Arial, sans-serif; margin: 2em auto;
-       max-width: 70em; padding: 0 1em; color: #222; line-height: 1.45; }
-h1 { font-size: 1.6em; } h2 { font-size: 1.25em; border-bottom: 1px solid #ddd; padding-bottom: .2em; margin-top: 2em; }
-table { border-collapse: collapse; margin: .8em 0; font-size: .92em; display: block; overflow-x: auto; max-width: 100%; }
-th, td { border: 1px solid #ccc; padding: .3em .6em; text-align: left; vertical-align: top; }
-th { background: #f3f3f3; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
-figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
-figcaption { font-size: .9em; color: #555; } .agree { color: #11703a; font-weight: 600; }
-.differ { color: #a2410a; font-weight: 600; } code { background: #f5f5f5; padding: 0 .2em; }
-nav.toc { background: #f7f7f7; border: 1px solid #e3e3e3; padding: .5em 1.2em; display: inline-block; }
-nav.toc ol { margin: .3em 0; padding-left: 1.4em; } details { margin: 1em 0; } summary { cursor: pointer; font-weight: 600; }
-h3 { font-size: 1.05em; margin-top: 1.2em; }
-.grid { display: grid; grid-template-columns: repeat(auto-fit, minmax(28em, 1fr)); gap: 1em; }
-"""
+_STYLE = report_style(max_width="70em", table_font=".92em", cell_padding=".6em", extra=(
+    ".agree { color: #11703a; font-weight: 600; }\n"
+    ".differ { color: #a2410a; font-weight: 600; } code { background: #f5f5f5; padding: 0 .2em; }\n"
+    "nav.toc { background: #f7f7f7; border: 1px solid #e3e3e3; padding: .5em 1.2em; display: inline-block; }\n"
+    "nav.toc ol { margin: .3em 0; padding-left: 1.4em; } details { margin: 1em 0; } summary { cursor: pointer; font-weight: 600; }\n"
+    "h3 { font-size: 1.05em; margin-top: 1.2em; }\n"
+    ".grid { display: grid; grid-template-columns: repeat(auto-fit, minmax(28em, 1fr)); gap: 1em; }\n"
+))
 
 
 def _symbol(name: str) -> str:

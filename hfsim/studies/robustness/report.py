@@ -16,6 +16,7 @@ from pathlib import Path
 from ...factors import FACTORS, FACTOR_NAMES
 from ...files import INDEX_HTML, write_text_atomic
 from ...plots import save
+from ..report_style import report_style
 from .findings import FINDINGS, paired_fpis
 from .plots import plot_numerical_check, plot_rank_heatmap, plot_swings
 
@@ -24,18 +25,11 @@ __all__ = ["HEATMAP_PNG", "SWINGS_PNG", "copy_report", "write_robustness_report"
 HEATMAP_PNG = "rank_heatmap.png"
 SWINGS_PNG = "tornado_swings.png"
 
-_STYLE = """
-body { font-family: system-ui, -apple-system, Segoe UI, Helvetica, Arial, sans-serif; margin: 2em auto;
-       max-width: 75em; padding: 0 1em; color: #222; line-height: 1.45; }
-h1 { font-size: 1.6em; } h2 { font-size: 1.25em; border-bottom: 1px solid #ddd; padding-bottom: .2em; margin-top: 2em; }
-table { border-collapse: collapse; margin: .8em 0; font-size: .88em; display: block; overflow-x: auto; max-width: 100%; }
-th, td { border: 1px solid #ccc; padding: .3em .5em; text-align: left; vertical-align: top; }
-th { background: #f3f3f3; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
-figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
-figcaption { font-size: .9em; color: #555; } .yes { color: #11703a; font-weight: 600; }
-.partly { color: #8a6d00; font-weight: 600; } .no { color: #a2410a; font-weight: 600; }
-code { background: #f5f5f5; padding: 0 .2em; } li { margin: .3em 0; }
-"""
+_STYLE = report_style(max_width="75em", table_font=".88em", cell_padding=".5em", extra=(
+    ".yes { color: #11703a; font-weight: 600; }\n"
+    ".partly { color: #8a6d00; font-weight: 600; } .no { color: #a2410a; font-weight: 600; }\n"
+    "code { background: #f5f5f5; padding: 0 .2em; } li { margin: .3em 0; }\n"
+))
 
 _PHYSICS = {
     "pitch_observation_error_rad": "a constant pitch misreading is held by the attitude loop as a standing pitch "
