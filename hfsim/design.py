@@ -33,7 +33,7 @@ from .factors import DistributionSpec, FACTOR_NAMES
 from .files import factor_columns, read_table
 
 __all__ = [
-    "DESIGNS", "DESIGN_STREAM", "unit_design", "factor_matrix", "run_seed", "design_rng", "read_design_file",
+    "DESIGNS", "DESIGN_STREAM", "unit_design", "factor_matrix", "unit_to_factors", "run_seed", "design_rng", "read_design_file",
     "design_factors",
 ]
 
@@ -103,14 +103,20 @@ def factor_matrix(
         if name not in FACTOR_NAMES:
             raise unknown_name("factor", name, FACTOR_NAMES)
     random_names = [n for n in FACTOR_NAMES if specs[n].kind != "constant"]
-    u = unit_design(design, runs, len(random_names), seed)
-    out = np.empty((runs, len(FACTOR_NAMES)))
+    return unit_to_factors(specs, random_names, unit_design(design, runs, len(random_names), seed))
+
+
+def unit_to_factors(specs: Mapping[str, DistributionSpec], names, unit: np.ndarray) -> np.ndarray:
+    """Factor values of shape ``(len(unit), 6)``, columns in ``FACTOR_NAMES`` order, of the unit
+    values `unit` (column k: the factor ``names[k]``): each random factor through its inverse CDF,
+    each constant one its value."""
+    out = np.empty((len(unit), len(FACTOR_NAMES)))
     for j, name in enumerate(FACTOR_NAMES):
         spec = specs[name]
         if spec.kind == "constant":
             out[:, j] = spec.get("value")
         else:
-            out[:, j] = spec.ppf(u[:, random_names.index(name)])
+            out[:, j] = spec.ppf(unit[:, names.index(name)])
     return out
 
 

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from SALib.sample import morris as salib_morris, sobol as salib_sobol
 
+from ...design import unit_to_factors
 from ...errors import check_integer, must_be, unknown_name
 from ...factors import DistributionSpec, FACTOR_NAMES, parse_distribution
 from ...seeds import child
@@ -118,13 +119,7 @@ def _problem(names: tuple[str, ...]) -> dict:
 
 
 def _factor_matrix(specs: Mapping[str, DistributionSpec], names: tuple[str, ...], unit: np.ndarray) -> np.ndarray:
-    x = np.empty((len(unit), len(FACTOR_NAMES)))
-    for j, name in enumerate(FACTOR_NAMES):
-        spec = specs[name]
-        if spec.kind == "constant":
-            x[:, j] = spec.get("value")
-        else:
-            x[:, j] = spec.ppf(unit[:, names.index(name)])
+    x = unit_to_factors(specs, names, unit)
     if not np.isfinite(x).all():  # pragma: no cover - the unit values stay inside (0, 1)
         raise RuntimeError("a GSA design mapped to a non-finite factor value")
     return x

@@ -193,13 +193,18 @@ def _text(field: str, value: object) -> str:
     return value
 
 
-def _pilot(field: str, value: object) -> dict[str, object]:
+def _known_table(field: str, value: object, known, what: str = "a table") -> Mapping:
+    """`value`, a table (`what` says of what) whose keys are all among `known`."""
     if not isinstance(value, Mapping):
-        raise must_be(field, "a table of pilot settings", value)
-    known = _pilot_keys()
+        raise must_be(field, what, value)
     for key in value:
         if key not in known:
             raise _unknown(field, str(key), known)
+    return value
+
+
+def _pilot(field: str, value: object) -> dict[str, object]:
+    _known_table(field, value, _pilot_keys(), "a table of pilot settings")
     settings_from_mapping(value, field=field)  # names a bad value as variants.<name>.pilot.<key>
     return copy.deepcopy(dict(value))
 
@@ -226,11 +231,7 @@ def _scenario(field: str, value: object) -> dict[str, dict[str, object]]:
 
 
 def _aircraft(field: str, value: object) -> dict[str, object]:
-    if not isinstance(value, Mapping):
-        raise must_be(field, "a table", value)
-    for key in value:
-        if key not in _AIRCRAFT_KEYS:
-            raise _unknown(field, str(key), _AIRCRAFT_KEYS)
+    _known_table(field, value, _AIRCRAFT_KEYS)
     out: dict[str, object] = {}
     if "dt_s" in value:  # the bounds of hfsim.aircraft's own check
         out["dt_s"] = float(check_number(f"{field}.dt_s", value["dt_s"], low=0, low_open=True, high=0.05, unit="s"))
@@ -238,11 +239,7 @@ def _aircraft(field: str, value: object) -> dict[str, object]:
 
 
 def _tornado(field: str, value: object) -> dict[str, object]:
-    if not isinstance(value, Mapping):
-        raise must_be(field, "a table", value)
-    for key in value:
-        if key not in _TORNADO_KEYS:
-            raise _unknown(field, str(key), _TORNADO_KEYS)
+    _known_table(field, value, _TORNADO_KEYS)
     out: dict[str, object] = {}
     if "replicates" in value:
         out["replicates"] = check_integer(f"{field}.replicates", value["replicates"], minimum=1,
@@ -261,11 +258,7 @@ def _variant(name: str, table: object) -> Variant:
     if not _NAME.match(name):
         raise must_be(f"variant name {name!r}", "1 to 64 letters, digits, '_' or '-', starting with a letter "
                       "or digit (it names a folder)", name)
-    if not isinstance(table, Mapping):
-        raise must_be(field, "a table", table)
-    for key in table:
-        if key not in _VARIANT_KEYS:
-            raise _unknown(field, str(key), _VARIANT_KEYS)
+    _known_table(field, table, _VARIANT_KEYS)
     kwargs: dict[str, object] = {"name": name}
     for key in _TEXT_KEYS:
         if key in table:
