@@ -32,6 +32,7 @@ __all__ = [
     "table1_population",
     "table2_baseline",
     "validate_factor_values",
+    "pilot_factors",
 ]
 
 
@@ -500,3 +501,12 @@ def _check_table1() -> None:  # pragma: no cover - import-time sanity of the con
 
 
 _check_table1()
+
+
+def pilot_factors(factors: Mapping[str, float]) -> tuple[float, ...]:
+    """The six factor values of one pilot as floats, in ``FACTOR_NAMES`` order (dwell time, pitch,
+    altitude errors, altitude threshold, reaction time, motor error); the dwell time must be > 0
+    (infinite allowed: a pilot who never looks away)."""
+    dwell_time_s = check_number("factors.dwell_time_s", float(factors["dwell_time_s"]), low=0, low_open=True,
+                                finite=False)
+    return (dwell_time_s, *(float(factors[name]) for name in FACTOR_NAMES[1:]))

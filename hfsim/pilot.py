@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     import numpy as np
 
 from .errors import check_number, check_table, must_be, unknown_name
+from .factors import pilot_factors
 from .units import DEG_PER_RAD, RAD_PER_DEG
 
 __all__ = [
@@ -266,13 +267,8 @@ class PilotAgent:
     ):
         self.settings = settings
         self.reference = reference
-        self.dwell_time_s = check_number("factors.dwell_time_s", float(factors["dwell_time_s"]),
-                                         low=0, low_open=True, finite=False)
-        self.reaction_time_s = float(factors["reaction_time_s"])
-        self.threshold_m = float(factors["altitude_threshold_m"])
-        self._pitch_error_rad = float(factors["pitch_observation_error_rad"])
-        self._altitude_error_m = float(factors["altitude_observation_error_m"])
-        self._motor_error_deg = float(factors["elevator_motor_error_deg"])
+        (self.dwell_time_s, self._pitch_error_rad, self._altitude_error_m, self.threshold_m, self.reaction_time_s,
+         self._motor_error_deg) = pilot_factors(factors)
         self._noise = settings.error_mode == "noise"
 
         self._rng = np.random.default_rng(seed)

@@ -35,6 +35,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..errors import check_number, must_be, unknown_name
+from ..factors import pilot_factors
 from ..seeds import child
 from ..units import DEG_PER_RAD, RAD_PER_DEG
 from .gains import effective_settings
@@ -231,13 +232,8 @@ class ContinuousPilot:
         self.reference, self.climb_rate = reference, climb_rate
         self.dt_s = dt = float(dt_s)
         self.take_over_deg = float(take_over_deg)
-        self.dwell_time_s = check_number("factors.dwell_time_s", float(factors["dwell_time_s"]),
-                                         low=0, low_open=True, finite=False)
-        self.delay_s = float(factors["reaction_time_s"])
-        self.threshold_m = float(factors["altitude_threshold_m"])
-        self._e_theta_rad = float(factors["pitch_observation_error_rad"])
-        self._e_h_m = float(factors["altitude_observation_error_m"])
-        self._e_de_deg = float(factors["elevator_motor_error_deg"])
+        (self.dwell_time_s, self._e_theta_rad, self._e_h_m, self.threshold_m, self.delay_s,
+         self._e_de_deg) = pilot_factors(factors)
         self._noise = s.error_mode == "noise"
         self._rng = np.random.default_rng(seed)
         self.pitch_gain_deg_per_deg = s.pitch_gain_deg_per_deg
