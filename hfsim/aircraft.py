@@ -582,8 +582,13 @@ def _stock_files(stock_dir: Path, model: str) -> list[Path]:
 
 
 def _system_label(spec: AircraftSpec, sys_path: Path) -> str:
+    """A system's input name: a user's system by its folder relative to the aircraft file (a
+    moved study folder keeps its inputs' names, so it still resumes), a shipped one by its name."""
     where = dict(spec.system_sources).get(sys_path.stem, "shipped")
-    return f"system {sys_path.name}" + ("" if where == "shipped" else f" from {where}")
+    if where == "shipped":
+        return f"system {sys_path.name}"
+    relative = os.path.relpath(where, Path(spec.source).resolve().parent)
+    return f"system {sys_path.name} from " + (where if relative.startswith("..") else f"./{Path(relative).as_posix()}")
 
 
 def input_files(spec: AircraftSpec) -> dict[str, Path]:

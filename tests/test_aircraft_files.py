@@ -99,7 +99,7 @@ def test_systems_come_from_the_toml_folder_first_and_the_path_is_recorded(tmp_pa
     assert sources["hfsim_wing_leveler"] == str((tmp_path / "with" / "systems").resolve())
     assert sources["hfsim_pitch_sas"] == "shipped"
     labels = set(input_files(own))
-    assert f"system hfsim_wing_leveler.xml from {(tmp_path / 'with' / 'systems').resolve()}" in labels
+    assert "system hfsim_wing_leveler.xml from ./systems" in labels  # beside the TOML: a moved folder resumes
     assert "system hfsim_pitch_sas.xml" in labels
     plain = load_aircraft(_user_copy(tmp_path / "without"))
     assert set(dict(plain.system_sources).values()) == {"shipped"}

@@ -84,6 +84,7 @@ def test_the_package_has_no_import_cycle():
     assert not cycles, cycles
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("verb", ("", *VERBS))
 def test_help_loads_no_heavy_package(verb):
     args = [sys.executable, "-X", "importtime", "-m", "hfsim", *([verb] if verb else []), "--help"]

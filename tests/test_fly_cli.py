@@ -12,6 +12,7 @@ from cli_helpers import assert_one_line_error, run_hfsim
 pytestmark = pytest.mark.jsbsim
 
 
+@pytest.mark.slow
 def test_fly_writes_trajectory_plot_and_prints_fpi(tmp_path):
     proc = run_hfsim("fly", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -29,6 +30,7 @@ def test_fly_writes_trajectory_plot_and_prints_fpi(tmp_path):
     assert (tmp_path / "flight.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_factor_flags_change_the_flight(tmp_path):
     a = run_hfsim("fly", "--out", tmp_path / "a")
     b = run_hfsim("fly", "--out", tmp_path / "b", "--pitch-observation-error-rad", "0.0")
@@ -38,6 +40,7 @@ def test_factor_flags_change_the_flight(tmp_path):
     assert fpi_b < fpi_a
 
 
+@pytest.mark.slow
 def test_jsbsim_messages_let_jsbsim_speak(tmp_path):
     proc = run_hfsim("fly", "--out", tmp_path, "--jsbsim-messages")
     assert proc.returncode == 0
@@ -59,10 +62,12 @@ def test_jsbsim_messages_let_jsbsim_speak(tmp_path):
         (["--altitude-threshold-m", "abc"], ["argument --altitude-threshold-m: must be a number; got 'abc'"]),
     ],
 )
+@pytest.mark.slow
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, fragments):
     assert_one_line_error(run_hfsim("fly", "--out", tmp_path, *args), *fragments)
 
 
+@pytest.mark.slow
 def test_malformed_scenario_toml(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[trim]\naltitude_m = = 3000\n")

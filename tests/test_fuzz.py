@@ -107,6 +107,7 @@ def test_there_are_hundreds_of_cases():
     assert len(CASES) >= 200
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv, flag", CASES, ids=[f"{c[0][0]}{c[1]}={c[0][-1]!r}" for c in CASES])
 def test_bad_flag_values_are_one_line(argv, flag, places):
     argv = [a.format(**places) for a in argv]
@@ -372,6 +373,7 @@ def _size_flag_cases():
 SIZE_CASES = _size_flag_cases()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv, flag, bound", SIZE_CASES, ids=[f"{c[0][0]}{c[1]}={c[0][-1]}" for c in SIZE_CASES])
 def test_every_size_flag_refuses_past_its_bound_in_one_line(argv, flag, bound, places):
     line = _one_line_exit_2([a.format(**places) for a in argv])

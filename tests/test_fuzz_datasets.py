@@ -72,6 +72,7 @@ def _edit(ds: Path, where: str, field: str, value) -> None:
     path.write_text(json.dumps(manifest))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where, field, value", WRONG_TYPES, ids=[f"{w or 'manifest'}.{f}={v!r}" for w, f, v in WRONG_TYPES])
 def test_manifest_fields_of_the_wrong_type_are_one_line(flown, tmp_path, where, field, value):
     ds = _copy(flown, tmp_path, "d")

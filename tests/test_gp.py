@@ -84,6 +84,7 @@ def _digest_in_a_process(threads: int, payload: str) -> str:
     return proc.stdout.strip()
 
 
+@pytest.mark.slow
 def test_predictions_are_bit_identical_across_processes_and_blas_thread_counts():
     """OpenBLAS's triangular solve with many right-hand sides and its matrix product sum in a
     thread-dependent order; the GP uses neither, so 1 and 2 threads give the same bits (before

@@ -111,6 +111,7 @@ def _dataset(tmp_path) -> Path:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["truncated", "random bytes", "foreign schema"])
 def test_a_bad_shard_is_named_by_every_reader(tmp_path, damage):
     out = _dataset(tmp_path)
@@ -262,6 +263,7 @@ def test_merged_from_that_is_not_json_is_one_line(fake_dataset):
     assert "\n" not in str(info.value)  # one line (the CLI's case is in tests/test_fuzz_datasets.py)
 
 
+@pytest.mark.slow
 def test_analyze_refuses_a_dataset_that_is_not_a_random_sample(fake_dataset, tmp_path):
     """A boundary study chooses its runs near the boundary: its rates are not the population's."""
     from hfsim.dataset import is_random_sample, read_manifest

@@ -93,6 +93,7 @@ def small_study(tmp_path_factory):
     return tmp / "study" / "variants" / "default"
 
 
+@pytest.mark.slow
 def test_golden_extraction_of_a_small_run_has_the_golden_keys(small_study):
     golden = json.loads(GOLDEN.read_text())
     small = json.loads(json.dumps(golden_numbers(small_study)))

@@ -305,6 +305,7 @@ def test_a_pilot_with_remnant_is_less_linear_and_the_same_for_the_same_seed():
      "campaign.pilot.altitude_error_at must be absent under campaign.pilot.model = 'crossover' (a setting of the "
      "'discrete' pilot)"),
 ])
+@pytest.mark.slow
 def test_a_campaign_file_with_a_bad_pilot_is_one_line(tmp_path, pilot, fragment):
     path = tmp_path / "c.toml"
     path.write_text(f'[campaign]\nname = "c"\nruns = 2\nseed = 1\n[pilot]\n{pilot}\n')

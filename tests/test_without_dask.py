@@ -24,6 +24,7 @@ def _hfsim_without_dask(*args, cwd=None):
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=cwd)
 
 
+@pytest.mark.slow
 def test_non_dask_commands_work_without_dask(tmp_path):
     assert _hfsim_without_dask("--help").returncode == 0
     fly = _hfsim_without_dask("fly", "--out", tmp_path / "fly")

@@ -194,8 +194,10 @@ def _worker_main(conn) -> None:
                 return
 
 
-PRELOAD = ("hfsim.campaign.worker", "hfsim.flight")
-"""Imported once by the fork server, so that each worker starts with them loaded."""
+PRELOAD = ("hfsim.campaign.forkserver_signals", "hfsim.campaign.worker", "hfsim.flight")
+"""Imported once by the fork server, so that each worker starts with them loaded. The first makes
+the server ignore SIGINT before its heavy imports: Python's fork server ignores it only after
+them, so a Ctrl-C to the process group in that second printed its KeyboardInterrupt traceback."""
 
 
 def _context(start_method: str | None):

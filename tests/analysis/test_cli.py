@@ -40,6 +40,7 @@ def report(planted_dir, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_analyze_writes_every_output(report):
     names = {p.name for p in report.iterdir()}
     assert {"ranking.csv", "knn.json", "box.json", "box_knn.json", "summary.md", "fig4_kde.png",
@@ -72,6 +73,7 @@ def test_analyze_writes_every_output(report):
     assert "#### Reproducibility (prim_resample.csv)" in summary
 
 
+@pytest.mark.slow
 def test_analyze_and_the_paper_give_the_same_box(small_dir, tmp_path):
     # hfsim paper passes --box-density 0.9 (prim_threshold=0.9); the default is the same box
     for name, extra in (("default", []), ("paper", ["--box-density", "0.9"])):
@@ -89,6 +91,7 @@ def test_analyze_and_the_paper_give_the_same_box(small_dir, tmp_path):
     assert prim_box(labels).box == paper_style.box  # and prim_box's default is that box too
 
 
+@pytest.mark.slow
 def test_box_index_and_quiet(small_dir, tmp_path, capsys):
     assert main(["analyze", str(small_dir), "--out", str(tmp_path), "--fpm", "2", "--box-index", "3",
                  "--no-figures", "--quiet", *FAST]) == 0
@@ -114,6 +117,7 @@ def test_cli_constants_are_the_library_s():
     assert settings.AnalyzeSettings.__dataclass_fields__["metric"].metadata["hfsim.setting"].choices is settings.METRICS
 
 
+@pytest.mark.slow
 def test_no_structure_is_not_an_error(null_runs, tmp_path, capsys):
     ds = write_synthetic_dataset(tmp_path / "null", null_runs)
     out = tmp_path / "r"

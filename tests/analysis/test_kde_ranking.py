@@ -94,6 +94,7 @@ def _two_normals(delta, n_good, n_poor, rng):
     return x, np.arange(x.size) < n_good
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delta", [0.0, 1.0, 3.0])
 def test_score_is_unbiased_and_its_interval_covers_a_known_tv(delta, make_labels):
     """Two normal classes N(0, 1), N(delta, 1): TV = 2 Phi(delta/2) - 1 (0, 0.383, 0.866).

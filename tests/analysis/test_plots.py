@@ -45,6 +45,7 @@ def ranking(planted_labels):
     return rank_factors(planted_labels, n_bootstrap=10, n_permutations=10, seed=0)
 
 
+@pytest.mark.slow
 def test_figures_have_units(planted_labels, ranking, tmp_path, capsys):
     prim = prim_box(planted_labels, seed=0)
     kmap = knn_map(planted_labels, ranking.top(2), k=21, k_chosen_on=ranking.top(3), grid_points=40, seed=0)

@@ -52,6 +52,7 @@ def _intervals_contain_estimates(t):
                  & (t.rank_low <= t["rank"]) & (t["rank"] <= t.rank_high)).all())
 
 
+@pytest.mark.slow
 def test_familywise_rate_after_holm_on_null_datasets(null_datasets):
     """At most alpha = 5 % of null datasets may flag any factor (Holm over six factors).
 

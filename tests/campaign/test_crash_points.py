@@ -259,6 +259,7 @@ def scratch(tmp_path):
         shutil.rmtree(folder, ignore_errors=True)
 
 
+@pytest.mark.slow
 def test_every_crash_point_of_a_session_resumes_to_the_same_dataset(scratch, record_property):
     counts = _all_sweeps(scratch, _flight_named(FAKE), RUNS)
     record_property("crash_points", counts)

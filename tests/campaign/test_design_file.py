@@ -74,6 +74,7 @@ def test_an_edited_design_file_is_refused_on_resume(tmp_path):
     (lambda p: p.assign(pitch_observation_error_rad=np.inf), "row 0, column pitch_observation_error_rad must be a finite number"),
     (lambda p: p.iloc[:0], "must have at least one row; got none"),
 ])
+@pytest.mark.slow
 def test_a_bad_design_file_is_one_line_through_the_cli(tmp_path, damage, fragment):
     toml = _config(tmp_path, damage(_points()), ".csv")
     assert_one_line_error(run_hfsim("campaign", "run", toml, "--out", tmp_path / "d"), "points.csv", fragment)
@@ -113,6 +114,7 @@ def test_a_duplicated_column_is_refused_naming_it(tmp_path):
         read_design_file(tmp_path / "twice.parquet")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".parquet", ".csv"])
 def test_a_boolean_column_is_not_a_number(tmp_path, suffix):
     """True was flown as a dwell of 1.0 s."""

@@ -317,6 +317,7 @@ def test_one_line_errors(kwargs, error, message):
 
 # --- figures -------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_figures(four_branch_100):
     from matplotlib.figure import Figure
 

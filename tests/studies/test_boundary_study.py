@@ -121,6 +121,7 @@ def linear_study(tmp_path_factory):
     return result, root / "study", reference
 
 
+@pytest.mark.slow
 def test_linear_limit_state_meets_the_targets_through_the_dataset(linear_study):
     result, folder, _ = linear_study
     exact = _phi(-1.0)
@@ -220,6 +221,7 @@ def small_study(tmp_path_factory):
     return run_boundary("paper", folder, InlineExecutor(), **SMALL), folder
 
 
+@pytest.mark.slow
 def test_an_interrupted_study_resumes_to_the_same_flights(tmp_path, monkeypatch, small_study):
     """Ctrl-C in the middle of round 1; the same call again flies only the rest, and gives the
     same rows, history, model and summary as a study never stopped."""
@@ -263,6 +265,7 @@ _KILLED = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_a_killed_study_resumes_to_the_same_flights(tmp_path, small_study):
     """SIGKILL after two rounds and part of the third (no clean close); the same call resumes and
     gives what a study never killed gives."""
@@ -281,6 +284,7 @@ def test_a_killed_study_resumes_to_the_same_flights(tmp_path, small_study):
     assert _model(tmp_path / "cut") == _model(whole_dir)
 
 
+@pytest.mark.slow
 def test_one_or_two_workers_give_the_same_rows_and_results(tmp_path, small_study):
     whole, whole_dir = small_study
     with LocalExecutor(2) as executor:
@@ -330,6 +334,7 @@ def _points(tmp_path, result, n: int = 200) -> tuple[Path, pd.DataFrame]:
     return path, frame
 
 
+@pytest.mark.slow
 def test_predict_through_the_cli_equals_the_python_function(tmp_path, small_study, monkeypatch):
     """The CLI's predictions equal the Python function's bit for bit, from a process with
     another BLAS thread count (a Dask LocalCluster leaves OPENBLAS_NUM_THREADS=1 in the
@@ -408,6 +413,7 @@ def test_the_good_region_has_a_held_out_density_on_the_reference(linear_study):
     (["--map-factors", "dwell_time_s,dwel_time_s"], ["--map-factors", "'dwel_time_s'; did you mean 'dwell_time_s'?"]),
     (["--reference", "no-such-folder"], ["dataset folder 'no-such-folder' does not exist"]),
 ])
+@pytest.mark.slow
 def test_run_errors_are_one_line_before_any_flight(tmp_path, args, fragments):
     base = {"--fpm": "20", "--budget": "100", "--out": str(tmp_path / "out")}
     for flag, value in zip(args[::2], args[1::2]):
@@ -417,6 +423,7 @@ def test_run_errors_are_one_line_before_any_flight(tmp_path, args, fragments):
     assert not (tmp_path / "out").exists(), "nothing is written before the arguments are checked"
 
 
+@pytest.mark.slow
 def test_a_reference_that_is_not_monte_carlo_is_refused(tmp_path, small_study):
     _, folder = small_study
     proc = run_hfsim("boundary", "run", "--fpm", "20", "--budget", "100", "--out", tmp_path / "out",
@@ -425,6 +432,7 @@ def test_a_reference_that_is_not_monte_carlo_is_refused(tmp_path, small_study):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_predict_errors_are_one_line(tmp_path, small_study):
     result, folder = small_study
     path, frame = _points(tmp_path, result, n=5)
@@ -451,6 +459,7 @@ def test_predict_errors_are_one_line(tmp_path, small_study):
     assert not (tmp_path / "pred.csv").exists()
 
 
+@pytest.mark.slow
 def test_predict_refuses_a_dataset_that_is_not_a_boundary_study(tmp_path, linear_study):
     _, _, reference = linear_study
     path = tmp_path / "p.csv"

@@ -341,6 +341,7 @@ def graded_results(graded_runs):
     return {m: from_data_indices(graded_runs, m, seed=0, n_resamples=10) for m in FROM_DATA_METHODS}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["delta", "pawn", "rbd-fast", "hdmr"])
 def test_from_data_planted_box_model(method, planted_runs, planted_results):
     result = planted_results[method]

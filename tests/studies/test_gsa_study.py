@@ -173,6 +173,7 @@ def test_the_design_is_a_dataset_of_kind_gsa_in_design_row_order(sobol_study):
     assert np.array_equal(runs[list(FACTOR_NAMES)].to_numpy(), design.factors)
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_give_the_same_indices_csv(tmp_path):
     csv = {}
     for workers in (1, 2):
@@ -224,6 +225,7 @@ def test_morris_through_the_machinery(tmp_path):
     assert (frame["conf_low"] <= frame["value"]).all() and (frame["value"] <= frame["conf_high"]).all()
 
 
+@pytest.mark.slow
 def test_from_data_refuses_a_design_and_names_its_verb(sobol_study, tmp_path):
     folder, _, _ = sobol_study
     with pytest.raises(ConfigError, match="not a random sample of the population") as info:
@@ -244,6 +246,7 @@ def planted(tmp_path_factory):
     return write_synthetic_dataset(tmp_path_factory.mktemp("planted") / "ds", 600, seed=3)
 
 
+@pytest.mark.slow
 def test_from_data_verb_ranks_the_planted_top_factor_first(planted, tmp_path):
     out = tmp_path / "res"
     before = sorted(p.name for p in planted.rglob("*"))
@@ -278,6 +281,7 @@ def test_indices_from_data_ranks_the_planted_top_factor_first(planted, method):
     (("morris", "paper", "--trajectories", "5"), ("argument --trajectories: must be an integer >= 10; got 5",)),
     (("morris", "paper", "--trajectories", "10", "--levels", "3"), ("levels must be an even integer",)),
 ])
+@pytest.mark.slow
 def test_flight_verbs_refuse_before_any_flight(tmp_path, args, fragments):
     out = tmp_path / "out"
     proc = run_hfsim("gsa", *args, "--out", out, "--workers", "1")
@@ -285,6 +289,7 @@ def test_flight_verbs_refuse_before_any_flight(tmp_path, args, fragments):
     assert not (out / "manifest.json").exists()
 
 
+@pytest.mark.slow
 def test_from_data_one_line_errors(planted, tmp_path):
     out = tmp_path / "res"
     assert_one_line_error(run_hfsim("gsa", "from-data", planted, "--method", "delt", "--out", out),

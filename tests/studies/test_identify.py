@@ -69,6 +69,7 @@ def test_factor_flags_take_canonical_names_and_paper_symbols():
         parse_factors(["T_RT"])
 
 
+@pytest.mark.slow
 def test_analytic_with_a_continuous_pilot_is_one_line(tmp_path):
     proc = run_hfsim("identify", "--out", tmp_path / "x", "--pilot-model", "crossover", "--analytic")
     assert_one_line_error(proc, "--analytic must be used with the discrete pilot only", "crossover")
@@ -283,6 +284,7 @@ def test_runs_give_the_same_rows_on_any_executor(tmp_path):
     assert (tmp_path / "a" / "identify.csv").read_text() == (tmp_path / "b" / "identify.csv").read_text()
 
 
+@pytest.mark.slow
 def test_executor_flags_without_runs_are_refused(tmp_path):
     for flag in (["--workers", "2"], ["--dask-local", "2"], ["--runs-per-task", "3"]):
         proc = run_hfsim("identify", "--out", tmp_path / "x", *flag)

@@ -70,6 +70,7 @@ def _summary(folder):
     return json.loads((folder / RESULTS_DIR / SUMMARY_JSON).read_text())
 
 
+@pytest.mark.slow
 def test_nais_through_the_dataset_with_repeats_a_screen_and_a_resume(tmp_path):
     """NAIS on the island problem (P = 2e-2) through the dataset, two repeats of 300 per
     iteration: the summary's keys, the two disjoint parts adding up to p_failure, one batch per
@@ -135,6 +136,7 @@ def test_spread_interval_uses_student_t():
     (["--method", "nais", "--screen", "pilot_age_s"], ["unknown --screen factor 'pilot_age_s'"]),
     (["--screen", "reaction_time_s"], ["--screen must be used with method nais"]),
 ])
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path, args, fragments):
     proc = run_hfsim("reliability", "run", "paper", "--fpm", "120", "--out", str(tmp_path / "out"), *args,
                      cwd=tmp_path)

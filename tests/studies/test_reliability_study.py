@@ -141,6 +141,7 @@ def test_target_cov_repeats_subset_runs_until_the_mean_reaches_it(tmp_path):
 # --- the same flights on any executor, and after a kill -----------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, per_level", [("subset", 100), ("ak-subset", 2000)])
 def test_one_or_two_workers_give_the_same_rows_and_summary(tmp_path, method, per_level):
     factory = AnalyticFactory("linear", fpm_m=10.0, beta=2.5)
@@ -169,6 +170,7 @@ def _keyboard_interrupt():
     raise KeyboardInterrupt
 
 
+@pytest.mark.slow
 def test_an_interrupted_study_resumes_flying_only_the_missing_runs(tmp_path, monkeypatch):
     """Ctrl-C in the middle of level 1; the same call again flies only the rest and gives the
     same rows and summary as a study never stopped."""
@@ -212,6 +214,7 @@ _KILLED = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_a_killed_ak_study_resumes(tmp_path):
     """SIGKILL in the middle of AK subset's rounds (no clean close); the same call resumes and
     gives what a study never killed gives."""
@@ -252,6 +255,7 @@ def _region_file(tmp_path) -> tuple[Path, Region]:
     return region.write(tmp_path / "region.json"), region
 
 
+@pytest.mark.slow
 def test_region_restricts_every_flight(tmp_path):
     """Every flown point is inside the region; the limit state ignores the region's factors, so
     the answer is still Phi(-2) (within 3 sigma; misses as for the whole population)."""
@@ -295,6 +299,7 @@ def test_a_region_of_almost_no_population_is_refused_before_any_flight(tmp_path)
     (["--target-cov", "1.5"], ["--target-cov", "must be a number > 0 and < 1"]),
     (["--method", "ak-subset", "--max-flights", "5"], ["--max-flights must be an integer >= 14; got 5"]),
 ])
+@pytest.mark.slow
 def test_cli_errors_are_one_line(tmp_path, args, fragments):
     base = {"--fpm": "20", "--out": str(tmp_path / "out")}
     for flag, value in zip(args[::2], args[1::2]):

@@ -114,6 +114,7 @@ def study(tmp_path_factory):
     return _study(tmp), FLOWN["count"]
 
 
+@pytest.mark.slow
 def test_known_answers(study):
     result, _ = study
     f = result.findings.set_index("variant")
@@ -365,6 +366,7 @@ def test_bad_variants_files(text, fragment):
     ("[variants.a]\nflavour = 1\n", "unknown setting 'variants.a.flavour'"),
     ("[variants.a\n", "is not valid TOML"),
 ])
+@pytest.mark.slow
 def test_cli_refuses_a_bad_variants_file_before_any_flight(tmp_path, text, fragment):
     path = tmp_path / "v.toml"
     path.write_text(text)
@@ -382,6 +384,7 @@ def test_cli_defaults_are_the_study_defaults():
     assert f"({len(load_variants().variants)} variants)" in text
 
 
+@pytest.mark.slow
 def test_cli_bad_arguments(tmp_path):
     assert_one_line_error(run_hfsim("robustness", "--out", tmp_path, "--runs", 5), "--runs: must be an integer >= 20")
     assert_one_line_error(run_hfsim("robustness", "--variants", "defualt", "--out", tmp_path),

@@ -75,6 +75,7 @@ def test_four_branch_within_3_sigma():
     assert _within_3_sigma(result, FOUR_BRANCH_P), (result.p_failure, result.cov)
 
 
+@pytest.mark.slow
 def test_reported_cov_against_empirical_cov_over_seeds():
     """Over 40 seeds (beta = 3, N = 500), the empirical CoV against the reported one.
 

@@ -281,6 +281,7 @@ def test_the_flights_are_a_dataset_in_the_output_folder(tmp_path):
 # -- the command, bad input (nothing is flown) --------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_unknown_factor_in_config_is_one_line(tmp_path):
     config = tmp_path / "t.toml"
     config.write_text("[baseline]\npitch_error_rad = 0.02\n")
@@ -295,17 +296,20 @@ def test_negative_fraction_is_one_line(tmp_path):
                           "tornado.fraction must be a finite number > 0 and < 1; got -0.2")
 
 
+@pytest.mark.slow
 def test_missing_baseline_is_one_line(tmp_path):
     assert_one_line_error(run_hfsim("tornado", "--check", tmp_path / "nowhere.json"),
                           "baseline file", "nowhere.json' does not exist (write one with --update)")
 
 
+@pytest.mark.slow
 def test_malformed_baseline_is_one_line(tmp_path):
     path = tmp_path / "b.json"
     path.write_text('{"format": "hfsim-tornado-baseline", "config": ')
     assert_one_line_error(run_hfsim("tornado", "--check", path), "b.json' is not valid JSON")
 
 
+@pytest.mark.slow
 def test_unknown_config_name_and_update_without_check_are_one_line():
     assert_one_line_error(run_hfsim("tornado", "tornadoo"), "unknown campaign 'tornadoo'; did you mean 'tornado'?")
     assert_one_line_error(run_hfsim("tornado", "--update"), "--update needs --check BASELINE")
@@ -314,6 +318,7 @@ def test_unknown_config_name_and_update_without_check_are_one_line():
 # -- the command with JSBSim: the regression guard ----------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.jsbsim
 def test_shipped_baseline_passes_and_outputs_are_written(tmp_path):
     """The CI guard: fails when a change anywhere moves the tornado beyond the tolerance."""
@@ -330,6 +335,7 @@ def test_shipped_baseline_passes_and_outputs_are_written(tmp_path):
     assert list(frame["factor"]) == stored["ranking"]
 
 
+@pytest.mark.slow
 @pytest.mark.jsbsim
 def test_a_changed_neuromuscular_lag_fails_the_check(tmp_path):
     shipped = (shipped_folder("campaign") / "tornado.toml").read_text()
@@ -353,6 +359,7 @@ def test_a_changed_pitch_gain_fails_in_the_library():
     assert not comparison.passed and len(comparison.moved) >= 7
 
 
+@pytest.mark.slow
 @pytest.mark.jsbsim
 def test_dask_gives_the_same_tornado():
     with LocalExecutor(1) as executor:
@@ -362,6 +369,7 @@ def test_dask_gives_the_same_tornado():
     assert dask.to_dict() == local.to_dict()
 
 
+@pytest.mark.slow
 @pytest.mark.jsbsim
 def test_check_without_a_file_checks_the_shipped_baseline_from_an_empty_folder(tmp_path):
     proc = run_hfsim("tornado", "--check", "--quiet", "--workers", "2", cwd=tmp_path)

@@ -78,6 +78,7 @@ def test_the_paper_region_needs_an_fpm(original, tmp_path):
     assert result.runs == 10
 
 
+@pytest.mark.slow
 def test_bad_input_is_one_line(tmp_path, original):
     assert_one_line_error(run_hfsim("validate", original, "--region", tmp_path / "nope.json", "--out", tmp_path / "v"),
                           "nope.json")
