@@ -1,4 +1,4 @@
-"""The scenario's ``[atmosphere]``: turbulence and a gust.
+"""The scenario's ``[atmosphere]``: a steady head or tail wind, turbulence and a gust.
 
 Everything flies through JSBSim's own models (:meth:`hfsim.sim.Sim.set_atmosphere`); this module
 only reads and checks the section, and knows no JSBSim property.
@@ -9,10 +9,12 @@ only reads and checks the section, and knows no JSBSim property.
   ``severe`` = 6, 10^-5, as JSBSim's FGWinds documentation maps them) or index 1 to 7, and
   ``wind_at_20ft_mps``, the mean wind 20 ft above the ground that sets the intensity below
   1000 ft (JSBSim blends the two between 1000 and 2000 ft above the ground).
-* A steady wind is not in this round: JSBSim's initial conditions do not trim at the requested
-  airspeed in a wind (``ic/vw-mag-fps`` and ``ic/vw-dir-deg`` change the trimmed airspeed by twice
-  the wind), so ``headwind_mps`` is refused until a trim in wind is worked out and tested. A
-  crosswind is refused for good: a pitch-only pilot cannot correct the drift.
+* ``head_wind_mps``: a steady wind along the track, from ahead (negative: a tail wind), the same at
+  every height. The flight trims in it at the scenario's airspeed: the air-mass path angle is then
+  :func:`air_path_angle_rad` of the ground path (a glide path is a ground path), and
+  :meth:`hfsim.sim.Sim.trim` works round JSBSim's initial conditions, which count the wind with
+  the opposite sign to the flight's (docs/model.md, "Wind"). A crosswind is refused: a pitch-only
+  pilot cannot correct the drift.
 * ``gust_up_mps`` from ``gust_start_s``: JSBSim's one-minus-cosine gust, vertical (positive up),
   ramping in over ``gust_ramp_s``, held ``gust_hold_s``, ramping out over ``gust_ramp_s``.
 
@@ -22,25 +24,31 @@ same row gives the same flight on any worker and after the executive is reset.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 from .config_keys import key_names
 from .errors import check_integer, check_number, must_be, unknown_name
 
-__all__ = ["Atmosphere", "TURBULENCE_MODELS", "SEVERITIES", "ATMOSPHERE_KEYS", "atmosphere_from_table"]
+__all__ = ["Atmosphere", "TURBULENCE_MODELS", "SEVERITIES", "ATMOSPHERE_KEYS", "MAX_HEAD_WIND_MPS",
+           "atmosphere_from_table", "air_path_angle_rad"]
 
 TURBULENCE_MODELS = ("none", "milspec", "tustin")
 SEVERITIES = {"light": 3, "moderate": 4, "severe": 6}
 """Severity name -> JSBSim's probability-of-exceedance index (FGWinds: 10^-2, 10^-3, 10^-5)."""
 ATMOSPHERE_KEYS = key_names("scenario", "atmosphere")
 """The keys of ``[atmosphere]`` (hfsim.config_keys: docs/reference/config.md)."""
+MAX_HEAD_WIND_MPS = 30.0
+"""The largest head or tail wind accepted (about 58 kt). [m/s]"""
 
 
 @dataclass(frozen=True)
 class Atmosphere:
     """A checked ``[atmosphere]`` section (the default: still air)."""
 
+    head_wind_mps: float = 0.0
+    """Steady wind along the track from ahead; negative: a tail wind. [m/s]"""
     turbulence: str = "none"
     severity_index: int = 0
     """JSBSim's probability-of-exceedance index, 0 (none) to 7. [1]"""
@@ -59,10 +67,11 @@ class Atmosphere:
 
     @property
     def still(self) -> bool:
-        return not self.stochastic and self.gust_up_mps == 0.0
+        return not self.stochastic and self.gust_up_mps == 0.0 and self.head_wind_mps == 0.0
 
     def to_dict(self) -> dict[str, object]:
-        return {"turbulence": self.turbulence, "severity": self.severity_index,
+        wind = {"head_wind_mps": self.head_wind_mps} if self.head_wind_mps else {}
+        return {**wind, "turbulence": self.turbulence, "severity": self.severity_index,
                 "wind_at_20ft_mps": self.wind_at_20ft_mps,
                 "gust_up_mps": self.gust_up_mps, "gust_start_s": self.gust_start_s,
                 "gust_ramp_s": self.gust_ramp_s, "gust_hold_s": self.gust_hold_s}
@@ -87,6 +96,8 @@ def atmosphere_from_table(table: Mapping, field: str = "atmosphere") -> Atmosphe
         return float(check_number(f"{field}.{key}", table.get(key, default), **bounds))
 
     return Atmosphere(
+        head_wind_mps=number("head_wind_mps", 0.0, low=-MAX_HEAD_WIND_MPS, high=MAX_HEAD_WIND_MPS,
+                             unit="m/s (negative: a tail wind)"),
         turbulence=model,
         severity_index=int(severity),
         wind_at_20ft_mps=number("wind_at_20ft_mps", 0.0, low=0, high=50, unit="m/s"),
@@ -95,3 +106,15 @@ def atmosphere_from_table(table: Mapping, field: str = "atmosphere") -> Atmosphe
         gust_ramp_s=number("gust_ramp_s", 1.0, low=0, low_open=True, high=600, unit="s"),
         gust_hold_s=number("gust_hold_s", 0.0, low=0, high=600, unit="s"),
     )
+
+
+def air_path_angle_rad(ground_path_rad: float, airspeed_mps: float, head_wind_mps: float) -> float:
+    """The air-mass flight-path angle that flies a ground path of `ground_path_rad` at a true
+    airspeed of `airspeed_mps` in a steady head wind of `head_wind_mps` (negative: a tail wind).
+
+    The ground velocity is the air velocity plus the wind: along the track ``V cos(g_a) - W``, up
+    ``V sin(g_a)``, so ``tan(g) = V sin(g_a) / (V cos(g_a) - W)``, whose solution is
+    ``g_a = g - asin(W sin(g) / V)``. A head wind makes the air-mass path shallower than the
+    ground path (the same descent rate over a lower ground speed); a tail wind steeper. [rad]
+    """
+    return ground_path_rad - math.asin(head_wind_mps * math.sin(ground_path_rad) / airspeed_mps)

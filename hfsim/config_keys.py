@@ -143,10 +143,14 @@ _SCENARIO = (
         Key("window_s", "number", 80.0, "the recorded window", unit="s", allowed="10 to 1200"),
     )),
     Section("atmosphere", "wind and turbulence, by JSBSim's own models; seeded from the run's seed", (
+        Key("head_wind_mps", "number", 0.0, "steady wind along the track from ahead, the same at every height "
+            "(negative: a tail wind); the flight trims in it at the scenario's airspeed", unit="m/s",
+            allowed="-30 to 30, and at most 0.4 times trim.airspeed_mps in size"),
         Key("turbulence", "string", "none", "JSBSim's turbulence model", allowed="none, milspec, tustin"),
         Key("severity", "string or integer", 0, "turbulence severity: light, moderate, severe, or JSBSim's "
             "probability-of-exceedance index", allowed="light, moderate, severe, 0 to 7"),
-        Key("wind_at_20ft_mps", "number", 0.0, "wind speed at 20 ft (head or tail wind)", unit="m/s",
+        Key("wind_at_20ft_mps", "number", 0.0, "mean wind 20 ft above the ground that sets the turbulence's "
+            "intensity below 1000 ft (no steady wind: that is head_wind_mps)", unit="m/s",
             allowed="0 to 50"),
         Key("crosswind_mps", "number", 0.0, "refused unless 0: a pitch-only pilot cannot correct the drift",
             unit="m/s", allowed="0"),

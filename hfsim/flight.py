@@ -347,7 +347,8 @@ class Flyer:
         else:
             sim.calm()
             trim = sim.trim(sc.altitude_m, sc.airspeed_mps, sc.heading_deg, flight_path_deg=sc.trim_flight_path_deg,
-                            terrain_elevation_m=None if glide is None else glide.threshold_elevation_m)
+                            terrain_elevation_m=None if glide is None else glide.threshold_elevation_m,
+                            head_wind_mps=atmosphere.head_wind_mps)
         if atmosphere.stochastic:
             sim.set_turbulence(atmosphere.turbulence, atmosphere.severity_index, atmosphere.wind_at_20ft_mps,
                                turbulence_seed(seed))
@@ -490,6 +491,10 @@ class Flyer:
             self._sim = None  # a diverged executive is not reused
         if atmosphere.turbulence == "tustin":
             self._sim = None  # JSBSim's Tustin filters turn NaN through a reset: a new executive next time
+        if atmosphere.head_wind_mps:
+            # a reset executive trims in a wind from the last flight's initial conditions and flies not
+            # bit for bit as a new one: a new executive next time (tests/test_atmosphere.py)
+            self._sim = None
         return FlightResult(
             status=status,
             reason=reason,

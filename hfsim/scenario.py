@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atmosphere import ATMOSPHERE_KEYS, Atmosphere, atmosphere_from_table
+from .atmosphere import ATMOSPHERE_KEYS, Atmosphere, air_path_angle_rad, atmosphere_from_table
 from .config_keys import key_names, section_names
 from .errors import check_number, must_be, unknown_name
 from .performance import FPI_FORMULAS
@@ -118,8 +118,14 @@ class Scenario:
 
     @property
     def trim_flight_path_deg(self) -> float:
-        """Flight-path angle of the trim at A: 0, or down the glide path. [deg]"""
+        """Ground (inertial) flight-path angle of the trim at A: 0, or down the glide path. [deg]"""
         return -self.glidepath.path_angle_deg if self.glidepath is not None else 0.0
+
+    @property
+    def air_path_angle_rad(self) -> float:
+        """Air-mass flight-path angle of the trim at A, in the scenario's head wind. [rad]"""
+        return air_path_angle_rad(self.trim_flight_path_deg * math.pi / 180.0, self.airspeed_mps,
+                                  self.atmosphere.head_wind_mps)
 
     def metric_columns(self) -> dict[str, dict[str, object]]:
         """The extra columns of the runs table: name -> {worse, unit[, band]}."""
@@ -139,7 +145,7 @@ class Scenario:
     def reference_climb_rate_mps(self, time_s: float) -> float:
         """Climb rate of the reference (on a glide path: its descent at the trim airspeed). [m/s]"""
         if self.glidepath is not None:
-            return -self.airspeed_mps * math.sin(self.glidepath.path_angle_deg * math.pi / 180.0)
+            return self.airspeed_mps * math.sin(self.air_path_angle_rad)  # the same in still air
         t = time_s - self.handover_time_s
         if t <= 0.0 or t >= self.climb_duration_s:
             return 0.0
@@ -191,6 +197,12 @@ def _table(data: Mapping, key: str) -> Mapping:
     if not isinstance(value, Mapping):
         raise must_be(key, "a table", value)
     return value
+
+
+MAX_WIND_PER_AIRSPEED = 0.4
+"""The largest head or tail wind, as a fraction of the trim airspeed: JSBSim's initial airspeed
+vector in a wind is the wanted one plus twice the wind (hfsim.sim.Sim.trim), which must still point
+ahead (at half the airspeed it points nowhere, and the trim fails)."""
 
 
 def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenario:
@@ -255,6 +267,13 @@ def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenari
         disturbance_window_s=window_s,
         fpi_worse=check_worse("performance.fpi_worse", perf.get("fpi_worse", "higher")),
     )
+    wind = scenario.atmosphere.head_wind_mps
+    if wind and kind == "pitch_disturbance":
+        raise must_be("atmosphere.head_wind_mps", "absent or 0 under task.kind = 'pitch_disturbance' "
+                      "(hfsim identify's trim flies in still air)", wind)
+    if abs(wind) > MAX_WIND_PER_AIRSPEED * scenario.airspeed_mps:
+        raise must_be("atmosphere.head_wind_mps", f"at most {MAX_WIND_PER_AIRSPEED:g} times trim.airspeed_mps in "
+                      f"size, <= {MAX_WIND_PER_AIRSPEED * scenario.airspeed_mps:g} [m/s]", wind)
     return _with_window(scenario, perf)
 
 

@@ -14,6 +14,7 @@ import os
 from dataclasses import dataclass
 
 from .aircraft import TRIM_MODES, AircraftSpec, ComposedModel, compose
+from .atmosphere import air_path_angle_rad
 from .errors import ConfigError, TrimError, unknown_name
 from .units import FT_PER_M
 
@@ -155,19 +156,26 @@ class Sim:
 
     # --- trim and stepping --------------------------------------------------------------------
     def trim(self, altitude_m: float, airspeed_mps: float, heading_deg: float = 0.0, *,
-             flight_path_deg: float = 0.0, terrain_elevation_m: float | None = None) -> TrimPoint:
+             flight_path_deg: float = 0.0, terrain_elevation_m: float | None = None,
+             head_wind_mps: float = 0.0) -> TrimPoint:
         """Trim in straight flight, level or on a flight path of `flight_path_deg` (negative: a
-        descent), over terrain at `terrain_elevation_m` (default JSBSim's 0); raise TrimError if
-        JSBSim cannot. Level flight is JSBSim's full trim; a
-        descent its longitudinal trim (wings level: the full trim fails on the lateral axes in a
-        descent on some headings), the wing leveler then holding the wings."""
+        descent), over terrain at `terrain_elevation_m` (default JSBSim's 0), at a true airspeed
+        of `airspeed_mps` in a steady head wind of `head_wind_mps` (negative: a tail wind); raise
+        TrimError if JSBSim cannot. `flight_path_deg` is the path over the ground (a glide path):
+        in a wind the air-mass path differs (:func:`hfsim.atmosphere.air_path_angle_rad`). Level
+        flight is JSBSim's full trim; a descent its longitudinal trim (wings level: the full trim
+        fails on the lateral axes in a descent on some headings), the wing leveler then holding
+        the wings."""
         fdm = self._fdm
         if terrain_elevation_m is not None:
             fdm["ic/terrain-elevation-ft"] = terrain_elevation_m * FT_PER_M
         fdm["ic/h-sl-ft"] = altitude_m * FT_PER_M
-        fdm["ic/vt-fps"] = airspeed_mps * FT_PER_M
-        fdm["ic/gamma-deg"] = flight_path_deg
-        fdm["ic/psi-true-deg"] = heading_deg
+        if head_wind_mps or self._ic_wind:
+            self._wind_ic(airspeed_mps, heading_deg, flight_path_deg, head_wind_mps)
+        else:  # still air, as always (the paper's flights, bit for bit)
+            fdm["ic/vt-fps"] = airspeed_mps * FT_PER_M
+            fdm["ic/gamma-deg"] = flight_path_deg
+            fdm["ic/psi-true-deg"] = heading_deg
         for prop, value in self.aircraft.properties:
             fdm[prop] = value
         if not fdm.run_ic():
@@ -197,6 +205,45 @@ class Sim:
         if not all(math.isfinite(v) for v in vars(point).values()):
             raise TrimError(f"JSBSim's trim of {self.aircraft.name!r} gave a non-finite state")
         return point
+
+    _ic_wind = False
+    """True once an initial condition has held a wind (the next still-air trim clears it)."""
+
+    def _wind_ic(self, airspeed_mps: float, heading_deg: float, ground_path_deg: float, head_wind_mps: float) -> None:
+        """JSBSim's initial conditions for a steady head wind: the air velocity at `airspeed_mps`
+        on the air-mass path that flies `ground_path_deg` over the ground, and the wind.
+
+        JSBSim's FGInitialCondition takes its wind as the initial airspeed vector minus the ground
+        velocity (``ic/vw-*``), while FGWinds and FGAuxiliary, which fly, take the air mass's
+        velocity, the ground velocity minus the airspeed vector: the two differ in sign, so the
+        aircraft flies at the initial airspeed vector minus twice the wind. The initial airspeed
+        vector asked for is therefore the wanted one plus twice the wind (docs/model.md, "Wind"):
+        FGWinds then holds the wind as given and the aircraft flies at `airspeed_mps` on its
+        air-mass path, which JSBSim's trim keeps (it varies the pitch and the angle of attack
+        about the initial velocity)."""
+        fdm = self._fdm
+        gamma_air = air_path_angle_rad(math.radians(ground_path_deg), airspeed_mps, head_wind_mps)
+        # the heading first (turning the initial body moves the ground velocity, not the wind),
+        # then no wind, so that the airspeed vector points along the heading whatever came before
+        fdm["ic/psi-true-deg"] = heading_deg
+        fdm["ic/vw-mag-fps"] = 0.0
+        fdm["ic/vt-fps"] = airspeed_mps * FT_PER_M
+        fdm["ic/gamma-deg"] = math.degrees(gamma_air)
+        self._ic_wind = bool(head_wind_mps)
+        if not head_wind_mps:
+            return
+        # JSBSim's initial wind vector: the air mass's velocity, from ahead for a head wind
+        fdm["ic/vw-mag-fps"] = abs(head_wind_mps) * FT_PER_M
+        fdm["ic/vw-dir-deg"] = heading_deg + (180.0 if head_wind_mps > 0 else 0.0)
+        along_mps = airspeed_mps * math.cos(gamma_air) - 2.0 * head_wind_mps
+        up_mps = airspeed_mps * math.sin(gamma_air)
+        fdm["ic/vt-fps"] = math.hypot(along_mps, up_mps) * FT_PER_M  # keeps the wind, scales the airspeed vector
+        fdm["ic/gamma-deg"] = math.degrees(math.atan2(up_mps, along_mps))
+
+    def ground_velocity_mps(self) -> tuple[float, float]:
+        """The ground speed and the climb rate over the ground, now. [m/s]"""
+        fdm = self._fdm
+        return fdm["velocities/vg-fps"] / FT_PER_M, fdm["velocities/h-dot-fps"] / FT_PER_M
 
     # --- the atmosphere (hfsim.atmosphere) -----------------------------------------------------
     _TURBULENCE_TYPES = {"none": 0, "milspec": 3, "tustin": 4}  # JSBSim's FGWinds tType
