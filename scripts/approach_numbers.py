@@ -1,9 +1,12 @@
 """The approach campaign's numbers for docs/results.md: its FPI distribution and departures, and
-what light turbulence does to the paired FPI.
+what light turbulence or a head wind does to the paired FPI.
 
     hfsim campaign run approach --out out/approach
     hfsim campaign run approach_turbulent.toml --out out/approach-turbulent   # the same campaign, scenario approach_turbulent
     python scripts/approach_numbers.py out/approach out/approach-turbulent
+    hfsim campaign run approach --runs 100 --out out/approach-100
+    hfsim campaign run approach_head_wind --runs 100 --out out/approach-head-wind   # the same runs, 10 m/s head wind
+    python scripts/approach_numbers.py out/approach-100 out/approach-head-wind "head wind"
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numpy as np
 from hfsim.dataset import read_runs
 
 
-def main(still_dir: str, turbulent_dir: str | None = None) -> None:
+def main(still_dir: str, turbulent_dir: str | None = None, label: str = "turbulent") -> None:
     still = read_runs(still_dir).to_pandas().set_index("run_id").sort_index()
     ok = still[still["status"] == "ok"]
     q = np.percentile(ok["fpi_m"], [5, 25, 50, 75, 95])
@@ -36,12 +39,12 @@ def main(still_dir: str, turbulent_dir: str | None = None) -> None:
     rng = np.random.default_rng(0)
     boot = [np.median(rng.choice(diff.to_numpy(), diff.size)) for _ in range(2000)]
     lo, hi = np.percentile(boot, [2.5, 97.5])
-    print(f"turbulent: ok {(turb['status'] == 'ok').sum()}, departed {(turb['status'] == 'departed').sum()}")
-    print(f"paired FPI change (turbulent - still) over {both.sum()} pairs: median {np.median(diff):+.2f} m "
+    print(f"{label}: ok {(turb['status'] == 'ok').sum()}, departed {(turb['status'] == 'departed').sum()}")
+    print(f"paired FPI change ({label} - still) over {both.sum()} pairs: median {np.median(diff):+.2f} m "
           f"[{lo:+.2f}, {hi:+.2f}] (95 % bootstrap), mean {diff.mean():+.2f} m, "
           f"worse in {(diff > 0).mean():.0%} of the pairs; median FPI {still['fpi_m'][both].median():.1f} -> "
           f"{turb['fpi_m'][both].median():.1f} m")
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:3])
+    main(*sys.argv[1:4])
