@@ -104,7 +104,7 @@ FACTORS: dict[str, Factor] = {
         ),
         Factor(
             "altitude_threshold_m", "PCT_h", "m", "altitude perception threshold",
-            "Altitude perception threshold (the paper's perceptive-criticality threshold): the pilot acts only when the perceived altitude "
+            "Altitude perception threshold: the pilot acts only when the perceived altitude "
             "differs from the expected one by at least this much.",
             True, {"distribution": "rayleigh", "sigma": 5.0},
             4.0, 3.2, 4.8, minimum=0.0, maximum=1000.0,
@@ -125,8 +125,8 @@ FACTORS: dict[str, Factor] = {
 }
 """The value ranges: a dwell of at least 0.01 s (about one JSBSim step: a shorter one makes the
 pilot read the instruments many times per step) and at most 10 s; a reaction time of at most
-10 s; a pitch misreading of at most 0.5 rad (29 deg); an altitude misreading or threshold of at
-most 1000 m; a motor error of at most 25 deg (the elevator's travel). A flight is 70 s: larger
+10 s; a pitch observation error of at most 0.5 rad (29 deg); an altitude observation error or altitude perception threshold of at
+most 1000 m; an elevator motor error of at most 25 deg (the elevator's travel). A flight is 70 s: larger
 values mean nothing, and huge ones (1e308) would overflow its clock."""
 
 FACTOR_NAMES: tuple[str, ...] = tuple(FACTORS)
@@ -505,7 +505,7 @@ _check_table1()
 
 def pilot_factors(factors: Mapping[str, float]) -> tuple[float, ...]:
     """The six factor values of one pilot as floats, in ``FACTOR_NAMES`` order (dwell time, pitch,
-    altitude errors, altitude threshold, reaction time, motor error); the dwell time must be > 0
+    altitude errors, altitude perception threshold, reaction time, elevator motor error); the dwell time must be > 0
     (infinite allowed: a pilot who never looks away)."""
     dwell_time_s = check_number("factors.dwell_time_s", float(factors["dwell_time_s"]), low=0, low_open=True,
                                 finite=False)

@@ -25,8 +25,8 @@ The cognitive loop (one channel: the pilot does one thing at a time):
    so ``K_ph`` is negative (too high -> lower pitch). ``law = "integral"`` replaces the printed
    ``(...) T_RT`` terms by true integrals of the error over time.
 
-The neuromuscular lag (Eq 9) and the motor error (Eq 10) act in the aircraft's pilot-interface
-system, every JSBSim step. The motor error "occurs when the pilot tries to move the stick"
+The neuromuscular lag (Eq 9) and the elevator motor error (Eq 10) act in the aircraft's pilot-interface
+system, every JSBSim step. The elevator motor error "occurs when the pilot tries to move the stick"
 (section 2.4): it enters with the pilot's first action, not at the hand-over, and each action
 sets it anew (the same bias, or a fresh draw with noise). Errors: with ``error_mode = "bias"`` (default) each error factor is a
 constant bias on every reading (or action) of the flight; with ``"noise"`` it is the standard
@@ -125,8 +125,8 @@ class PilotSettings:
     """``false`` (Eq 10): e_de is added to the elevator after the neuromuscular lag; ``true``:
     it is added to the command, before the lag."""
     hand_limit_deg: float = math.inf
-    """Hand authority: each command is clipped so that the hand (the command, with the motor
-    error) stays within +- this; off by default. [deg]"""
+    """Hand authority: each command is clipped so that the hand (the command, with the elevator
+    motor error) stays within +- this; off by default. [deg]"""
     hand_rate_limit_deg_s: float = math.inf
     """Hand rate limit: each command is clipped to within ``rate tau_NS`` of where the lagged
     hand is at the action, so the first-order lag's output never moves faster than this; off by
@@ -300,13 +300,13 @@ class PilotAgent:
         return size
 
     def motor_error_deg(self) -> float:
-        """The motor error of the next action (the constant bias, or a fresh noise draw)."""
+        """The elevator motor error of the next action (the constant bias, or a fresh noise draw)."""
         if self._noise and self._motor_error_deg != 0.0:
             return float(self._rng.normal(0.0, abs(self._motor_error_deg)))
         return self._motor_error_deg
 
     def _write_hand(self, now_s: float, plant: Plant, motor_deg: float) -> None:
-        """The command with the options: the motor error before the lag, the hand limits."""
+        """The command with the options: the elevator motor error before the lag, the hand limits."""
         s = self.settings
         through = s.motor_error_through_nm
         command = self.elevator_command_deg + (motor_deg if through else 0.0)
@@ -381,7 +381,7 @@ class PilotAgent:
         return act
 
     def _act(self, now_s: float, plant: Plant) -> None:
-        """Eqs 7-8, then write the command (and, with noise, this action's motor error)."""
+        """Eqs 7-8, then write the command (and, with noise, this action's elevator motor error)."""
         s = self.settings
         error_m = self.altitude_error_m(now_s)
         if self._every_decision:  # PCT_h a dead zone on the altitude term only

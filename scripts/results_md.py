@@ -133,8 +133,8 @@ def generated(out: Path) -> str:
         "",
         f"One k for every map, k = {knn['k']}, chosen by stratified {knn['cv_folds']}-fold cross-validation "
         f"on the top three factors ({names(knn['factors'])}; balanced accuracy {knn['cv_balanced_accuracy']:.3f}). "
-        "The good region is a diagonal band in (e_theta, e_de), not a box: a positive pitch misreading and a "
-        "positive (nose-down) motor error both pull the aircraft below the reference, while opposite signs "
+        "The good region is a diagonal band in (e_theta, e_de), not a box: a positive pitch observation error and a "
+        "positive (nose-down) elevator motor error both pull the aircraft below the reference, while opposite signs "
         "cancel. Maps are grey where no run is near.",
         "",
         figure("fig6_knn_etheta_ede.png", "k-NN map of e_theta and e_de", "its analysis stage"),

@@ -13,15 +13,15 @@ measurement over a JSBSim Pade filter, see docs/pilots.md). Each step it
    Eq 6 read as the discrete pilot reads it);
 3. delays the pitch error ``theta_pec - theta_c`` by its processing delay tau = T_RT (exact, by
    linear interpolation between the samples of a ring buffer),
-4. shapes it: ``K`` (crossover) or ``K (T_L s + 1)/(T_I s + 1)`` (precision), adds the motor
-   error e_de (before the neuromuscular dynamics by default, ``motor_error_through_nm``), and
+4. shapes it: ``K`` (crossover) or ``K (T_L s + 1)/(T_I s + 1)`` (precision), adds the elevator
+   motor error e_de (before the neuromuscular dynamics by default, ``motor_error_through_nm``), and
    passes it through the neuromuscular dynamics H_nm (second order
    ``w_nm^2/(s^2 + 2 zeta w_nm s + w_nm^2)``, or a first-order lag for known-pilot tests), all
    discretised by Tustin's rule at the JSBSim step;
 5. limits the hand (``hand_limit_deg``, ``hand_rate_limit_deg_s``; off by default) and writes it.
 
 The hand output goes to the aircraft through the interface's after-lag input (the command that
-carries the discrete pilot's motor error), with the lagged command held at the take-over value:
+carries the discrete pilot's elevator motor error), with the lagged command held at the take-over value:
 the aircraft files are the same for every family.
 """
 

@@ -3,7 +3,7 @@
 The aircraft is trimmed at the scenario's point A and flown by its altitude hold for
 ``handover_s``; then the pilot takes the elevator with the altitude term off and theta_c the trim
 pitch, and the multisine D is added to the hand after the neuromuscular dynamics (through the
-aircraft interface's after-lag input, which also carries the motor error). After a run-in of
+aircraft interface's after-lag input, which also carries the elevator motor error). After a run-in of
 ``run_in_s`` the window of ``multisine.window_s`` seconds is recorded every JSBSim step: pitch,
 the pilot's output U (excluding D), D and the load factor.
 
@@ -58,7 +58,7 @@ class IdentificationFlight:
 
 
 class _Hand:
-    """The plant the discrete pilot writes to: its motor error is kept, D is added per step."""
+    """The plant the discrete pilot writes to: its elevator motor error is kept, D is added per step."""
 
     def __init__(self, sim):
         self.sim, self.motor_error_deg = sim, 0.0

@@ -139,10 +139,10 @@ def _fpi_histogram(runs: pd.DataFrame, fpm_m: float, path: Path) -> None:
 
 
 _WHY = {
-    "pitch_observation_error_rad": "a constant pitch misreading is held by the pilot's attitude loop as a standing "
+    "pitch_observation_error_rad": "a constant pitch observation error is held by the pilot's attitude loop as a standing "
     "pitch offset, which the proportional altitude loop (Eq 8 as printed) can only answer with a standing "
     "altitude error",
-    "elevator_motor_error_deg": "a misplaced stick is cancelled by a standing pitch error, and so again by a "
+    "elevator_motor_error_deg": "a constant elevator motor error is cancelled by a standing pitch error, and so again by a "
     "standing altitude error",
     "reaction_time_s": "Eqs 7-8 as printed multiply the 'integral' term by T_RT, so T_RT sets the loop gain "
     "Kp + Ki T_RT and with it the size of the standing offsets (a longer T_RT flies closer)",
@@ -366,7 +366,7 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
                  "out); mass: share of all runs inside. The PRIM box is the best coverage x density among PRIM's "
                  "boxes of density at least 0.9 (one default for analyze and paper). The oblique region is PRIM on "
                  "rotated coordinates of the top factors (PCA-PRIM): the good runs form a diagonal band in "
-                 "(e_theta, e_de), because a positive pitch misreading and a positive (nose-down) motor error both "
+                 "(e_theta, e_de), because a positive pitch observation error and a positive (nose-down) elevator motor error both "
                  "pull the aircraft below the reference, while opposite signs cancel.</p>")
     parts.append(_figure(report_dir, analysis_dir / PRIM_TRAJECTORY_PNG, "PRIM peeling trajectory: coverage against density."))
 

@@ -11,7 +11,7 @@ Rayleigh factor is as good a standard normal as a Normal one) and the FPI is
   ``P = Phi(-beta)``.
 * :func:`four_branch_problem`: the four-branch series system (Waarts 2000; otbenchmark's
   ``FourBranchSerialSystemReliability``) in 2-D: two random factors (dwell time and altitude
-  threshold, both Rayleigh-shaped), the other four constant at the Table 2 baseline.
+  perception threshold, both Rayleigh-shaped), the other four constant at the Table 2 baseline.
   ``P = 1 - int_{-3.5}^{3.5} phi(b) (2 Phi(3 + 0.2 b^2) - 1) db = 2.2228e-3``.
 * :func:`island_problem`: the structure of the paper's failures in 6-D. The FPI follows
   ``|u_1 + u_2|`` (two half-spaces, ``|u_1 + u_2| / sqrt 2 > b``, half the answer) while a

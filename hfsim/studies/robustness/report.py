@@ -32,9 +32,9 @@ _STYLE = report_style(max_width="75em", table_font=".88em", cell_padding=".5em",
 ))
 
 _PHYSICS = {
-    "pitch_observation_error_rad": "a constant pitch misreading is held by the attitude loop as a standing pitch "
+    "pitch_observation_error_rad": "a constant pitch observation error is held by the attitude loop as a standing pitch "
     "offset, which a proportional altitude loop answers only with a standing altitude error",
-    "elevator_motor_error_deg": "a misplaced stick is cancelled by a standing pitch error, and so again by a standing "
+    "elevator_motor_error_deg": "a constant elevator motor error is cancelled by a standing pitch error, and so again by a standing "
     "altitude error",
     "reaction_time_s": "the printed law multiplies the 'integral' term by T_RT, so T_RT sets the loop gain "
     "Kp + Ki T_RT and with it the size of the standing offsets; as a pure delay it only slows the loop",
