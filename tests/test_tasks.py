@@ -123,7 +123,7 @@ def test_approach_trims_on_the_path_and_an_ideal_pilot_stays_within_0_3_dot(scen
 @pytest.mark.slow
 def test_pitch_disturbance_is_a_campaign_task(tmp_path):
     """hfsim identify's compensatory task flown by the campaign: pitch_rms_error_rad is a column,
-    a pitch misreading raises it, and a reset executive flies it as a new one."""
+    a pitch observation error raises it, and a reset executive flies it as a new one."""
     from hfsim.campaign.config import load_campaign
     from hfsim.campaign.run import run_campaign
     from hfsim.dataset import read_manifest, read_runs
@@ -175,7 +175,7 @@ def test_an_approach_flown_after_other_flights_equals_it_flown_first(scenario, a
 def test_an_approach_into_the_ground_departs():
     """Over the approach's terrain the altitude floor is GROUND_CONTACT_HEIGHT_M above the
     threshold's elevation: a pilot who flies the F-16 down onto its gear short of the threshold
-    (a -0.06 rad pitch misreading holds it about 3 deg below the path) departs, it does not end ok."""
+    (a -0.06 rad pitch observation error holds it about 3 deg below the path) departs, it does not end ok."""
     from hfsim.flight import GROUND_CONTACT_HEIGHT_M, Flyer
 
     flyer = Flyer("approach", "f16")

@@ -1,7 +1,7 @@
 """Extra-trees feature scores (hfsim.analysis.feature_scores) on planted labels.
 
 The planted box model (conftest `planted_labels`: 2000 runs at FPM = 2 m) restricts the good runs
-most by pitch observation error, then dwell time and elevator motor error; the altitude threshold
+most by pitch observation error, then dwell time and elevator motor error; the altitude perception threshold
 is inert. Its two other factors only cut tails, so the inert factor is tied with them there; the
 graded model below gives every factor but the threshold a clear effect, and the threshold ranks
 last, below every other factor's interval.

@@ -4,9 +4,9 @@
   three constant), flown through the design and the batch contract (FunctionEvaluator, no JSBSim):
   the analytic S1, ST (and S2) lie inside the intervals.
 * Morris: a linear function, whose elementary effects per unit probability are known exactly, and
-  a function of five Table 1 factors with the altitude threshold inert.
+  a function of five Table 1 factors with the altitude perception threshold inert.
 * Given data: the planted box model of hfsim.analysis.synthetic (pitch observation error the top
-  factor, altitude threshold inert), and a graded planted model where every other factor matters.
+  factor, altitude perception threshold inert), and a graded planted model where every other factor matters.
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def _check_rows(result: GsaResult):
 
 
 def graded_fpi_m(runs: pd.DataFrame, rng: np.random.Generator) -> np.ndarray:
-    """Every factor but the altitude threshold matters: pitch most, then dwell, the rest alike."""
+    """Every factor but the altitude perception threshold matters: pitch most, then dwell, the rest alike."""
     def z(name, origin, scale):
         return np.abs(runs[name].to_numpy(float) - origin) / scale
 

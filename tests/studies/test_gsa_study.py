@@ -42,7 +42,7 @@ from hfsim.studies.gsa.study import indices_from_data
 A, B = 7.0, 0.1
 X1, X2, X3 = "altitude_observation_error_m", "elevator_motor_error_deg", "altitude_threshold_m"
 """The Ishigami variables: x1 and x2 are the altitude observation error and the elevator motor
-error, uniform on [-pi, pi]; x3 is the altitude threshold minus pi, the threshold uniform on
+error, uniform on [-pi, pi]; x3 is the altitude perception threshold minus pi, the threshold uniform on
 [0, 2 pi] (a threshold cannot be negative: the campaign config checks each factor's domain)."""
 HEAVY = ("scipy", "pandas", "pyarrow", "matplotlib", "sklearn", "jsbsim", "dask", "distributed", "SALib")
 

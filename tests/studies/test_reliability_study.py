@@ -249,7 +249,7 @@ def test_a_resume_with_other_settings_is_refused(tmp_path):
 
 def _region_file(tmp_path) -> tuple[Path, Region]:
     """A region on factors the linear limit state does not use (so P(fail | region) = Phi(-beta)):
-    the altitude threshold in [2, 9] m and a half-space in (reaction time, altitude error)."""
+    the altitude perception threshold in [2, 9] m and a half-space in (reaction time, altitude error)."""
     region = Region("test", {"altitude_threshold_m": (2.0, 9.0)},
                     halfspaces=(HalfSpace({"reaction_time_s": 10.0, "altitude_observation_error_m": 0.5}, 3.5),))
     return region.write(tmp_path / "region.json"), region
