@@ -165,6 +165,11 @@ def test_the_approach_trims_in_a_head_or_tail_wind_at_its_airspeed_on_its_ground
         assert math.degrees(math.atan2(climb_mps, ground_speed_mps)) == pytest.approx(-3.0, abs=1e-3)
         air_path = air_path_angle_rad(math.radians(-3.0), 90.0, wind)
         assert ground_speed_mps == pytest.approx(90.0 * math.cos(air_path) - wind, abs=0.01)
+    # level flight (the paper's task, JSBSim's full trim) in a 20 m/s head wind
+    trim = sim.trim(3000.0, 263.0, 0.0, head_wind_mps=20.0)
+    ground_speed_mps, climb_mps = sim.ground_velocity_mps()
+    assert trim.airspeed_mps == pytest.approx(263.0, abs=1e-3)
+    assert (ground_speed_mps, climb_mps) == (pytest.approx(243.0, abs=0.01), pytest.approx(0.0, abs=1e-3))
 
 
 def _approach_in(wind: float):
