@@ -26,11 +26,12 @@ from collections.abc import Callable
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
-from .cli_args import output_folder, size
-from .errors import check_integer
+from .cli_args import fpm, output_folder, size
+from .errors import check_integer, check_number
 
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
-           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY",
+           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
+           "fpm_setting", "SETTING_KEY",
            "Flag", "flag", "out_flag", "verbose_flag", "Part", "part", "add_command", "add_command_group"]
 
 SETTING_KEY = "hfsim.setting"
@@ -174,6 +175,25 @@ def from_args(cls, args: argparse.Namespace, **extra):
             values[f.name] = tuple(values[f.name] or ())
     values.update(extra)
     return cls(**values)
+
+
+CONFIG_HELP = ("campaign TOML file or a shipped name: its population, scenario, aircraft and pilot "
+               "(default: {default}, the Table 1 population)")
+
+
+def config_setting(default: str = "paper", *, help: str = CONFIG_HELP):  # noqa: A002
+    """The campaign config of a study (the positional ``CONFIG``): a campaign TOML file or a
+    shipped name (a :class:`~hfsim.campaign.config.CampaignConfig` from Python)."""
+    return setting(default, positional=True, metavar="CONFIG", help=help)
+
+
+def _positive_m(flag: str, value):
+    return check_number(flag, value, low=0.0, low_open=True, unit="m")
+
+
+def fpm_setting(*, help: str):  # noqa: A002
+    """The required flight performance margin ``--fpm M`` of a study (field ``fpm_m``), > 0. [m]"""
+    return setting(flag="--fpm", required=True, type=fpm, metavar="M", unit="m", check=_positive_m, help=help)
 
 
 def out_setting(default: Any = MISSING, *, help: str, required: bool = False, metavar: str = "DIR"):

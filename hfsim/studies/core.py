@@ -35,10 +35,12 @@ from ..settings import (
     add_executor_arguments,
     add_settings,
     check_settings,
+    config_setting,
     executor_from_args,
     flag_of,
     from_args,
     flag,
+    fpm_setting,
     out_flag,
     out_setting,
     part,
@@ -48,7 +50,8 @@ from ..settings import (
 )
 
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
-           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY",
+           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
+           "fpm_setting", "SETTING_KEY",
            "Flag", "flag", "out_flag", "verbose_flag", "Part", "part", "add_command", "add_command_group",
            "StageRecord", "stage_key"]
 

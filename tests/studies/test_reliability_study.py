@@ -311,17 +311,12 @@ def test_cli_errors_are_one_line(tmp_path, args, fragments):
 
 
 def test_cli_help_states_the_library_defaults():
-    from hfsim.studies.reliability import cli
+    """The help is made from ReliabilitySettings, whose defaults the estimators use."""
     from hfsim.studies.reliability.ak_subset import DEFAULT_AK_PER_LEVEL
-    from hfsim.studies.reliability.study import METHODS
-    from hfsim.studies.reliability.subset import DEFAULT_P0, DEFAULT_PER_LEVEL
+    from hfsim.studies.reliability.settings import DEFAULT_PER_LEVEL as BY_METHOD
+    from hfsim.studies.reliability.subset import DEFAULT_PER_LEVEL
 
-    assert cli._METHODS == METHODS
-    assert cli._DEFAULT_P0 == DEFAULT_P0
-    assert cli._DEFAULT_PER_LEVEL == {"subset": DEFAULT_PER_LEVEL, "ak-subset": DEFAULT_AK_PER_LEVEL,
-                                      "nais": DEFAULT_PER_LEVEL}
-    assert cli._DEFAULT_AK_TARGET == DEFAULT_AK_TARGET_COV and cli._DEFAULT_MAX_FLIGHTS == DEFAULT_MAX_FLIGHTS
-    assert cli._DEFAULT_AK_BATCH == DEFAULT_AK_BATCH
+    assert (DEFAULT_PER_LEVEL, DEFAULT_AK_PER_LEVEL) == (BY_METHOD["subset"], BY_METHOD["ak-subset"])
     proc = run_hfsim("reliability", "run", "--help")
     assert proc.returncode == 0
     text = " ".join(proc.stdout.split())

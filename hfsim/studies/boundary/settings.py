@@ -6,10 +6,10 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from ...cli_args import fpm, seed_type, size
+from ...cli_args import seed_type, size
 from ...errors import check_integer, check_number, unknown_name
 from ...seeds import check_seed_value
-from ..core import Settings, setting
+from ..core import Settings, config_setting, fpm_setting, setting
 
 __all__ = ["BoundarySettings", "DEFAULT_BATCH", "DEFAULT_CANDIDATES", "DEFAULT_LEARNING", "DEFAULT_STOP_U",
            "GOOD_DESIGN_RUNS", "GOOD_LEVEL", "LEARNING_FUNCTIONS"]
@@ -39,13 +39,9 @@ def _learning(flag: str, value) -> str:
 class BoundarySettings(Settings):
     """The settings of a boundary study (:func:`.study.boundary_study`)."""
 
-    config: object = setting("paper", positional=True, metavar="CONFIG",
-                             help="campaign TOML file or a shipped name: its population, scenario, aircraft and pilot "
-                             "(default: paper, the Table 1 population)")
+    config: object = config_setting()
     """A campaign config, a campaign TOML file or a shipped name."""
-    fpm_m: float = setting(flag="--fpm", required=True, type=fpm, metavar="M", unit="m",
-                           check=lambda f, v: check_number(f, v, low=0.0, low_open=True, unit="m"),
-                           help="flight performance margin in metres: a flight is good when ok and FPI <= M")
+    fpm_m: float = fpm_setting(help="flight performance margin in metres: a flight is good when ok and FPI <= M")
     """Flight performance margin: a flight is good when ok and FPI <= FPM. [m]"""
     budget: int = setting(required=True, type=size("budget"), metavar="N",
                           check=lambda f, v: check_integer(f, v, minimum=1),

@@ -94,8 +94,6 @@ from .settings import (
     BoundarySettings,
     DEFAULT_BATCH,
     DEFAULT_CANDIDATES,
-    DEFAULT_LEARNING,
-    DEFAULT_STOP_U,
     GOOD_DESIGN_RUNS,
 )
 
@@ -268,60 +266,15 @@ class BoundaryStudy:
         return result
 
 
-def boundary_study(
-    config="paper",
-    *,
-    fpm_m: float,
-    budget: int,
-    batch: int = DEFAULT_BATCH,
-    initial: int | None = None,
-    candidates: int = DEFAULT_CANDIDATES,
-    learning: str = DEFAULT_LEARNING,
-    stop_u: float = DEFAULT_STOP_U,
-    seed: int | None = None,
-    reference=None,
-    map_factors: tuple[str, str] | None = None,
-    flyer_factory=None,
-) -> BoundaryStudy:
+def boundary_study(config="paper", *, flyer_factory=None, **settings) -> BoundaryStudy:
     """Check every setting (nothing is flown, nothing written) and return the study.
 
-    Parameters
-    ----------
-    config
-        A :class:`~hfsim.campaign.config.CampaignConfig`, a campaign TOML file or a shipped name
-        (``paper``: Table 1): its population, scenario, aircraft and pilot.
-    fpm_m
-        Flight performance margin: a flight is good when ok and FPI <= FPM. [m]
-    budget
-        Most flights, the initial design included (>= `initial`).
-    batch
-        Flights per round after the initial design (the last round may be smaller).
-    initial
-        Size of the initial Latin hypercube (default ``max(10, 3 * random factors)``: 18 for
-        Table 1).
-    candidates
-        Size of the candidate pool of the population on which P(poor) is estimated and the next
-        flights are chosen (>= 1e5 for a summary's P(poor)).
-    learning
-        ``"U"`` or ``"EFF"`` (see :mod:`.active`).
-    stop_u
-        Stop before the budget once every candidate's label is known with U >= stop_u. [1]
-    seed
-        Seed of the study and of every run (default: the campaign's).
-    reference
-        A Monte Carlo dataset (folder or :class:`~hfsim.dataset.Dataset`) of the same population:
-        the k-NN map beside the learned one, and P(poor), interval coverage and balanced accuracy
-        against it in ``summary.json``. It shapes no flight.
-    map_factors
-        The boundary map's pair of random factors (default: the pitch observation error and the
-        elevator motor error).
-    flyer_factory
-        Replaces the JSBSim flight (tests).
+    `config` and the keywords `settings` are the fields of :class:`.settings.BoundarySettings`
+    (their defaults, units and meaning are there); `flyer_factory` replaces the JSBSim flight
+    (tests). A setting's error names its flag.
     """
-    settings = BoundarySettings(config=config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial,
-                                candidates=candidates, learning=learning, stop_u=stop_u, seed=seed,
-                                reference=reference, map_factors=map_factors)
-    config = as_campaign(config)
+    settings = BoundarySettings(config=config, **settings)
+    config = as_campaign(settings.config)
     if flyer_factory is None:
         check_names(config)
     seed = config.seed if settings.seed is None else settings.seed
@@ -341,36 +294,16 @@ def boundary_study(
                          map_factors=pair, reference=labels, flyer_factory=flyer_factory)
 
 
-def run_boundary(
-    config,
-    out_dir: str | Path,
-    executor=None,
-    *,
-    fpm_m: float,
-    budget: int,
-    batch: int = DEFAULT_BATCH,
-    seed: int | None = None,
-    learning: str = DEFAULT_LEARNING,
-    initial: int | None = None,
-    candidates: int = DEFAULT_CANDIDATES,
-    stop_u: float = DEFAULT_STOP_U,
-    reference=None,
-    map_factors: tuple[str, str] | None = None,
-    quiet: bool = True,
-    progress=None,
-    flyer_factory=None,
-):
-    """Learn the good/poor boundary of `config`'s population with at most `budget` flights,
-    flying into the dataset folder `out_dir` (or resuming it there); write ``out_dir/boundary/``
-    and return the :class:`~.active.BoundaryResult`.
+def run_boundary(config, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None,
+                 flyer_factory=None, **settings):
+    """:func:`boundary_study` (the same settings, all checked before any flight), run into the
+    dataset folder `out_dir` (or resuming it there): the :class:`~.active.BoundaryResult`, with
+    ``out_dir/boundary/`` written.
 
-    The settings are those of :func:`boundary_study` (all checked before any flight).
     `executor` is where the flights run (default: local processes, one per core, started and
     stopped here); `progress` a caller's bar, else one of its own unless `quiet`.
     """
-    study = boundary_study(config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial, candidates=candidates,
-                           learning=learning, stop_u=stop_u, seed=seed, reference=reference,
-                           map_factors=map_factors, flyer_factory=flyer_factory)
+    study = boundary_study(config, flyer_factory=flyer_factory, **settings)
     return study.run(out_dir, executor, quiet=quiet, progress=progress)
 
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from ...cli_args import SIZE_LIMITS, seed_type, size
 from ...errors import ConfigError, check_integer, must_be, unknown_name
 from ...seeds import check_seed_value
-from ..core import Settings, setting
+from ..core import Settings, config_setting, setting
 
 __all__ = ["SOBOL_MIN_N", "MORRIS_MIN_TRAJECTORIES", "MORRIS_MAX_TRAJECTORIES", "FROM_DATA_METHODS", "DEPARTED_RULES",
            "DEFAULT_FROM_DATA_METHOD", "DEFAULT_FROM_DATA_DEPARTED", "check_sobol_n", "check_departed",
@@ -92,9 +92,7 @@ def _departed(default: str = "cap"):
 class SobolSettings(Settings):
     """``hfsim gsa sobol``: a Saltelli design and its Sobol' indices."""
 
-    config: str = setting("paper", positional=True, metavar="CONFIG",
-                          help="campaign TOML file or a shipped name: its population, scenario, aircraft and pilot "
-                          "(default: paper)")
+    config: str = config_setting()
     n: int = setting(required=True, metavar="N", type=_checked(check_sobol_n, "--n", "sobol-n", SOBOL_MIN_N),
                      check=lambda f, v: check_sobol_n(v, f),
                      help=f"base sample: a power of two >= {SOBOL_MIN_N} (1024 or more for intervals near 10 %% "
@@ -108,8 +106,7 @@ class SobolSettings(Settings):
 class MorrisSettings(Settings):
     """``hfsim gsa morris``: Morris trajectories and their elementary effects."""
 
-    config: str = setting("paper", positional=True, metavar="CONFIG",
-                          help="campaign TOML file or a shipped name (default: paper)")
+    config: str = config_setting()
     trajectories: int = setting(
         required=True, metavar="R", check=lambda f, v: check_trajectories(v, f),
         type=_checked(check_trajectories, "--trajectories", "trajectories", MORRIS_MIN_TRAJECTORIES),

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ...cli_args import size
-from ...settings import Settings, setting
+from ...settings import Settings, config_setting, setting
 
 __all__ = ["IdentifySettings"]
 
@@ -14,8 +14,8 @@ __all__ = ["IdentifySettings"]
 class IdentifySettings(Settings):
     """``hfsim identify [CONFIG]``: which loop is identified, and how."""
 
-    config: str = setting("paper", positional=True, metavar="CONFIG",
-                          help="campaign TOML path or shipped name: its scenario, aircraft, [pilot] (default paper)")
+    config: str = config_setting(help="campaign TOML path or shipped name: its scenario, aircraft, [pilot] "
+                                 "(default {default})")
     factor: tuple[str, ...] = setting(repeat=True, metavar="NAME=VALUE",
                                       help="a factor's value, by canonical name (reaction_time_s=0.4) or paper symbol "
                                       "(T_RT=0.4); repeatable")

@@ -76,13 +76,14 @@ from ...seeds import check_seed, child
 from ..batch import Evaluator
 from ..transform import FactorSpace
 from .levels import Estimate, LevelTables, draw_population, estimate, interval, run_levels
+from . import settings
 from .subset import DEFAULT_P0, DEFAULT_SPREAD, check_common, level_rows, region_test, response_of
 
 __all__ = ["DEFAULT_AK_PER_LEVEL", "AKSubsetResult", "ak_subset"]
 
 log = logging.getLogger(__name__)
 
-DEFAULT_AK_PER_LEVEL = 150_000
+DEFAULT_AK_PER_LEVEL = settings.DEFAULT_PER_LEVEL["ak-subset"]
 """Surrogate samples per level: CoV about 0.09 at P = 1e-6, 0.06 at 1e-4 (sampling only)."""
 DEFAULT_BATCH = 10
 DEFAULT_MAX_FLIGHTS = 1000

@@ -12,37 +12,25 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import asdict
 
-from ...cli_args import fpm, number, output_folder, refuse_unused, seed_type, size
-from ...errors import ConfigError
-from ..core import add_executor_arguments, executor_from_args
+from ...cli_args import refuse_unused
+from ..core import ExecutorSettings, add_command, add_command_group, from_args, out_flag, part, verbose_flag
+from .settings import ReliabilitySettings
 
 __all__ = ["register"]
 
-# Shown in the help without importing the library (tests check that they match it).
-_METHODS = ("subset", "ak-subset", "nais")
-_DEFAULT_P0 = 0.1
-_DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000, "nais": 1000}
-_DEFAULT_AK_TARGET = 0.1
-_DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
-_DEFAULT_AK_BATCH = 10
-
-_p0 = number("a number > 0 and <= 0.5", lambda v: 0 < v <= 0.5)
-_cov = number("a number > 0 and < 1", lambda v: 0 < v < 1)
-
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "reliability",
+    sub = add_command_group(
+        subparsers, "reliability",
         help="rare-event probability of a poor or departed flight (subset simulation)",
         description="Rare-event estimation: the probability that a pilot of the population flies "
         "a poor flight (FPI above the margin) or departs, with flights chosen level by level "
         "(subset simulation) instead of a Monte Carlo sample.",
     )
-    sub = parser.add_subparsers(dest="reliability_command", metavar="SUBCOMMAND", parser_class=type(parser))
-    sub.required = True
-    run = sub.add_parser(
-        "run",
+    add_command(
+        sub, "run",
         help="estimate P(FPI > FPM or departed), flying into --out DIR",
         description="Estimate P(FPI > FPM or departed) over the campaign's population (each factor "
         "mapped to a standard normal through its own CDF), or over the part of it inside a region "
@@ -53,50 +41,10 @@ def register(subparsers) -> None:
         "larger --max-flights continues the study. Writes DIR/reliability/summary.json, "
         "levels.csv, convergence.csv, levels.png (the level thresholds) and convergence.png "
         "(the estimate against flights).",
-    )
-    run.add_argument("config", nargs="?", default="paper", metavar="CONFIG",
-                     help="campaign TOML file or a shipped name: its population, scenario, aircraft and "
-                     "pilot (default: paper, the Table 1 population)")
-    run.add_argument("--fpm", required=True, type=fpm, metavar="M",
-                     help="flight performance margin in metres: a flight fails when its FPI is above it")
-    run.add_argument("--out", required=True, metavar="DIR", type=output_folder("--out"),
-                     help="dataset folder of the study's flights, with the results in DIR/reliability/")
-    run.add_argument("--region", metavar="FILE",
-                     help="restrict the population to a region: a box.json or a region file of hfsim "
-                     "analyze (default: the whole population); the estimate is then P(failure | region)")
-    run.add_argument("--method", default="subset", metavar="METHOD",
-                     help=f"{', '.join(_METHODS)}: subset simulation on the margin score, subset simulation on a "
-                     "Gaussian-process surrogate of the FPI that flies only the points it is unsure of, or "
-                     "nonparametric adaptive importance sampling on the margin score (recommended where "
-                     "departures matter; default subset)")
-    run.add_argument("--repeats", type=size("repeats"), default=None, metavar="R",
-                     help="subset and nais: R independent runs (default 1; 4 recommended for nais), the "
-                     "interval from their spread; with --target-cov more are run until it is met")
-    run.add_argument("--screen", default=None, metavar="FACTOR",
-                     help="nais: write DIR/reliability/screen_risk.csv and screen_risk.png, P(departure | "
-                     "FACTOR <= x) over x by reweighting the run (no new flights), with the ESS at each x")
-    run.add_argument("--target-cov", type=_cov, default=None, metavar="T",
-                     help="subset: run independent subset simulations of --per-level flights per level "
-                     "until the CoV of their mean is at most T, or another would pass --max-flights "
-                     "(default: one run). ak-subset: the total CoV aimed at: flying stops when the "
-                     "surrogate's misclassified probability is at most T/2 of the estimate, the rest is "
-                     f"the sampling CoV of --per-level surrogate samples (default {_DEFAULT_AK_TARGET:g})")
-    run.add_argument("--per-level", type=size("per-level", 10), default=None, metavar="N",
-                     help="samples per level, >= 10 with p0 N whole: flights for subset (default "
-                     f"{_DEFAULT_PER_LEVEL['subset']}), surrogate samples for ak-subset (default "
-                     f"{_DEFAULT_PER_LEVEL['ak-subset']})")
-    run.add_argument("--p0", type=_p0, default=_DEFAULT_P0, metavar="P",
-                     help=f"conditional probability of each intermediate level, in (0, 0.5] (default {_DEFAULT_P0:g})")
-    run.add_argument("--max-flights", type=size("max-flights"), default=None, metavar="N",
-                     help=f"flight budget (default {_DEFAULT_MAX_FLIGHTS['subset']} for subset with --target-cov, "
-                     f"{_DEFAULT_MAX_FLIGHTS['ak-subset']} for ak-subset)")
-    run.add_argument("--batch", type=size("batch"), default=None, metavar="N",
-                     help=f"ak-subset: flights per round, at least the number of workers (default {_DEFAULT_AK_BATCH})")
-    run.add_argument("--seed", type=seed_type(), default=None, metavar="S",
-                     help="seed of the estimator and of every run (default: the campaign's seed)")
-    add_executor_arguments(run)
-    run.add_argument("--verbose", action="store_true", help="log what the study does, level by level")
-    run.set_defaults(func=_run)
+        flags=(part(ReliabilitySettings, only=("config", "fpm_m")),
+               out_flag("dataset folder of the study's flights, with the results in DIR/reliability/"),
+               part(ReliabilitySettings, skip=("config", "fpm_m")), ExecutorSettings,
+               verbose_flag("log what the study does, level by level")), func=_run)
 
 
 def _fmt_p(p: float) -> str:
@@ -139,35 +87,18 @@ def summary_lines(result) -> list[str]:
     return lines
 
 
-_FLAGS = {"fpm_m": "--fpm", "p0": "--p0", "per_level": "--per-level", "target_cov": "--target-cov",
-          "max_flights": "--max-flights", "batch_size": "--batch", "seed": "--seed", "repeats": "--repeats",
-          "screen": "--screen"}
-
-
 def _run(args: argparse.Namespace) -> int:
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .study import reliability_study
 
     if args.method in ("subset", "nais"):
-        refuse_unused(args, "batch", f"with --method {args.method} (its flights fly level by level; --batch is "
+        refuse_unused(args, "batch_size", f"with --method {args.method} (its flights fly level by level; --batch is "
                       "the round of ak-subset)")
         if args.target_cov is None and (args.repeats or 1) <= 1:
             refuse_unused(args, "max_flights", f"without --target-cov or --repeats under --method {args.method} "
                           "(one run goes to its end; the budget bounds repeated ones)")
-    try:
-        study = reliability_study(args.config, fpm_m=args.fpm, method=args.method, region=args.region, p0=args.p0,
-                                  per_level=args.per_level, target_cov=args.target_cov,
-                                  max_flights=args.max_flights, batch_size=args.batch, seed=args.seed,
-                                  repeats=args.repeats, screen=args.screen)
-    except ConfigError as exc:  # the library names its arguments; say the flags
-        text = str(exc)
-        if text.startswith("unknown screen factor"):
-            raise type(exc)("unknown --screen factor" + text[len("unknown screen factor"):]) from None
-        for name, flag in _FLAGS.items():
-            if text.startswith(f"{name} must be "):
-                raise type(exc)(flag + text[len(name):]) from None
-        raise
-    with executor_from_args(args) as executor:
+    study = reliability_study(**asdict(from_args(ReliabilitySettings, args)))
+    with from_args(ExecutorSettings, args).executor() as executor:
         result = study.run(args.out, executor, quiet=args.quiet)
     print("\n".join(summary_lines(result)))
     print("wrote " + ", ".join(result.files.values()))

@@ -70,23 +70,31 @@ from ...aircraft import load_aircraft
 from ...analysis.intervals import wilson_interval
 from ...analysis.regions import Region, as_region, read_region
 from ...campaign.config import as_campaign, check_names
-from ...errors import check_integer, check_number, must_be, unknown_name
+from ...errors import check_integer, must_be, unknown_name
 from ...files import SUMMARY_JSON, json_safe, write_failed, write_json_atomic
 from ...plots import save
-from ...seeds import check_seed_value
+from ..core import flag_of
 from ..flights import open_study, study_config, study_dataset_spec
 from ..transform import FactorSpace
-from .ak_subset import DEFAULT_AK_PER_LEVEL, ak_subset
+from .ak_subset import ak_subset
 from .diagnostics import verdict
 from .levels import interval, summary_head
 from .nais import DEFAULT_DEFENSIVE, nais
 from .plots import plot_convergence, plot_levels
 from .score import margin_scorer
 from .screen import plot_screen, return_levels, screen_rows
-from .subset import (
-    DEFAULT_P0,
+from .settings import (
+    DEFAULT_AK_BATCH,
+    DEFAULT_AK_TARGET_COV,
+    DEFAULT_MAX_FLIGHTS,
     DEFAULT_PER_LEVEL,
+    MAX_REPEATS,
+    METHODS,
+    ReliabilitySettings,
+)
+from .subset import (
     DEFAULT_SPREAD,
+    check_chains,
     check_common,
     parts_dict,
     subset_simulation,
@@ -116,7 +124,6 @@ log = logging.getLogger(__name__)
 
 RELIABILITY_KIND = "reliability"
 """The manifest kind of a reliability study's dataset."""
-METHODS = ("subset", "ak-subset", "nais")
 RESULTS_DIR = "reliability"
 """The study's results go in ``out_dir/reliability/``."""
 LEVELS_CSV = "levels.csv"
@@ -131,14 +138,6 @@ STUDY_COLUMNS = {
     "nais": {"repeat": "int64", "iteration": "int64"},
 }
 """The study columns of each method's runs table."""
-DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
-"""The flight budget when none is given (subset: only with a target CoV, which repeats runs)."""
-DEFAULT_AK_TARGET_COV = 0.1
-MAX_REPEATS = 1000
-DEFAULT_AK_BATCH = 10
-"""AK subset's flights per round by default (pinned in the manifest: a resume must ask the same
-batches). At least the number of workers; on real flights, where each round's surrogate run
-costs about as much as ten flights on two cores, a larger batch spends less time per flight."""
 REGION_MASS_DRAWS = 100_000
 """Population draws that measure a region's mass (and refuse a region of almost none)."""
 MIN_REGION_MASS = 1e-3
@@ -589,134 +588,61 @@ def _region_mass(space, region, seed: int) -> tuple[float, float, float]:
     return k / REGION_MASS_DRAWS, float(lo), float(hi)
 
 
-def reliability_study(
-    config="paper",
-    *,
-    fpm_m: float,
-    method: str = "subset",
-    region=None,
-    p0: float | None = None,
-    per_level: int | None = None,
-    target_cov: float | None = None,
-    max_flights: int | None = None,
-    max_levels: int | None = None,
-    batch_size: int | None = None,
-    seed: int | None = None,
-    flyer_factory=None,
-    repeats: int | None = None,
-    screen: str | None = None,
-) -> ReliabilityStudy:
+def reliability_study(config="paper", *, flyer_factory=None, **settings) -> ReliabilityStudy:
     """Check every setting (nothing is flown, nothing written) and return the study.
 
-    Parameters
-    ----------
-    config
-        A :class:`~hfsim.campaign.config.CampaignConfig`, a campaign TOML file or a shipped name
-        (``paper``: Table 1): its population, scenario, aircraft and pilot.
-    fpm_m
-        The flight performance margin: a flight fails when its FPI is above it (or it departs). [m]
-    method
-        ``subset`` (flights at every level) or ``ak-subset`` (a GP surrogate flies what it must).
-    region
-        A region file (``box.json`` or ``hfsim-region``), a Region or a PRIM Box, or None for the
-        whole population.
-    p0
-        Conditional probability of each intermediate level, in (0, 0.5] (default 0.1). [1]
-    per_level
-        Samples per level, >= 10 with ``p0 * per_level`` whole: flights (subset, default 1000)
-        or surrogate samples (ak-subset, default 150 000).
-    target_cov
-        See the module: subset repeats until the CoV of their mean reaches it (default: one run);
-        ak-subset's total CoV aimed at (default 0.1). [1]
-    max_flights
-        Flight budget (default 20 000 for subset repeats, 1000 for ak-subset).
-    max_levels
-        Most levels, level 0 included (default: enough to reach P = 1e-10).
-    batch_size
-        ak-subset: flights per round (default 10; at least the number of workers).
-    seed
-        Seed of the estimator and of every run (default: the campaign's).
-    flyer_factory
-        Replaces the JSBSim flight (tests).
-    repeats
-        subset and nais: independent runs at least (default 1; 4 recommended for nais); with two
-        or more the interval is from their spread.
-    screen
-        nais: a random factor of the population; writes ``screen_risk.csv`` and
-        ``screen_risk.png``, P(departure | factor <= x) by reweighting the run (:mod:`.screen`).
+    `config` and the keywords `settings` are the fields of :class:`.settings.ReliabilitySettings`
+    (their defaults, units and meaning are there; see the module for what `target_cov` does);
+    `flyer_factory` replaces the JSBSim flight (tests). A setting's error names its flag.
     """
-    if not isinstance(method, str) or method not in METHODS:
-        raise unknown_name("method", str(method), METHODS)
-    config = as_campaign(config)
+    s = ReliabilitySettings(config=config, **settings)
+    method = s.method
+    config = as_campaign(s.config)
     if flyer_factory is None:
         check_names(config)
-    seed = config.seed if seed is None else check_seed_value("seed", seed)
-    p0 = DEFAULT_P0 if p0 is None else p0
-    if per_level is None:
-        per_level = DEFAULT_PER_LEVEL if method == "subset" else DEFAULT_AK_PER_LEVEL
+    seed = config.seed if s.seed is None else s.seed
+    per_level = DEFAULT_PER_LEVEL[method] if s.per_level is None else s.per_level
     space = FactorSpace(config.factors)
-    fpm_m, p0, per_level, max_levels, _ = check_common(space, fpm_m, p0, per_level, max_levels, None,
+    check_chains(s.p0, per_level, flag_of(ReliabilitySettings, "per_level"))
+    fpm_m, p0, per_level, max_levels, _ = check_common(space, s.fpm_m, s.p0, per_level, s.max_levels, None,
                                                        DEFAULT_SPREAD)
-    if target_cov is None and method == "ak-subset":
-        target_cov = DEFAULT_AK_TARGET_COV
-    if target_cov is not None:
-        target_cov = check_number("target_cov", target_cov, low=0.0, high=1.0, low_open=True, high_open=True)
+    target_cov = DEFAULT_AK_TARGET_COV if s.target_cov is None and method == "ak-subset" else s.target_cov
+    max_flights = s.max_flights
     if max_flights is None and (method == "ak-subset" or target_cov is not None):
         max_flights = DEFAULT_MAX_FLIGHTS[method]
-    if max_flights is not None:
-        least = _ak_initial(space.dim) if method == "ak-subset" else 1
-        max_flights = check_integer("max_flights", max_flights, minimum=least)
-    batch_size = DEFAULT_AK_BATCH if batch_size is None else check_integer("batch_size", batch_size, minimum=1)
-    repeats = 1 if repeats is None else check_integer("repeats", repeats, minimum=1, maximum=MAX_REPEATS)
+    if max_flights is not None and method == "ak-subset":
+        max_flights = check_integer(flag_of(ReliabilitySettings, "max_flights"), max_flights,
+                                    minimum=_ak_initial(space.dim))
+    batch_size = DEFAULT_AK_BATCH if s.batch_size is None else s.batch_size
+    repeats = 1 if s.repeats is None else s.repeats
     if repeats > 1 and method == "ak-subset":
-        raise must_be("repeats", "1 with method ak-subset (its CoV is the surrogate's and its sampling's)", repeats)
-    if screen is not None:
-        if not isinstance(screen, str) or screen not in space.names:
-            raise unknown_name("screen factor", str(screen), space.names)
+        raise must_be(flag_of(ReliabilitySettings, "repeats"),
+                      "1 with method ak-subset (its CoV is the surrogate's and its sampling's)", repeats)
+    if s.screen is not None:
+        screen_flag = flag_of(ReliabilitySettings, "screen")
+        if not isinstance(s.screen, str) or s.screen not in space.names:
+            raise unknown_name(f"{screen_flag} factor", str(s.screen), space.names)
         if method != "nais":
-            raise must_be("screen", "used with method nais (it reweights one importance-sampling run)", method)
-    region = _region(region)
+            raise must_be(screen_flag, "used with method nais (it reweights one importance-sampling run)", method)
+    region = _region(s.region)
     mass = _region_mass(space, region, seed) if region is not None else None
     envelope = dict(load_aircraft(config.aircraft).envelope)
     return ReliabilityStudy(config=config, method=method, fpm_m=fpm_m, p0=p0, per_level=per_level,
                             max_levels=max_levels, seed=seed, target_cov=target_cov, max_flights=max_flights,
                             batch_size=batch_size, region=region, region_mass=mass, space=space, flyer_factory=flyer_factory,
-                            repeats=repeats, screen=screen, envelope=envelope)
+                            repeats=repeats, screen=s.screen, envelope=envelope)
 
 
-def run_reliability(
-    config,
-    out_dir: str | Path,
-    executor=None,
-    *,
-    fpm_m: float,
-    method: str = "subset",
-    region=None,
-    p0: float | None = None,
-    per_level: int | None = None,
-    target_cov: float | None = None,
-    max_flights: int | None = None,
-    max_levels: int | None = None,
-    batch_size: int | None = None,
-    seed: int | None = None,
-    quiet: bool = True,
-    progress=None,
-    flyer_factory=None,
-    repeats: int | None = None,
-    screen: str | None = None,
-) -> ReliabilityResult:
-    """Estimate ``P(FPI > fpm_m or departed)`` over the population of `config` (or a region of
-    it), flying into the dataset folder `out_dir` (or resuming it there); write
-    ``out_dir/reliability/`` and return the result.
+def run_reliability(config, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None,
+                    flyer_factory=None, **settings) -> ReliabilityResult:
+    """:func:`reliability_study` (the same settings, all checked before any flight), run into the
+    dataset folder `out_dir` (or resuming it there): ``ReliabilityStudy.run``'s result, with
+    ``out_dir/reliability/`` written.
 
-    The settings are those of :func:`reliability_study` (all checked before any flight).
     `executor` is where the flights run (default: local processes, one per core, started and
     stopped here); `progress` a caller's bar, else one of its own unless `quiet`.
     """
-    study = reliability_study(config, fpm_m=fpm_m, method=method, region=region, p0=p0, per_level=per_level,
-                              target_cov=target_cov, max_flights=max_flights, max_levels=max_levels,
-                              batch_size=batch_size, seed=seed, flyer_factory=flyer_factory, repeats=repeats,
-                              screen=screen)
+    study = reliability_study(config, flyer_factory=flyer_factory, **settings)
     return study.run(out_dir, executor, quiet=quiet, progress=progress)
 
 

@@ -60,6 +60,7 @@ from ...files import json_safe
 from ...seeds import check_seed, child
 from ..batch import Evaluator
 from ..transform import FactorSpace
+from . import settings
 from .diagnostics import failure_clusters, verdict
 from .levels import (
     Level,
@@ -75,8 +76,8 @@ __all__ = ["DEFAULT_P0", "DEFAULT_PER_LEVEL", "SMALLEST_P", "SubsetResult", "sub
 
 log = logging.getLogger(__name__)
 
-DEFAULT_P0 = 0.1
-DEFAULT_PER_LEVEL = 1000
+DEFAULT_P0 = settings.DEFAULT_P0
+DEFAULT_PER_LEVEL = settings.DEFAULT_PER_LEVEL["subset"]
 SMALLEST_P = 1e-10
 """By default, run at most the levels that reach P = SMALLEST_P: ceil(log(1e-10) / log(p0))
 (10 at p0 = 0.1)."""
@@ -111,6 +112,14 @@ class SubsetResult(LevelTables):
         }))
 
 
+def check_chains(p0: float, per_level: int, field: str = "per_level") -> int:
+    """`per_level`, refused unless ``p0 * per_level`` is a whole number of chains (>= 1)."""
+    chains = p0 * per_level
+    if abs(chains - round(chains)) > 1e-9 * per_level or round(chains) < 1:
+        raise must_be(field, f"such that p0 * per_level is a whole number of chains (p0 = {p0:g})", per_level)
+    return per_level
+
+
 def check_common(space, fpm_m, p0, per_level, max_levels, inside, spread) -> tuple[float, float, int, int, float]:
     """The checks that subset simulation and AK subset share; returns the numbers."""
     if not isinstance(space, FactorSpace):
@@ -119,10 +128,7 @@ def check_common(space, fpm_m, p0, per_level, max_levels, inside, spread) -> tup
         raise must_be("space", "a population with at least one random factor", space.dim)
     fpm_m = check_number("fpm_m", fpm_m, low=0.0, low_open=True, unit="m")
     p0 = check_number("p0", p0, low=0.0, high=0.5, low_open=True)
-    per_level = check_integer("per_level", per_level, minimum=10)
-    chains = p0 * per_level
-    if abs(chains - round(chains)) > 1e-9 * per_level or round(chains) < 1:
-        raise must_be("per_level", f"such that p0 * per_level is a whole number of chains (p0 = {p0:g})", per_level)
+    per_level = check_chains(p0, check_integer("per_level", per_level, minimum=10))
     if max_levels is None:
         max_levels = math.ceil(math.log(SMALLEST_P) / math.log(p0) - 1e-9)
     max_levels = check_integer("max_levels", max_levels, minimum=1, maximum=100)

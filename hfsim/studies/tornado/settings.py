@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from ...cli_args import number, output_folder
 from ...errors import check_number
-from ..core import Settings, setting
+from ..core import Settings, config_setting, setting
 
 __all__ = ["SHIPPED", "TornadoSettings", "RTOL", "ATOL_M"]
 
@@ -18,8 +18,8 @@ SHIPPED = "shipped"
 class TornadoSettings(Settings):
     """A tornado's command: what to fly, where, and what to check it against."""
 
-    config: str = setting("tornado", positional=True, metavar="CONFIG",
-                          help="tornado (or campaign) TOML file, or a shipped name (default: tornado)")
+    config: str = config_setting("tornado", help="tornado (or campaign) TOML file, or a shipped name "
+                                 "(default: {default})")
     out: str | None = setting(None, metavar="DIR", type=output_folder("--out"),
                               help="dataset folder of the tornado's flights, with tornado.csv and tornado.png")
     check: str | None = setting(None, metavar="BASELINE", const=SHIPPED,
