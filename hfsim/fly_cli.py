@@ -2,50 +2,64 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
 
-from .cli_args import integer, output_folder, real, refuse_unused, seed_type
-from .errors import must_be
-from .factors import FACTORS, FACTOR_NAMES, table2_baseline, validate_factor_values
+from dataclasses import asdict, dataclass, make_dataclass
 
-__all__ = ["register", "write_flight"]
+from .cli_args import integer, real, refuse_unused, seed_type
+from .errors import check_integer, check_number, must_be
+from .factors import FACTORS, FACTOR_NAMES, check_factor_value, table2_baseline, validate_factor_values
+from .seeds import check_seed_value
+from .settings import Settings, add_command, flag_of, from_args, out_setting, setting
+
+__all__ = ["register", "write_flight", "FactorSettings", "FlySettings"]
 
 
-def _flag(name: str) -> str:
-    return "--" + name.replace("_", "-")
+def _factor_setting(name: str):
+    factor = FACTORS[name]
+    return setting(None, type=real, metavar=factor.unit.upper(),
+                   check=lambda f, v: check_factor_value(factor, check_number(f, v), f),
+                   help=f"{factor.label} {factor.symbol} [{factor.unit}] (default {factor.baseline:g})")
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "fly",
-        help="fly one flight of the scenario and write its trajectory",
-        description="Fly one flight from A to D. Factor values default to the paper's Table 2 "
-        "baseline. Writes trajectory.parquet, events.parquet, flight.png and flight.json.",
-    )
-    for name, factor in FACTORS.items():
-        p.add_argument(_flag(name), type=real, default=None, metavar=factor.unit.upper(),
-                       help=f"{factor.label} {factor.symbol} [{factor.unit}] (default {factor.baseline:g})")
-    p.add_argument("--scenario", default=None,
-                   help="scenario name or TOML path (default the aircraft's default_scenario: paper for the f16)")
-    p.add_argument("--aircraft", default="f16", help="aircraft name or TOML path (default f16)")
-    p.add_argument("--pilot-model", choices=("discrete", "crossover", "precision"), default=None,
-                   help="pilot family (default discrete, the paper's; see docs/pilots.md)")
-    p.add_argument("--error-mode", choices=("bias", "noise"), default=None,
-                   help="errors as a constant bias of the flight (default) or per-reading noise")
-    p.add_argument("--law", choices=("as_printed", "integral"), default=None,
-                   help="pilot control law: Eqs 7-8 as printed (default) or true integrals")
-    p.add_argument("--seed", type=seed_type(), default=0, metavar="S", help="seed of the per-reading noise (default 0)")
-    p.add_argument("--from", dest="from_dir", metavar="DIR", default=None,
-                   help="fly again run --run-id of the campaign dataset DIR")
-    p.add_argument("--run-id", type=integer(0), default=None, metavar="N", help="with --from: the run to fly")
-    p.add_argument("--out", default="out/fly", metavar="DIR", type=output_folder("--out"),
-                   help="output folder (default out/fly)")
-    p.add_argument("--jsbsim-messages", action="store_true", help="let JSBSim's console messages through")
-    p.add_argument("--verbose", action="store_true", help="log what the flight does")
-    p.set_defaults(func=run)
+FactorSettings = make_dataclass("FactorSettings", [(name, "float | None", _factor_setting(name)) for name in FACTORS],
+                                bases=(Settings,), frozen=True, kw_only=True)
+FactorSettings.__module__ = __name__
+FactorSettings.__doc__ = """The factor values of one flight (``--reaction-time-s``, ...): one field per factor of
+:data:`hfsim.factors.FACTORS`, each None for its Table 2 baseline."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class FlySettings(Settings):
+    """``hfsim fly``: where and with which pilot one flight is flown (or which run is flown again)."""
+
+    scenario: str | None = setting(None, help="scenario name or TOML path (default the aircraft's "
+                                   "default_scenario: paper for the f16)")
+    aircraft: str = setting("f16", help="aircraft name or TOML path (default {default})")
+    pilot_model: str | None = setting(None, choices=("discrete", "crossover", "precision"),
+                                      help="pilot family (default discrete, the paper's; see docs/pilots.md)")
+    error_mode: str | None = setting(None, choices=("bias", "noise"),
+                                     help="errors as a constant bias of the flight (default) or per-reading noise")
+    law: str | None = setting(None, choices=("as_printed", "integral"),
+                              help="pilot control law: Eqs 7-8 as printed (default) or true integrals")
+    seed: int = setting(0, type=seed_type(), metavar="S", check=check_seed_value,
+                        help="seed of the per-reading noise (default {default})")
+    from_dir: str | None = setting(None, flag="--from", metavar="DIR",
+                                   help="fly again run --run-id of the campaign dataset DIR")
+    run_id: int | None = setting(None, type=integer(0), metavar="N", check=lambda f, v: check_integer(f, v, minimum=0),
+                                 help="with --from: the run to fly")
+    out: str = out_setting("out/fly", help="output folder (default {default})")
+    jsbsim_messages: bool = setting(switch=True, help="let JSBSim's console messages through")
+    verbose: bool = setting(switch=True, help="log what the flight does")
+
+
+def register(sub) -> None:
+    add_command(sub, "fly", help="fly one flight of the scenario and write its trajectory",
+                description="Fly one flight from A to D. Factor values default to the paper's Table 2 "
+                "baseline. Writes trajectory.parquet, events.parquet, flight.png and flight.json.",
+                flags=(FactorSettings, FlySettings), func=run)
 
 
 def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
@@ -83,8 +97,8 @@ def write_flight(result, out_dir: Path, scenario, title: str) -> dict:
 
 
 def _factor_values(args) -> dict[str, float]:
-    given = {name: getattr(args, name) for name in FACTORS if getattr(args, name) is not None}
-    return validate_factor_values({**table2_baseline(), **given}, name_of=_flag)
+    given = {name: value for name, value in asdict(from_args(FactorSettings, args)).items() if value is not None}
+    return validate_factor_values({**table2_baseline(), **given}, name_of=lambda name: flag_of(FactorSettings, name))
 
 
 def run(args) -> int:
@@ -93,6 +107,7 @@ def run(args) -> int:
     from .flight import Flyer
     from .pilots import settings_for
 
+    settings = from_args(FlySettings, args)  # every flag checked before anything is loaded
     if args.from_dir is not None or args.run_id is not None:
         for dest in (*FACTORS, "scenario", "aircraft", "pilot_model", "error_mode", "law", "seed"):
             refuse_unused(args, dest, "with --from (the run is flown with its own values)")
@@ -103,11 +118,11 @@ def run(args) -> int:
     if args.law and args.pilot_model not in (None, "discrete"):
         raise must_be("--law", f"absent with --pilot-model {args.pilot_model} (a setting of the discrete pilot)",
                       args.law)
-    aircraft = load_aircraft(args.aircraft)
-    settings = settings_for(aircraft, overrides, field="pilot")
-    flyer = Flyer(args.scenario or aircraft.default_scenario, aircraft, settings, verbose=args.jsbsim_messages)
+    aircraft = load_aircraft(settings.aircraft)
+    pilot = settings_for(aircraft, overrides, field="pilot")
+    flyer = Flyer(settings.scenario or aircraft.default_scenario, aircraft, pilot, verbose=settings.jsbsim_messages)
     warn_if_untuned(aircraft, flyer.scenario)
-    result = flyer.fly(factors, seed=args.seed)
+    result = flyer.fly(factors, seed=settings.seed)
     out = Path(args.out)
     title = ", ".join(f"{FACTORS[k].symbol}={v:g}" for k, v in factors.items())
     summary = write_flight(result, out, flyer.scenario, f"{flyer.scenario.name} / {flyer.aircraft.name}: {title}")

@@ -186,93 +186,100 @@ class Scenario:
         return out
 
 
-def _table(data: Mapping, key: str) -> Mapping:
+def _table(data: Mapping, key: str, where: str) -> Mapping:
     value = data.get(key, {})
     if not isinstance(value, Mapping):
-        raise must_be(key, "a table", value)
+        raise must_be(where, "a table", value)
     return value
 
 
-def scenario_from_dict(data: Mapping, default_name: str = "scenario") -> Scenario:
+def scenario_from_dict(data: Mapping, default_name: str = "scenario", *, field: str = "") -> Scenario:
     """Validate a scenario's TOML tables; an unknown section or key is an error with a
-    did-you-mean, as a misspelt key would otherwise leave its default in place unnoticed."""
+    did-you-mean, as a misspelt key would otherwise leave its default in place unnoticed.
+
+    Errors name a key by its section (``reference.climb_m``), after `field` where given (the
+    tables' place in another file: ``variants.climb.scenario.reference.climb_m``)."""
+
+    def at(section: str) -> str:
+        return f"{field}.{section}" if field else section
+
     for key in data:
         if key not in SCENARIO_KEYS:
-            raise unknown_name("section in the scenario file", str(key), SCENARIO_KEYS)
-    tables = {name: _table(data, name) for name in SCENARIO_KEYS}
+            raise unknown_name(f"section in {field or 'the scenario file'}", str(key), SCENARIO_KEYS)
+    tables = {name: _table(data, name, at(name)) for name in SCENARIO_KEYS}
     for name, table in tables.items():
         if name in _FREE_KEYS:
             continue
         for key in table:
             if key not in SCENARIO_KEYS[name]:
-                raise unknown_name(f"key in [{name}]", str(key), SCENARIO_KEYS[name])
+                raise unknown_name(f"key in [{at(name)}]", str(key), SCENARIO_KEYS[name])
     kind = tables["task"].get("kind", "altitude_change")
     if not isinstance(kind, str) or kind not in TASK_KINDS:
-        raise unknown_name("task kind in task.kind", str(kind), TASK_KINDS)
+        raise unknown_name(f"task kind in {at('task')}.kind", str(kind), TASK_KINDS)
     for name, keys in _KIND_KEYS[kind].items():
         for key in keys:
             if key in tables[name]:
-                raise must_be(f"{name}.{key}", f"absent under task.kind = {kind!r}", tables[name][key])
+                raise must_be(f"{at(name)}.{key}", f"absent under task.kind = {kind!r}", tables[name][key])
     head, trim, timeline = tables["scenario"], tables["trim"], tables["timeline"]
     ref, perf = tables["reference"], tables["performance"]
     shape = ref.get("shape", "cosine")
     if shape not in _SHAPES:
-        raise unknown_name("shape in reference.shape", str(shape), _SHAPES)
+        raise unknown_name(f"shape in {at('reference')}.shape", str(shape), _SHAPES)
     formula = perf.get("fpi_formula", "rmse")
     if formula not in FPI_FORMULAS:
-        raise unknown_name("formula in performance.fpi_formula", str(formula), FPI_FORMULAS)
+        raise unknown_name(f"formula in {at('performance')}.fpi_formula", str(formula), FPI_FORMULAS)
     phase = dict(high=MAX_PHASE_S, unit="s")
-    glidepath = glidepath_from_table(tables["glideslope"]) if kind == "glideslope" else None
+    glidepath = glidepath_from_table(tables["glideslope"], at("glideslope")) if kind == "glideslope" else None
     default_altitude_m = 3000.0
     if glidepath is not None:
         default_altitude_m = glidepath.threshold_elevation_m + glidepath.start_height_m
     default_handover_s = {"altitude_change": 10.0, "glideslope": 2.0, "pitch_disturbance": 5.0}[kind]
     disturbance = tables["disturbance"]
-    run_in_s = _number(disturbance, "run_in_s", "disturbance", 20.0, low=0, high=600, unit="s")
-    window_s = _number(disturbance, "window_s", "disturbance", 80.0, low=10, high=1200, unit="s")
-    metrics = metric_specs(tables["metrics"], kind)
+    run_in_s = _number(disturbance, "run_in_s", at("disturbance"), 20.0, low=0, high=600, unit="s")
+    window_s = _number(disturbance, "window_s", at("disturbance"), 80.0, low=10, high=1200, unit="s")
+    metrics = metric_specs(tables["metrics"], kind, at("metrics"))
     if kind == "pitch_disturbance" and "pitch_rms_error_rad" not in {m.name for m in metrics}:
         metrics = (_Metric("pitch_rms_error_rad"), *metrics)  # the task's own metric
     scenario = Scenario(
         name=str(head.get("name", default_name)),
         description=str(head.get("description", "")),
-        altitude_m=_number(trim, "altitude_m", "trim", default_altitude_m, low=0, low_open=True, high=20_000, unit="m"),
-        airspeed_mps=_number(trim, "airspeed_mps", "trim", 263.0, low=0, low_open=True, high=700, unit="m/s"),
-        heading_deg=_number(trim, "heading_deg", "trim", 0.0, low=-360, high=360, unit="deg"),
-        handover_time_s=_number(timeline, "handover_time_s", "timeline", default_handover_s, low=0, **phase),
-        climb_duration_s=_number(timeline, "climb_duration_s", "timeline", 30.0, low=0, low_open=True, **phase),
-        level_duration_s=_number(timeline, "level_duration_s", "timeline", 30.0, low=0, **phase),
-        climb_m=_number(ref, "climb_m", "reference", 100.0, low=-10_000, high=10_000, unit="m"),
+        altitude_m=_number(trim, "altitude_m", at("trim"), default_altitude_m, low=0, low_open=True, high=20_000, unit="m"),
+        airspeed_mps=_number(trim, "airspeed_mps", at("trim"), 263.0, low=0, low_open=True, high=700, unit="m/s"),
+        heading_deg=_number(trim, "heading_deg", at("trim"), 0.0, low=-360, high=360, unit="deg"),
+        handover_time_s=_number(timeline, "handover_time_s", at("timeline"), default_handover_s, low=0, **phase),
+        climb_duration_s=_number(timeline, "climb_duration_s", at("timeline"), 30.0, low=0, low_open=True, **phase),
+        level_duration_s=_number(timeline, "level_duration_s", at("timeline"), 30.0, low=0, **phase),
+        climb_m=_number(ref, "climb_m", at("reference"), 100.0, low=-10_000, high=10_000, unit="m"),
         shape=str(shape),
-        fpi_sample_rate_hz=_number(perf, "fpi_sample_rate_hz", "performance", 10.0, low=0, low_open=True,
+        fpi_sample_rate_hz=_number(perf, "fpi_sample_rate_hz", at("performance"), 10.0, low=0, low_open=True,
                                    high=120, unit="Hz"),
         fpi_formula=str(formula),
         kind=kind,
         glidepath=glidepath,
-        atmosphere=atmosphere_from_table(tables["atmosphere"]),
+        atmosphere=atmosphere_from_table(tables["atmosphere"], at("atmosphere")),
         metrics=metrics,
         disturbance_run_in_s=run_in_s,
         disturbance_window_s=window_s,
-        fpi_worse=check_worse("performance.fpi_worse", perf.get("fpi_worse", "higher")),
+        fpi_worse=check_worse(f"{at('performance')}.fpi_worse", perf.get("fpi_worse", "higher")),
     )
-    return _with_window(scenario, perf)
+    return _with_window(scenario, perf, at("performance"))
 
 
-def _with_window(sc: Scenario, perf: Mapping) -> Scenario:
+def _with_window(sc: Scenario, perf: Mapping, where: str = "performance") -> Scenario:
     """The FPI window, checked against the flight: it must lie inside it."""
     if sc.glidepath is not None:
         top = sc.glidepath.start_height_m
-        start = _number(perf, "fpi_window_start_height_m", "performance", min(300.0, top), low=0,
+        start = _number(perf, "fpi_window_start_height_m", where, min(300.0, top), low=0,
                         high=top, unit="m (the path's height above the threshold at A)")
-        end = _number(perf, "fpi_window_end_height_m", "performance", min(60.0, start), low=0,
+        end = _number(perf, "fpi_window_end_height_m", where, min(60.0, start), low=0,
                       high=start, unit="m (at most the window's start height)")
         return dataclasses.replace(sc, fpi_window_start_height_m=start, fpi_window_end_height_m=end)
     if "fpi_window_start_s" not in perf and "fpi_window_end_s" not in perf:
         return sc
     end_flight = sc.end_time_s
-    start = _number(perf, "fpi_window_start_s", "performance", sc.handover_time_s, low=sc.handover_time_s,
+    start = _number(perf, "fpi_window_start_s", where, sc.handover_time_s, low=sc.handover_time_s,
                     high=end_flight, unit="s (within the pilot's part of the flight, B to D)")
-    end = _number(perf, "fpi_window_end_s", "performance", end_flight, low=start, low_open=True,
+    end = _number(perf, "fpi_window_end_s", where, end_flight, low=start, low_open=True,
                   high=end_flight, unit="s (after the window's start and by the end of the flight, D)")
     return dataclasses.replace(sc, fpi_window_start_s=start, fpi_window_end_s=end)
 

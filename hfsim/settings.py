@@ -30,9 +30,9 @@ from .cli_args import fpm, output_folder, size
 from .errors import check_integer, check_number
 
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
-           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
+           "MADE_BY", "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
            "fpm_setting", "SETTING_KEY",
-           "Flag", "flag", "out_flag", "verbose_flag", "Part", "part", "add_command", "add_command_group"]
+           "Flag", "flag", "out_flag", "verbose_flag", "quiet_flag", "Part", "part", "add_command", "add_command_group"]
 
 SETTING_KEY = "hfsim.setting"
 """The key of a field's :class:`Setting` in its ``dataclasses.field`` metadata."""
@@ -147,7 +147,7 @@ def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] 
         default = None if f.default is MISSING else f.default
         names = (_flag(f, s), *s.aliases)
         if s.switch:
-            target.add_argument(*names, dest=f.name, action="store_true", help=_help(f, s))
+            _made_by(target.add_argument(*names, dest=f.name, action="store_true", help=_help(f, s)), cls)
             continue
         options: dict[str, Any] = {"help": _help(f, s), "metavar": s.metavar}
         if s.type is not None:
@@ -162,9 +162,18 @@ def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] 
         if s.positional:
             if f.default is not MISSING:
                 options.update(nargs="?", default=default)
-            target.add_argument(f.name, **options)
+            _made_by(target.add_argument(f.name, **options), cls)
         else:
-            target.add_argument(*names, dest=f.name, default=default, required=s.required, **options)
+            _made_by(target.add_argument(*names, dest=f.name, default=default, required=s.required, **options), cls)
+
+
+MADE_BY = "hfsim_made_by"
+"""The attribute of a parser's action that says what made it: the settings class of a setting's
+flag, or ``Flag`` for one of the contract's hand-written flags (``--out``, ``--verbose``, ``--quiet``)."""
+
+
+def _made_by(action: argparse.Action, maker) -> None:
+    setattr(action, MADE_BY, maker)
 
 
 def from_args(cls, args: argparse.Namespace, **extra):
@@ -228,6 +237,11 @@ def verbose_flag(help: str = "log each step") -> Flag:  # noqa: A002
     return flag("--verbose", action="store_true", help=help)
 
 
+def quiet_flag(help: str = "no progress display") -> Flag:  # noqa: A002
+    """``--quiet`` of a command that does not fly (a flying one has :class:`ExecutorSettings`'s)."""
+    return flag("--quiet", action="store_true", help=help)
+
+
 @dataclass(frozen=True)
 class Part:
     """Some of the flags of a settings class (:func:`add_settings`'s `only` and `skip`)."""
@@ -249,7 +263,7 @@ def add_command(subparsers, name: str, *, help: str, description: str, flags=(),
     parser = subparsers.add_parser(name, help=help, description=description)
     for item in flags:
         if isinstance(item, Flag):
-            parser.add_argument(*item.names, **item.options)
+            _made_by(parser.add_argument(*item.names, **item.options), Flag)
         elif isinstance(item, Part):
             add_settings(parser, item.cls, only=item.only, skip=item.skip)
         else:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..cli_args import refuse_inside
-from ..settings import add_command, flag, from_args, out_flag, part, verbose_flag
+from ..settings import add_command, from_args, out_flag, part, quiet_flag, verbose_flag
 from .settings import AnalyzeSettings
 
 __all__ = ["register", "cmd_analyze"]
@@ -17,7 +17,7 @@ def register(subparsers) -> None:
         "and poor KDEs, map the k-NN boundary of the top factors, and find the good regions: PRIM's box, "
         "an oblique region (PCA-PRIM), with held-out densities and PRIM's reproducibility.",
         flags=(part(AnalyzeSettings, only=("dataset",)), out_flag("report folder to write"),
-               part(AnalyzeSettings, skip=("dataset",)), flag("--quiet", action="store_true", help="print nothing but errors"),
+               part(AnalyzeSettings, skip=("dataset",)), quiet_flag("print nothing but errors"),
                verbose_flag()), func=cmd_analyze)
 
 

@@ -5,15 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 from collections import Counter
-
 from dataclasses import dataclass
 
 from ..cli_args import seed_type, size
 from ..seeds import check_seed_value
-from ..settings import (ExecutorSettings, Settings, add_command, add_command_group, flag, from_args, out_flag, part,
-                        setting, verbose_flag)
+from ..settings import (ExecutorSettings, Settings, add_command, add_command_group, from_args, out_flag, part, setting,
+                        verbose_flag)
 
-__all__ = ["register", "RunSettings"]
+__all__ = ["register", "RunSettings", "StatusSettings"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -24,6 +23,13 @@ class RunSettings(Settings):
     runs: int | None = setting(None, metavar="N", type=size("runs"), help="override campaign.runs")
     seed: int | None = setting(None, metavar="S", type=seed_type(), check=check_seed_value,
                                help="override campaign.seed")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StatusSettings(Settings):
+    """``hfsim campaign status``: the dataset reported on."""
+
+    dir: str = setting(positional=True, metavar="DIR", help="dataset folder")
 
 
 def register(subparsers) -> None:
@@ -39,7 +45,7 @@ def register(subparsers) -> None:
     add_command(sub, "status", help="counts by status, progress and throughput of a dataset",
                 description="Report on a dataset folder: runs done by status, throughput, "
                 "the sessions that wrote it (killed ones too), whether it is complete.",
-                flags=(flag("dir", metavar="DIR", help="dataset folder"),), func=_status)
+                flags=(StatusSettings,), func=_status)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -65,7 +71,8 @@ def _status(args: argparse.Namespace) -> int:
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from ..dataset import dataset_status
 
-    info = dataset_status(args.dir)
+    folder = from_args(StatusSettings, args).dir
+    info = dataset_status(folder)
     counts = "  ".join(f"{k} {v}" for k, v in info["counts"].items())
     rate = "n/a" if info["runs_per_s"] is None else f"{info['runs_per_s']:.2f} runs/s"
     state = "complete" if info["complete"] else ("being written" if info["writing"] else "incomplete (resume with the same command)")
@@ -73,7 +80,7 @@ def _status(args: argparse.Namespace) -> int:
     endings = Counter(info["session_endings"])
     sessions = ", ".join(f"{n} {what}" for what, n in endings.items())
     lines = [
-        f"dataset   {args.dir}  ({info['kind']} {info['name']!r}, config {info['config_hash'][:12]})",
+        f"dataset   {folder}  ({info['kind']} {info['name']!r}, config {info['config_hash'][:12]})",
         f"runs      {info['runs_done']}/{total} done: {counts}",
         f"speed     {rate} over {info['sessions']} session(s), {info['wall_time_s']:.1f} s",
         f"sessions  {sessions or 'none'}",

@@ -44,6 +44,7 @@ from ..settings import (
     out_flag,
     out_setting,
     part,
+    quiet_flag,
     setting,
     settings_of,
     verbose_flag,
@@ -52,7 +53,7 @@ from ..settings import (
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
            "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
            "fpm_setting", "SETTING_KEY",
-           "Flag", "flag", "out_flag", "verbose_flag", "Part", "part", "add_command", "add_command_group",
+           "Flag", "flag", "out_flag", "verbose_flag", "quiet_flag", "Part", "part", "add_command", "add_command_group",
            "StageRecord", "stage_key"]
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from hfsim.cli_args import size
 from hfsim.errors import ConfigError, check_integer
-from hfsim.studies.core import ExecutorSettings, Settings, add_settings, flag_of, from_args, setting
+from hfsim.studies.core import ExecutorSettings, Settings, add_settings, flag_of, from_args, setting, settings_of
 
 
 @dataclass(frozen=True)
@@ -56,3 +56,34 @@ def test_the_error_names_the_flag_for_the_cli_and_for_python():
         PaperSettings(fpm_m=-1)
     with pytest.raises(ConfigError, match=r"^--workers must be an integer >= 1 and <= 4096; got 0$"):
         ExecutorSettings(workers=0)
+
+
+def _leaf_parsers(parser, prog=""):
+    """(prog, parser) of every command that runs (``hfsim campaign status``, ...)."""
+    groups = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not groups:
+        yield prog, parser
+    for group in groups:
+        for name, sub in group.choices.items():
+            yield from _leaf_parsers(sub, f"{prog} {name}".strip())
+
+
+def test_every_verb_is_built_from_the_contract():
+    """Every flag of every command is a settings field (add_settings), or one of the contract's
+    own hand-written flags --out, --verbose, --quiet: no verb adds an argparse argument by hand."""
+    from hfsim.cli import build_parser
+    from hfsim.settings import MADE_BY, Flag
+
+    leaves = dict(_leaf_parsers(build_parser()))
+    assert {"fly", "campaign run", "campaign status", "boundary run", "boundary predict", "reliability run",
+            "aircraft list", "aircraft check", "study", "robustness"} <= set(leaves)
+    for prog, parser in leaves.items():
+        for action in parser._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            maker = getattr(action, MADE_BY, None)
+            assert maker is not None, f"hfsim {prog}: {action.option_strings or action.dest} is hand-built"
+            if maker is Flag:
+                assert action.dest in ("out", "verbose", "quiet"), f"hfsim {prog}: {action.dest} is a Flag"
+            else:
+                assert issubclass(maker, Settings) and action.dest in {f.name for f, _ in settings_of(maker)}

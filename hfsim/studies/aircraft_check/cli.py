@@ -2,40 +2,42 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
-from ...cli_args import output_folder
 from ...files import json_safe, write_json_atomic
+from ...settings import Settings, add_command, add_command_group, from_args, out_setting, setting
 
-__all__ = ["register", "CHECK_FILE", "FIGURE_FILE"]
+__all__ = ["register", "CHECK_FILE", "FIGURE_FILE", "CheckSettings"]
 
 CHECK_FILE = "aircraft_check.json"
 FIGURE_FILE = "aircraft_check.png"
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("aircraft", help="list the shipped airframes, or check one's trim and pitch response",
-                       description="Airframes: `hfsim aircraft list` names the shipped ones; `hfsim aircraft check` "
-                       "trims one at its scenario's point and measures its pitch response. See docs/guide/aircraft.md.")
-    verbs = p.add_subparsers(dest="aircraft_verb", metavar="VERB", parser_class=type(p))
-    ls = verbs.add_parser("list", help="the shipped airframes, one line each",
-                          description="The shipped airframes: name, JSBSim model, default scenario, description.")
-    ls.set_defaults(func=cmd_list)
-    c = verbs.add_parser("check", help="trim an airframe and measure its pitch response",
-                         description="Trim the airframe at the scenario's point, fly open-loop elevator steps "
-                         "(nose up and down) and the pitch disturbance task (hfsim identify's multisine), and "
-                         "report the trim, the short period, the pitch bandwidth, nz per degree of hand and the "
-                         "fitted pitch plant, with warnings. Writes DIR/aircraft_check.json and DIR/aircraft_check.png.")
-    c.add_argument("aircraft", metavar="NAME|PATH", help="shipped aircraft name or TOML path")
-    c.add_argument("--scenario", default=None, metavar="S",
-                   help="scenario name or TOML path (default the aircraft's default_scenario)")
-    c.add_argument("--out", default="out/aircraft_check", metavar="DIR", type=output_folder("--out"),
-                   help="output folder (default out/aircraft_check)")
-    c.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
-    c.set_defaults(func=cmd_check)
-    p.set_defaults(func=lambda args: p.print_help() or 2)
+@dataclass(frozen=True, kw_only=True)
+class CheckSettings(Settings):
+    """``hfsim aircraft check``: the airframe, the scenario it is trimmed at, where the check goes."""
+
+    aircraft: str = setting(positional=True, metavar="NAME|PATH", help="shipped aircraft name or TOML path")
+    scenario: str | None = setting(None, metavar="S",
+                                   help="scenario name or TOML path (default the aircraft's default_scenario)")
+    out: str = out_setting("out/aircraft_check", help="output folder (default {default})")
+    quiet: bool = setting(switch=True, help="print nothing but warnings and errors")
+
+
+def register(sub) -> None:
+    verbs = add_command_group(
+        sub, "aircraft", help="list the shipped airframes, or check one's trim and pitch response",
+        description="Airframes: `hfsim aircraft list` names the shipped ones; `hfsim aircraft check` trims one at "
+        "its scenario's point and measures its pitch response. See docs/guide/aircraft.md.")
+    add_command(verbs, "list", help="the shipped airframes, one line each",
+                description="The shipped airframes: name, JSBSim model, default scenario, description.", func=cmd_list)
+    add_command(verbs, "check", help="trim an airframe and measure its pitch response",
+                description="Trim the airframe at the scenario's point, fly open-loop elevator steps (nose up and "
+                "down) and the pitch disturbance task (hfsim identify's multisine), and report the trim, the short "
+                "period, the pitch bandwidth, nz per degree of hand and the fitted pitch plant, with warnings. "
+                "Writes DIR/aircraft_check.json and DIR/aircraft_check.png.", flags=(CheckSettings,), func=cmd_check)
 
 
 def cmd_list(args) -> int:
@@ -54,8 +56,9 @@ def cmd_check(args) -> int:
     from .check import check_aircraft
     from .plots import plot_steps
 
-    out_dir = Path(args.out)
-    summary, steps = check_aircraft(args.aircraft, args.scenario)
+    settings = from_args(CheckSettings, args)
+    out_dir = Path(settings.out)
+    summary, steps = check_aircraft(settings.aircraft, settings.scenario)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_json_atomic(json_safe(summary), out_dir / CHECK_FILE)
     if steps:
@@ -64,7 +67,7 @@ def cmd_check(args) -> int:
             out_dir / FIGURE_FILE, dpi=110)
     for line in summary["warnings"]:
         print(f"hfsim aircraft check: warning: {line}", file=sys.stderr)
-    if not args.quiet:
+    if not settings.quiet:
         for key in ("trimmed", "trim_elevator_deg", "trim_pitch_rad", "short_period_frequency_rad_s",
                     "short_period_damping_ratio", "pitch_bandwidth_rad_s", "nz_per_hand_g_per_deg"):
             if key in summary:

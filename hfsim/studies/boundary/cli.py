@@ -18,10 +18,9 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
-from ...errors import check_output_folder, must_be
 from ...files import SUMMARY_JSON, write_parquet_atomic, write_text_atomic
-from ..core import ExecutorSettings, add_command, add_command_group, flag, from_args, out_flag, verbose_flag
-from .settings import BoundarySettings, GOOD_DESIGN_RUNS, GOOD_LEVEL
+from ..core import ExecutorSettings, add_command, add_command_group, from_args, out_flag, verbose_flag
+from .settings import BoundarySettings, GOOD_DESIGN_RUNS, GOOD_LEVEL, PredictSettings
 
 __all__ = ["register", "summary_lines"]
 
@@ -59,11 +58,7 @@ def register(subparsers) -> None:
         "(Parquet or CSV with the six factor columns by canonical name, in their units; other columns "
         "are kept), p_good (the surrogate's probability of a good flight) and label (good or poor), in "
         "input order. The surrogate is rebuilt from DIR/boundary/model.json and the dataset's flights.",
-        flags=(flag("dir", metavar="DIR", help="the folder of a finished hfsim boundary run"),
-               flag("points", metavar="POINTS", help="Parquet or CSV file of factor values, one point a row"),
-               flag("--out", required=True, metavar="PRED",
-                    help="file to write: .parquet or .csv, the rows of POINTS with p_good and label"),
-               verbose_flag("log what is read")), func=_predict)
+        flags=(PredictSettings, verbose_flag("log what is read")), func=_predict)
 
 
 def _fmt(p) -> str:
@@ -115,18 +110,13 @@ def _predict(args: argparse.Namespace) -> int:
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .study import load_boundary, predict_points, read_points
 
-    out = Path(args.out)
-    suffix = out.suffix.lower()
-    if suffix not in (".parquet", ".csv"):
-        raise must_be("--out", "a .parquet or .csv file", str(out))
-    if out.is_dir():
-        raise must_be("--out", "a file, not a folder", str(out))
-    check_output_folder("--out", out.parent if str(out.parent) else ".")
-    points = read_points(args.points)
-    result = load_boundary(args.dir)
-    pred = predict_points(result, points, where=f"POINTS {Path(args.points).name!r}")
+    settings = from_args(PredictSettings, args)  # the output file checked before anything is read
+    out = Path(settings.out)
+    points = read_points(settings.points)
+    result = load_boundary(settings.dir)
+    pred = predict_points(result, points, where=f"POINTS {Path(settings.points).name!r}")
     out.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".parquet":
+    if out.suffix.lower() == ".parquet":
         write_parquet_atomic(pred, out)
     else:
         write_text_atomic(pred.to_csv(index=False), out)

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from pathlib import Path
 
 from ...cli_args import seed_type, size
-from ...errors import check_integer, check_number, unknown_name
+from ...errors import check_integer, check_number, check_output_folder, must_be, unknown_name
 from ...seeds import check_seed_value
 from ..core import Settings, config_setting, fpm_setting, setting
 
-__all__ = ["BoundarySettings", "DEFAULT_BATCH", "DEFAULT_CANDIDATES", "DEFAULT_LEARNING", "DEFAULT_STOP_U",
+__all__ = ["BoundarySettings", "PredictSettings", "DEFAULT_BATCH", "DEFAULT_CANDIDATES", "DEFAULT_LEARNING", "DEFAULT_STOP_U",
            "GOOD_DESIGN_RUNS", "GOOD_LEVEL", "LEARNING_FUNCTIONS"]
 
 LEARNING_FUNCTIONS = ("U", "EFF")
@@ -72,6 +73,27 @@ class BoundarySettings(Settings):
         help="the two factors of the boundary map (default: pitch_observation_error_rad,elevator_motor_error_deg)")
     stop_u: float = setting(2.0, cli=False, check=lambda f, v: check_number(f, v, low=0.0, low_open=True),
                             help="stop before the budget once every candidate's label is known with U >= stop_u")
+
+
+def _prediction_file(flag: str, value) -> str:
+    """A .parquet or .csv file hfsim can write (checked before anything is read)."""
+    out = Path(value)
+    if out.suffix.lower() not in (".parquet", ".csv"):
+        raise must_be(flag, "a .parquet or .csv file", str(out))
+    if out.is_dir():
+        raise must_be(flag, "a file, not a folder", str(out))
+    check_output_folder(flag, out.parent if str(out.parent) else ".")
+    return value
+
+
+@dataclass(frozen=True, kw_only=True)
+class PredictSettings(Settings):
+    """``hfsim boundary predict``: which study predicts, where, and into which file."""
+
+    dir: str = setting(positional=True, metavar="DIR", help="the folder of a finished hfsim boundary run")
+    points: str = setting(positional=True, metavar="POINTS", help="Parquet or CSV file of factor values, one point a row")
+    out: str = setting(required=True, metavar="PRED", check=_prediction_file,
+                       help="file to write: .parquet or .csv, the rows of POINTS with p_good and label")
 
 
 DEFAULT_BATCH = BoundarySettings.batch

@@ -7,8 +7,8 @@ import argparse
 import sys
 import time
 
-from ..core import ExecutorSettings, add_command, flag, from_args, out_flag, verbose_flag
-from .settings import PaperSettings, StudySettings
+from ..core import ExecutorSettings, add_command, from_args, out_flag, verbose_flag
+from .settings import PaperSettings, StudyConfig, StudySettings
 from .stages import STAGES, STAGE_TITLES, STUDY_STAGE_TITLES
 
 __all__ = ["register"]
@@ -33,12 +33,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "given-data sensitivity, the validation of the found regions, and DIR/report/index.html. The "
         "comparison with the paper's findings is shown for the paper's config only. Run it again to resume "
         "or reuse stages.",
-        flags=(flag("config", metavar="CONFIG", help="campaign TOML file or a shipped name"), out_flag("output folder"),
+        flags=(StudyConfig, out_flag("output folder"),
                StudySettings, ExecutorSettings, verbose_flag()), func=cmd_study)
 
 
 def cmd_study(args) -> int:
-    return cmd_paper(args, config=args.config)
+    return cmd_paper(args, config=from_args(StudyConfig, args).config)
 
 
 def cmd_paper(args, config: str | None = None) -> int:

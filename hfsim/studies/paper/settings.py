@@ -11,7 +11,7 @@ from ...cli_args import SIZE_LIMITS, fpm, number, size
 from ...errors import check_integer, check_number
 from ..core import Settings, setting
 
-__all__ = ["PaperSettings", "StudySettings", "check_study_runs"]
+__all__ = ["PaperSettings", "StudySettings", "StudyConfig", "check_study_runs"]
 
 MAX_RUNS = SIZE_LIMITS["study-runs"].maximum
 
@@ -71,3 +71,10 @@ class StudySettings(Settings):
 
 PaperSettings = StudySettings
 """`hfsim paper`'s settings: the study's on the paper's config (its default)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudyConfig(Settings):
+    """``hfsim study CONFIG``: the campaign config the whole study is of."""
+
+    config: str = setting(positional=True, metavar="CONFIG", help="campaign TOML file or a shipped name")

@@ -6,7 +6,7 @@ import argparse
 import sys
 import time
 
-from ..core import ExecutorSettings, add_command, flag, from_args, out_flag, verbose_flag
+from ..core import ExecutorSettings, add_command, from_args, out_flag, part, verbose_flag
 from .settings import RobustnessSettings
 
 __all__ = ["register"]
@@ -25,10 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "one executor and resume; a finished variant stage is reused. With the shipped variants file (13 "
         "variants) and the default sizes it flies about 10300 flights and runs 13 analyses: about 13 minutes "
         "on 2 idle cores, longer on a busy machine.",
-        flags=(flag("--variants", metavar="FILE", default=None, help="variants TOML file, or a shipped name (default: "
-                    "the shipped 'default', data/variants/default.toml)"),
+        flags=(part(RobustnessSettings, only=("variants",)),
                out_flag("output folder: DIR/variants/<name>/ per variant, findings.csv, report/ (resumable)"),
-               RobustnessSettings, ExecutorSettings, verbose_flag()), func=cmd_robustness)
+               part(RobustnessSettings, skip=("variants",)), ExecutorSettings, verbose_flag()), func=cmd_robustness)
 
 
 def cmd_robustness(args) -> int:
@@ -38,14 +37,14 @@ def cmd_robustness(args) -> int:
     from .study import run_robustness
     from .variants import load_variants
 
-    variants = load_variants(args.variants)  # a bad file is one line, before any process starts
+    settings = from_args(RobustnessSettings, args)
+    variants = load_variants(settings.variants)  # a bad file is one line, before any process starts
     started = time.perf_counter()
 
     def announce(text: str) -> None:
         if not args.quiet:
             tqdm.write(f"robustness: {text}", file=sys.stderr)
 
-    settings = from_args(RobustnessSettings, args)
     with from_args(ExecutorSettings, args).executor() as executor:
         result = run_robustness(variants, args.out, executor, runs=settings.runs,
                                 validation_runs=settings.validation_runs, seed=settings.seed, quiet=args.quiet,

@@ -14,8 +14,14 @@ __all__ = ["RobustnessSettings"]
 
 @dataclass(frozen=True)
 class RobustnessSettings(Settings):
-    """The sizes and seed of a robustness study (the variants file and output folder are the
-    study's arguments)."""
+    """The variants, sizes and seed of a robustness study (the output folder is the study's
+    argument)."""
+
+    variants: str | None = setting(None, metavar="FILE",
+                                   help="variants TOML file, or a shipped name (default: the shipped 'default', "
+                                   "data/variants/default.toml)")
+    """A variants TOML file or a shipped name (None: the shipped ``default``); from Python, what
+    :func:`.variants.load_variants` accepts."""
 
     runs: int = setting(500, metavar="N", type=size("study-runs", 20), check=check_study_runs,
                         help="Monte Carlo runs of each variant's campaign (default {default}; HDMR indices need 300)")

@@ -108,13 +108,6 @@ def _pilot_keys() -> tuple[str, ...]:
     return tuple(dict.fromkeys(name for model in MODELS for name in setting_names(model)))
 
 
-def _restate(message: str, paths: list[str], prefix: str) -> str:
-    """Name a reader's field (``reference.climb_m``) by its place in the variants file."""
-    for path in sorted(paths, key=len, reverse=True):
-        message = re.sub(rf"(?<![\w.]){re.escape(path)}(?!\w)", f"{prefix}.{path}", message, count=1)
-    return message
-
-
 @dataclass(frozen=True)
 class Variant:
     """One named reading: what it changes in the shipped study's flight."""
@@ -213,7 +206,6 @@ def _scenario(field: str, value: object) -> dict[str, dict[str, object]]:
     if not isinstance(value, Mapping):
         raise must_be(field, "a table of scenario sections", value)
     keys = _scenario_keys()
-    paths = []
     for section, table in value.items():
         if section not in keys:
             raise _unknown(field, str(section), keys)
@@ -222,11 +214,7 @@ def _scenario(field: str, value: object) -> dict[str, dict[str, object]]:
         for key in table:
             if key not in keys[section]:
                 raise _unknown(f"{field}.{section}", str(key), keys[section])
-            paths.append(f"{section}.{key}")
-    try:
-        scenario_from_dict({s: dict(t) for s, t in value.items()})
-    except ConfigError as exc:
-        raise type(exc)(_restate(str(exc), paths, field)) from None
+    scenario_from_dict({s: dict(t) for s, t in value.items()}, field=field)  # names variants.<name>.scenario.<key>
     return {s: copy.deepcopy(dict(t)) for s, t in value.items()}
 
 
