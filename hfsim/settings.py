@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 from collections.abc import Callable
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
@@ -32,7 +33,8 @@ from .errors import check_integer, check_number
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
            "MADE_BY", "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
            "fpm_setting", "SETTING_KEY",
-           "Flag", "flag", "out_flag", "verbose_flag", "quiet_flag", "Part", "part", "add_command", "add_command_group"]
+           "Flag", "flag", "out_flag", "verbose_flag", "quiet_flag", "Part", "part", "add_command", "add_command_group",
+           "command_group"]
 
 SETTING_KEY = "hfsim.setting"
 """The key of a field's :class:`Setting` in its ``dataclasses.field`` metadata."""
@@ -256,10 +258,15 @@ def part(cls, *, only: tuple[str, ...] | None = None, skip: tuple[str, ...] = ()
     return Part(cls, only, skip)
 
 
-def add_command(subparsers, name: str, *, help: str, description: str, flags=(),  # noqa: A002
+def add_command(subparsers, name: str, *, help: str, description: str | None = None, flags=(),  # noqa: A002
                 func: Callable | None = None) -> argparse.ArgumentParser:
     """The subcommand `name` of `subparsers`, its `flags` in order (a settings class: all its flags;
-    a :class:`Part`: some of them; a :class:`Flag`: one hand-written flag), running `func`."""
+    a :class:`Part`: some of them; a :class:`Flag`: one hand-written flag), running `func`.
+
+    Its description (``hfsim NAME --help``) is `description`, else the docstring of `func`: one
+    text for the command's help and its function's."""
+    if description is None and func is not None and func.__doc__:
+        description = " ".join(inspect.cleandoc(func.__doc__).split())
     parser = subparsers.add_parser(name, help=help, description=description)
     for item in flags:
         if isinstance(item, Flag):
@@ -271,6 +278,22 @@ def add_command(subparsers, name: str, *, help: str, description: str, flags=(),
     if func is not None:
         parser.set_defaults(func=func)
     return parser
+
+
+def command_group(name: str, *, help: str):  # noqa: A002
+    """A decorator of a verb's ``register(subparsers)`` that adds its subcommands: the verb `name`
+    of subcommands (:func:`add_command_group`, its description the docstring of ``register``),
+    whose subparsers ``register`` is given."""
+
+    def decorate(register: Callable) -> Callable:
+        def register_group(subparsers) -> None:
+            description = " ".join(inspect.cleandoc(register.__doc__ or help).split())
+            register(add_command_group(subparsers, name, help=help, description=description))
+
+        register_group.__doc__ = register.__doc__
+        return register_group
+
+    return decorate
 
 
 def add_command_group(subparsers, name: str, *, help: str, description: str):  # noqa: A002

@@ -36,7 +36,7 @@ _EXPORTS = {
     "regions": ("HalfSpace", "Region", "as_region", "held_out_stats", "paper_region", "read_region",
                 "region_stats", "sample_region"),
     "report": ("AnalysisResult", "analyze", "write_region_validations", "write_report"),
-    "validation": ("RegionValidation", "ValidationResult", "validate_dataset", "validate_region",
+    "validation": ("RegionValidation", "validate_region",
                    "validation_table", "write_validations"),
 }
 _WHERE, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

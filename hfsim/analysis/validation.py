@@ -28,10 +28,6 @@ planted populations that a correct claim holds in at least 90 % of validations.
 ``validations.csv`` (`write_validations`) has the columns `VALIDATION_COLUMNS`, then
 p_value_in_sample, p_value_held_out, coverage_held_out, claim_low, claim_high, predicted_low,
 predicted_high, p_value_claim, claim_holds, runs_outside, failed, departed, method, fpm_m, interval.
-
-`validate_dataset` is the first version's comparison of a validation dataset with the original
-campaign (four rows: original, original inside the box, validation, validation inside the box),
-kept for its callers; `validate_region` supersedes it.
 """
 
 from __future__ import annotations
@@ -43,13 +39,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.stats import fisher_exact, norm
+from scipy.stats import norm
 
 from ..dataset import Dataset, load_dataset
 from ..errors import check_number, must_be, unknown_name
 from ..factors import table1_population
 from ..files import VALIDATIONS_CSV
-from .boxes import Box, prim_box
+from .boxes import prim_box
 from .intervals import binomial_p_value, wilson_interval
 from .labels import Labels, label_runs
 from .oblique import oblique_region
@@ -57,8 +53,7 @@ from .regions import as_region, held_out_stats, sample_region
 from .synthetic import NOISY_BAND_FPM_M, noisy_band_fpi_m, noisy_band_probability_good, synthetic_runs
 
 __all__ = [
-    "VALIDATION_COLUMNS", "RegionValidation", "ValidationResult", "binomial_p_value", "claim_prediction",
-    "validate_dataset",
+    "VALIDATION_COLUMNS", "RegionValidation", "binomial_p_value", "claim_prediction",
     "validate_region", "validation_table", "wilson_interval", "write_validations",
 ]
 
@@ -220,70 +215,6 @@ def write_validations(validations: Sequence[RegionValidation], path: str | Path)
         path = path / VALIDATIONS_FILE
     validation_table(validations).to_csv(path, index=False)
     return path
-
-
-@dataclass(frozen=True)
-class ValidationResult:
-    """Good ratios of the original campaign, inside the box, and of the validation campaign."""
-
-    box: Box
-    fpm_m: float
-    confidence: float
-    original: Labels = field(repr=False)
-    validation: Labels = field(repr=False)
-    table: pd.DataFrame = field(repr=False)
-    p_value: float
-    """One-sided Fisher exact p-value: validation good ratio > original good ratio."""
-
-    def to_frame(self) -> pd.DataFrame:
-        """Rows: original, original inside the box, validation, validation inside the box."""
-        return self.table.copy()
-
-    def ratio(self, sample: str) -> float:
-        return float(self.table.set_index("sample").loc[sample, "good_ratio"])
-
-
-def validate_dataset(
-    original_dir: str | Path | Dataset,
-    validation_dir: str | Path | Dataset,
-    box: Box,
-    *,
-    fpm_m: float | None = None,
-    confidence: float = 0.95,
-) -> ValidationResult:
-    """Compare the good ratio of a validation dataset with the original's at the same FPM.
-
-    `fpm_m` [m] defaults to the box's (the FPM it was found with).
-    """
-    fpm = box.fpm_m if fpm_m is None else fpm_m
-    if fpm is None:
-        raise must_be("fpm_m", "given (the box carries no FPM)", None)
-    original = original_dir if isinstance(original_dir, Dataset) else load_dataset(original_dir)
-    validation = validation_dir if isinstance(validation_dir, Dataset) else load_dataset(validation_dir)
-    for name in box.limits:
-        for ds in (original, validation):
-            if name not in ds.runs.columns:
-                raise unknown_name(f"factor of dataset {str(ds.path)!r}", name, ds.factors)
-    lab_o = label_runs(original, fpm_m=fpm, allow_one_class=True)
-    lab_v = label_runs(validation, fpm_m=fpm, allow_one_class=True)
-    rows = []
-    for sample, lab, mask in (
-        ("original", lab_o, None),
-        ("original inside box", lab_o, box.contains(lab_o.runs)),
-        ("validation", lab_v, None),
-        ("validation inside box", lab_v, box.contains(lab_v.runs)),
-    ):
-        good = lab.good if mask is None else lab.good[mask]
-        n, k = int(good.size), int(good.sum())
-        lo, hi = wilson_interval(k, n, confidence)
-        rows.append({"sample": sample, "n_runs": n, "n_good": k, "n_poor": n - k,
-                     "good_ratio": k / n if n else float("nan"), "ci_low": lo, "ci_high": hi,
-                     "n_failed": lab.n_failed, "n_departed": int(lab.n_departed if mask is None else
-                                                                 (lab.runs["status"][mask] == "departed").sum())})
-    table = pd.DataFrame(rows)
-    o, v = table.iloc[0], table.iloc[2]
-    _, p = fisher_exact([[v.n_good, v.n_poor], [o.n_good, o.n_poor]], alternative="greater")
-    return ValidationResult(box, float(fpm), confidence, lab_o, lab_v, table, float(p))
 
 
 # ------------------------------------------------------------------------------- calibration

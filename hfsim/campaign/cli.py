@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from ..cli_args import seed_type, size
 from ..seeds import check_seed_value
-from ..settings import (ExecutorSettings, Settings, add_command, add_command_group, from_args, out_flag, part, setting,
+from ..settings import (ExecutorSettings, Settings, add_command, command_group, from_args, out_flag, part, setting,
                         verbose_flag)
 
 __all__ = ["register", "RunSettings", "StatusSettings"]
@@ -32,9 +32,9 @@ class StatusSettings(Settings):
     dir: str = setting(positional=True, metavar="DIR", help="dataset folder")
 
 
-def register(subparsers) -> None:
-    sub = add_command_group(subparsers, "campaign", help="run Monte Carlo campaigns into Parquet datasets",
-                            description="Run a Monte Carlo campaign into a dataset folder, or report on one.")
+@command_group("campaign", help="run Monte Carlo campaigns into Parquet datasets")
+def register(sub) -> None:
+    """Run a Monte Carlo campaign into a dataset folder, or report on one."""
     add_command(
         sub, "run",
         help="fly a campaign (or resume it) into --out DIR",

@@ -35,6 +35,7 @@ from ..settings import (
     add_executor_arguments,
     add_settings,
     check_settings,
+    command_group,
     config_setting,
     executor_from_args,
     flag_of,
@@ -53,7 +54,7 @@ from ..settings import (
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
            "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
            "fpm_setting", "SETTING_KEY",
-           "Flag", "flag", "out_flag", "verbose_flag", "quiet_flag", "Part", "part", "add_command", "add_command_group",
+           "Flag", "flag", "out_flag", "verbose_flag", "quiet_flag", "Part", "part", "add_command", "add_command_group", "command_group",
            "StageRecord", "stage_key"]
 
 

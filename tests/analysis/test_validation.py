@@ -1,12 +1,12 @@
-"""validate_dataset compares good ratios with Wilson intervals on any pair of datasets;
-validate_region judges a region's validation campaign against the region's claimed densities."""
+"""Wilson intervals, and validate_region, which judges a region's validation campaign against the
+region's claimed densities."""
 
 import numpy as np
 import pytest
 
 from hfsim.analysis.boxes import Box
-from hfsim.analysis.synthetic import PLANTED_BOX, synthetic_runs, write_synthetic_dataset
-from hfsim.analysis.validation import validate_dataset, wilson_interval
+from hfsim.analysis.synthetic import PLANTED_BOX
+from hfsim.analysis.validation import wilson_interval
 from hfsim.errors import ConfigError
 from hfsim.factors import table1_population
 
@@ -27,37 +27,6 @@ def test_wilson_interval():
     lo, hi = wilson_interval(494, 500)
     assert lo < 494 / 500 < hi and hi < 1
     assert wilson_interval(0, 10)[0] == 0.0
-
-
-def test_validation_inside_planted_box_is_better(tmp_path, planted_dir):
-    # a "validation campaign" of the synthetic model, drawn uniformly inside the box
-    box = Box({k: PLANTED_BOX[k] for k in ("pitch_observation_error_rad", "dwell_time_s", "elevator_motor_error_deg")},
-              fpm_m=2.0)
-    from hfsim.analysis import sample_region
-
-    x = sample_region(box, table1_population(), 300, np.random.default_rng(11), mode="uniform")
-    frame = synthetic_runs(300, seed=11)
-    frame[list(x.columns)] = x.to_numpy()
-    from hfsim.analysis.synthetic import planted_fpi_m
-
-    frame["fpi_m"] = planted_fpi_m(frame, np.random.default_rng(12))
-    frame["status"] = "ok"
-    val_dir = write_synthetic_dataset(tmp_path / "val", frame)
-    result = validate_dataset(planted_dir, val_dir, box)
-    t = result.to_frame().set_index("sample")
-    assert list(t.index) == ["original", "original inside box", "validation", "validation inside box"]
-    assert t.loc["validation", "n_runs"] == 300 and t.loc["validation inside box", "n_runs"] == 300
-    assert t.loc["original", "good_ratio"] == pytest.approx(0.22, abs=0.03)
-    # inside the box only the weak tails of e_h and T_RT make runs poor: ~ 6 %
-    assert t.loc["validation", "good_ratio"] > 0.85
-    assert t.loc["validation", "ci_low"] > t.loc["original", "ci_high"]
-    assert result.p_value < 1e-10
-    assert np.isclose(t.loc["original inside box", "good_ratio"], t.loc["validation", "good_ratio"], atol=0.06)
-
-
-def test_validate_needs_an_fpm(planted_dir):
-    with pytest.raises(ConfigError, match=r"^fpm_m must be given \(the box carries no FPM\); got None$"):
-        validate_dataset(planted_dir, planted_dir, PAPER_BOX)
 
 
 # --- validate_region: one row of validations.csv per region ---------------------------------------

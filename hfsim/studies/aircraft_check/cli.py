@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...files import json_safe, write_json_atomic
-from ...settings import Settings, add_command, add_command_group, from_args, out_setting, setting
+from ...settings import Settings, add_command, command_group, from_args, out_setting, setting
 
 __all__ = ["register", "CHECK_FILE", "FIGURE_FILE", "CheckSettings"]
 
@@ -26,11 +26,10 @@ class CheckSettings(Settings):
     quiet: bool = setting(switch=True, help="print nothing but warnings and errors")
 
 
-def register(sub) -> None:
-    verbs = add_command_group(
-        sub, "aircraft", help="list the shipped airframes, or check one's trim and pitch response",
-        description="Airframes: `hfsim aircraft list` names the shipped ones; `hfsim aircraft check` trims one at "
-        "its scenario's point and measures its pitch response. See docs/guide/aircraft.md.")
+@command_group("aircraft", help="list the shipped airframes, or check one's trim and pitch response")
+def register(verbs) -> None:
+    """Airframes: `hfsim aircraft list` names the shipped ones; `hfsim aircraft check` trims one at its
+    scenario's point and measures its pitch response. See docs/guide/aircraft.md."""
     add_command(verbs, "list", help="the shipped airframes, one line each",
                 description="The shipped airframes: name, JSBSim model, default scenario, description.", func=cmd_list)
     add_command(verbs, "check", help="trim an airframe and measure its pitch response",

@@ -19,20 +19,17 @@ from dataclasses import asdict
 from pathlib import Path
 
 from ...files import SUMMARY_JSON, write_parquet_atomic, write_text_atomic
-from ..core import ExecutorSettings, add_command, add_command_group, from_args, out_flag, verbose_flag
+from ..core import ExecutorSettings, add_command, command_group, from_args, out_flag, verbose_flag
 from .settings import BoundarySettings, GOOD_DESIGN_RUNS, GOOD_LEVEL, PredictSettings
 
 __all__ = ["register", "summary_lines"]
 
 
-def register(subparsers) -> None:
-    sub = add_command_group(
-        subparsers, "boundary",
-        help="learn the good/poor boundary with few flights (active learning), then predict with it",
-        description="Active learning of the boundary between good and poor flights: a Gaussian-process "
-        "surrogate of the flights chooses each next batch where the label is most uncertain, so that "
-        "P(poor) and the good region are learned with a hundred or so flights instead of thousands.",
-    )
+@command_group("boundary", help="learn the good/poor boundary with few flights (active learning), then predict with it")
+def register(sub) -> None:
+    """Active learning of the boundary between good and poor flights: a Gaussian-process surrogate
+    of the flights chooses each next batch where the label is most uncertain, so that P(poor) and
+    the good region are learned with a hundred or so flights instead of thousands."""
     add_command(
         sub, "run",
         help="learn the boundary {FPI = FPM} with at most --budget flights, flying into --out DIR",

@@ -21,7 +21,7 @@ import time
 from ...cli_args import refuse_inside
 from ...errors import ConfigError, unknown_name
 from ...factors import FACTORS
-from ..core import ExecutorSettings, add_command, add_command_group, executor_from_args, from_args, out_flag, verbose_flag
+from ..core import ExecutorSettings, add_command, command_group, executor_from_args, from_args, out_flag, verbose_flag
 from .settings import FROM_DATA_METHODS, FromDataSettings, MorrisSettings, SobolSettings
 
 __all__ = ["register"]
@@ -32,15 +32,11 @@ def _flags(settings, out_help: str) -> tuple:
     return settings, out_flag(out_help), ExecutorSettings, verbose_flag("log what the study does")
 
 
-def register(subparsers) -> None:
-    sub = add_command_group(
-        subparsers, "gsa",
-        help="global sensitivity indices of the FPI (Sobol', Morris, given data)",
-        description="Global sensitivity analysis of the FPI: a Saltelli (Sobol') or Morris design "
-        "flown as a dataset, or indices of an existing campaign dataset. Each writes "
-        "DIR/indices.csv (factor, method, index, value, conf_low, conf_high), indices.json and "
-        "the bar chart indices.png.",
-    )
+@command_group("gsa", help="global sensitivity indices of the FPI (Sobol', Morris, given data)")
+def register(sub) -> None:
+    """Global sensitivity analysis of the FPI: a Saltelli (Sobol') or Morris design flown as a
+    dataset, or indices of an existing campaign dataset. Each writes DIR/indices.csv (factor,
+    method, index, value, conf_low, conf_high), indices.json and the bar chart indices.png."""
     add_command(
         sub, "sobol",
         help="Sobol' indices (S1, ST) of a Saltelli design flown into --out DIR",

@@ -128,6 +128,7 @@ __all__ = [
     "INDICES_FIGURE",
     "INDICES_JSON",
     "GsaResult",
+    "design_indices",
     "sobol_indices",
     "morris_indices",
     "from_data_indices",
@@ -143,10 +144,10 @@ MAIN_INDEX = {"sobol": "ST", "morris": "mu_star", "delta": "delta", "pawn": "paw
 """The index each method ranks factors by (:meth:`GsaResult.top`)."""
 MIN_RUNS = {"delta": 100, "pawn": 100, "rbd-fast": 100, "hdmr": 300}
 """Fewest usable (ok or departed) runs for each given-data method."""
-DEFAULT_RESAMPLES = {"delta": 50, "pawn": 100, "rbd-fast": 100, "hdmr": 20}
-"""Bootstrap size of each given-data method when `n_resamples` is not given: delta costs one KDE
-per bin per resample (50 give the std behind its interval to about 10 %), HDMR refits its
-expansion on each subsample (20 is SALib's default)."""
+DEFAULT_RESAMPLES = {"delta": 50, "pawn": 100, "rbd-fast": 100, "hdmr": 20, "sobol": 100, "morris": 1000}
+"""Bootstrap size of each method when `n_resamples` is not given: delta costs one KDE per bin per
+resample (50 give the std behind its interval to about 10 %), HDMR refits its expansion on each
+subsample (20 is SALib's default); sobol resamples base points, morris trajectories."""
 INDICES_COLUMNS = ["factor", "method", "index", "value", "conf_low", "conf_high"]
 """The columns of ``indices.csv``, in order."""
 INDICES_FIGURE = files.INDICES_PNG
@@ -472,7 +473,7 @@ def _result(method, factors, rows, confidence, out: _Output, keep, departed, set
     )
 
 
-def sobol_indices(
+def design_indices(
     design: GsaDesign,
     fpi_m,
     *,
@@ -480,19 +481,50 @@ def sobol_indices(
     status=None,
     departed: str = "cap",
     confidence: float = 0.95,
-    n_resamples: int = 100,
+    n_resamples: int | None = None,
 ) -> GsaResult:
-    """First-order (S1) and total (ST) Sobol' indices of the FPI over a :func:`sobol_design`.
+    """The indices of the FPI over a design of :func:`sobol_design` or :func:`morris_design`
+    (:func:`sobol_indices`, :func:`morris_indices` by its method).
 
     `fpi_m` [m] has one value per design row, in design-row order; `status` (the same length,
     ``ok``/``departed``/``failed``) says which rows departed or failed; without it a NaN FPI is a
-    departed run. S2 rows (factor ``a:b``) come with a second-order design. Intervals: SALib's
-    bootstrap over base points (`n_resamples`), value +- z * std at `confidence`; being a normal
-    approximation, each interval misses its index about 1 - `confidence` of the time.
+    departed run. A block of the design with a failed run is left out. `n_resamples` (default
+    :data:`DEFAULT_RESAMPLES` of the method) sizes the intervals' bootstrap at `confidence`.
     """
-    design = _check_design(design, "sobol")
+    if not isinstance(design, GsaDesign) or design.method not in _DESIGN_ANALYSES:
+        design = _check_design(design, "sobol or morris")
+    method = design.method
+    n_resamples = DEFAULT_RESAMPLES[method] if n_resamples is None else n_resamples
     confidence, n_resamples = _check_common(departed, confidence, n_resamples)
     out, keep = _design_output(design, fpi_m, status, departed)
+    rows, settings = _DESIGN_ANALYSES[method](design, out, keep, seed, confidence, n_resamples)
+    return _result(method, design.names, rows, confidence, out, keep, departed, settings)
+
+
+def sobol_indices(design: GsaDesign, fpi_m, **options) -> GsaResult:
+    """First-order (S1) and total (ST) Sobol' indices of the FPI over a :func:`sobol_design`
+    (`options` those of :func:`design_indices`: `seed`, `status`, `departed`, `confidence`,
+    `n_resamples`, default 100). S2 rows (factor ``a:b``) come with a second-order design.
+    Intervals: SALib's bootstrap over base points (`n_resamples`), value +- z * std at `confidence`; being a normal
+    approximation, each interval misses its index about 1 - `confidence` of the time.
+    """
+    return design_indices(_check_design(design, "sobol"), fpi_m, **options)
+
+
+def morris_indices(design: GsaDesign, fpi_m, **options) -> GsaResult:
+    """Morris screening indices mu_star, sigma and mu of the FPI over a :func:`morris_design`.
+
+    Elementary effects are per unit of probability of each factor [m] (see
+    :mod:`hfsim.studies.gsa.designs`): SALib's effects, which are per unit of its level grid, are
+    multiplied by ``levels / (levels - 1)``, the grid step over the probability step. `options` as
+    for :func:`design_indices` (`n_resamples` default 1000). Intervals: mu_star from SALib's
+    bootstrap of the effects (value +- z * std, not below 0); sigma and mu from a
+    percentile bootstrap over trajectories (`n_resamples`), widened to contain the estimate.
+    """
+    return design_indices(_check_design(design, "morris"), fpi_m, **options)
+
+
+def _sobol_rows(design: GsaDesign, out: _Output, keep, seed, confidence: float, n_resamples: int):
     second = bool(design.settings["second_order"])
 
     with _salib():
@@ -510,31 +542,10 @@ def sobol_indices(
                                        si["S2"][j, k], si["S2_conf"][j, k]))
     settings = {"n": design.settings["n"], "n_used": int(keep.sum() // design.block_size),
                 "second_order": second, "n_resamples": n_resamples}
-    return _result("sobol", design.names, rows, confidence, out, keep, departed, settings)
+    return rows, settings
 
 
-def morris_indices(
-    design: GsaDesign,
-    fpi_m,
-    *,
-    seed: int | np.random.SeedSequence,
-    status=None,
-    departed: str = "cap",
-    confidence: float = 0.95,
-    n_resamples: int = 1000,
-) -> GsaResult:
-    """Morris screening indices mu_star, sigma and mu of the FPI over a :func:`morris_design`.
-
-    Elementary effects are per unit of probability of each factor [m] (see
-    :mod:`hfsim.studies.gsa.designs`): SALib's effects, which are per unit of its level grid, are
-    multiplied by ``levels / (levels - 1)``, the grid step over the probability step. `fpi_m`,
-    `status` as for :func:`sobol_indices` (one per design row, in order). Intervals: mu_star from
-    SALib's bootstrap of the effects (value +- z * std, not below 0); sigma and mu from a
-    percentile bootstrap over trajectories (`n_resamples`), widened to contain the estimate.
-    """
-    design = _check_design(design, "morris")
-    confidence, n_resamples = _check_common(departed, confidence, n_resamples)
-    out, keep = _design_output(design, fpi_m, status, departed)
+def _morris_rows(design: GsaDesign, out: _Output, keep, seed, confidence: float, n_resamples: int):
     levels = int(design.settings["levels"])
     scale = levels / (levels - 1.0)
     x, y = design.unit[keep], out.y[keep]
@@ -562,7 +573,10 @@ def morris_indices(
             rows.append(_row("morris", name, index, scale * float(si[index][j]), low, high))
     settings = {"trajectories": design.settings["trajectories"], "n_used": n_traj, "levels": levels,
                 "effect_unit": "m per unit probability", "n_resamples": n_resamples}
-    return _result("morris", design.names, rows, confidence, out, keep, departed, settings)
+    return rows, settings
+
+
+_DESIGN_ANALYSES = {"sobol": _sobol_rows, "morris": _morris_rows}
 
 
 def _elementary_effects(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -18,18 +18,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_command(
         sub, "identify",
         help="identify a pilot-plus-aircraft pitch loop with a multisine disturbance",
-        description="Fly the compensatory pitch-attitude disturbance task (altitude term off, theta_c the trim "
-        "pitch, a sum of 10 sines added to the hand after the neuromuscular dynamics, 80 s window after a 20 s "
-        "run-in) with one pilot of CONFIG's pilot model at the Table 1 medians (each overridable by --factor), "
-        "and estimate the loop: crossover, phase and gain margins, effective delay, linear fraction (and, for the "
-        "discrete pilot, the scan cycle's spectral radius). Writes DIR/identify.json and DIR/bode.png. "
-        "See docs/pilots.md.",
         # the executor's flags serve --runs; --quiet serves every mode
         flags=(part(IdentifySettings, only=("config",)), out_flag("output folder"),
                part(IdentifySettings, skip=("config",)), ExecutorSettings), func=cmd_identify)
 
 
 def cmd_identify(args) -> int:
+    """Fly the compensatory pitch-attitude disturbance task (altitude term off, theta_c the trim
+    pitch, a sum of 10 sines added to the hand after the neuromuscular dynamics, 80 s window after a
+    20 s run-in) with one pilot of CONFIG's pilot model at the Table 1 medians (each overridable by
+    --factor), and estimate the loop: crossover, phase and gain margins, effective delay, linear
+    fraction (and, for the discrete pilot, the scan cycle's spectral radius). Writes
+    DIR/identify.json and DIR/bode.png. See docs/pilots.md."""
 
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from .run import check_setup, identify, identify_population, parse_factors

@@ -18,30 +18,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_command(
         sub, "paper",
         help="the whole study: campaign, tornado, analysis, validation, report",
-        description="Reproduce Yang et al. (2014) end to end: the Table 1 Monte Carlo campaign, "
-        "the Table 2 tornado, the KDE/k-NN/PRIM analysis, a validation campaign inside the "
-        "good-region box, and DIR/report/index.html. Run it again to resume or reuse stages.",
         flags=(out_flag("output folder (default out/paper)", required=False, default="out/paper"),
                PaperSettings, ExecutorSettings, verbose_flag()), func=cmd_paper)
 
     add_command(
         sub, "study",
         help="the whole study of any campaign config: campaign, tornado, analysis, validation, report",
-        description="hfsim paper's stages for any campaign config (its aircraft, scenario, pilot and "
-        "population): the Monte Carlo campaign, the tornado (from the config's [tornado] section, else the "
-        "population's medians with its 25 % and 75 % quantiles as low and high), the analysis, the "
-        "given-data sensitivity, the validation of the found regions, and DIR/report/index.html. The "
-        "comparison with the paper's findings is shown for the paper's config only. Run it again to resume "
-        "or reuse stages.",
         flags=(StudyConfig, out_flag("output folder"),
                StudySettings, ExecutorSettings, verbose_flag()), func=cmd_study)
 
 
 def cmd_study(args) -> int:
+    """hfsim paper's stages for any campaign config (its aircraft, scenario, pilot and population):
+    the Monte Carlo campaign, the tornado (from the config's [tornado] section, else the
+    population's medians with its 25 % and 75 % quantiles as low and high), the analysis, the
+    given-data sensitivity, the validation of the found regions, and DIR/report/index.html. The
+    comparison with the paper's findings is shown for the paper's config only. Run it again to
+    resume or reuse stages."""
     return cmd_paper(args, config=from_args(StudyConfig, args).config)
 
 
 def cmd_paper(args, config: str | None = None) -> int:
+    """Reproduce Yang et al. (2014) end to end: the Table 1 Monte Carlo campaign, the Table 2
+    tornado, the KDE/k-NN/PRIM analysis, a validation campaign inside the good-region box, and
+    DIR/report/index.html. Run it again to resume or reuse stages."""
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from tqdm import tqdm
 

@@ -15,20 +15,17 @@ import math
 from dataclasses import asdict
 
 from ...cli_args import refuse_unused
-from ..core import ExecutorSettings, add_command, add_command_group, from_args, out_flag, part, verbose_flag
+from ..core import ExecutorSettings, add_command, command_group, from_args, out_flag, part, verbose_flag
 from .settings import ReliabilitySettings
 
 __all__ = ["register"]
 
 
-def register(subparsers) -> None:
-    sub = add_command_group(
-        subparsers, "reliability",
-        help="rare-event probability of a poor or departed flight (subset simulation)",
-        description="Rare-event estimation: the probability that a pilot of the population flies "
-        "a poor flight (FPI above the margin) or departs, with flights chosen level by level "
-        "(subset simulation) instead of a Monte Carlo sample.",
-    )
+@command_group("reliability", help="rare-event probability of a poor or departed flight (subset simulation)")
+def register(sub) -> None:
+    """Rare-event estimation: the probability that a pilot of the population flies a poor flight
+    (FPI above the margin) or departs, with flights chosen level by level (subset simulation)
+    instead of a Monte Carlo sample."""
     add_command(
         sub, "run",
         help="estimate P(FPI > FPM or departed), flying into --out DIR",

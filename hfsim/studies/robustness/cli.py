@@ -16,21 +16,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_command(
         sub, "robustness",
         help="the whole study under each named reading of the paper: which findings hold",
-        description="Repeat the study (campaign, tornado, analysis, validation inside the paper's box and the "
-        "oblique region) under each variant of a variants file: named readings of what the paper leaves "
-        "unspecified (a 300 m climb, true integrals, noise errors, T_RT as a pure delay, a human-like pilot, "
-        "...). Writes "
-        "DIR/findings.csv (one row per variant), the factor ranks, a heat map and DIR/report/index.html, which "
-        "says which findings are robust and which depend on a reading. The variants' datasets fly at once on "
-        "one executor and resume; a finished variant stage is reused. With the shipped variants file (13 "
-        "variants) and the default sizes it flies about 10300 flights and runs 13 analyses: about 13 minutes "
-        "on 2 idle cores, longer on a busy machine.",
         flags=(part(RobustnessSettings, only=("variants",)),
                out_flag("output folder: DIR/variants/<name>/ per variant, findings.csv, report/ (resumable)"),
                part(RobustnessSettings, skip=("variants",)), ExecutorSettings, verbose_flag()), func=cmd_robustness)
 
 
 def cmd_robustness(args) -> int:
+    """Repeat the study (campaign, tornado, analysis, validation inside the paper's box and the
+    oblique region) under each variant of a variants file: named readings of what the paper leaves
+    unspecified (a 300 m climb, true integrals, noise errors, T_RT as a pure delay, a human-like
+    pilot, ...). Writes DIR/findings.csv (one row per variant), the factor ranks, a heat map and
+    DIR/report/index.html, which says which findings are robust and which depend on a reading. The
+    variants' datasets fly at once on one executor and resume; a finished variant stage is reused.
+    With the shipped variants file (13 variants) and the default sizes it flies about 10300 flights
+    and runs 13 analyses: about 13 minutes on 2 idle cores, longer on a busy machine."""
     # on use: `hfsim --help` imports nothing heavy (tests/test_architecture.py)
     from tqdm import tqdm
 
