@@ -325,6 +325,25 @@ def test_cli_help_states_the_library_defaults():
         assert fragment in text, fragment
 
 
+def test_python_callers_get_the_flags_messages_and_the_documented_defaults():
+    """reliability_study takes ReliabilitySettings' fields: a bad value is the CLI's one line (the
+    flag named, never rewritten), and each method's default per-level N is the help's."""
+    from hfsim.studies.reliability.settings import DEFAULT_PER_LEVEL as BY_METHOD
+    from hfsim.studies.reliability.study import reliability_study
+
+    factory = AnalyticFactory("linear")
+    with pytest.raises(ConfigError, match=r"^--fpm must be a finite number > 0 \[m\]; got -1$"):
+        reliability_study("paper", fpm_m=-1, flyer_factory=factory)
+    with pytest.raises(ConfigError, match=r"^--per-level must be such that p0 \* per_level is a whole number"):
+        reliability_study("paper", fpm_m=10.0, per_level=25, flyer_factory=factory)
+    with pytest.raises(ConfigError, match=r"^--batch must be an integer >= 1; got 0$"):
+        reliability_study("paper", fpm_m=10.0, method="ak-subset", batch_size=0, flyer_factory=factory)
+    for method in BY_METHOD:
+        study = reliability_study("paper", fpm_m=10.0, method=method, flyer_factory=factory)
+        assert study.per_level == BY_METHOD[method], method
+    assert BY_METHOD["nais"] == BY_METHOD["subset"] == 1000
+
+
 @pytest.mark.jsbsim
 @pytest.mark.slow
 def test_fly_from_replays_a_run_of_a_reliability_dataset(tmp_path):

@@ -10,17 +10,31 @@ from ...errors import check_integer, check_number, unknown_name
 from ...seeds import check_seed_value
 from ..core import Settings, config_setting, fpm_setting, setting
 
-__all__ = ["METHODS", "DEFAULT_P0", "DEFAULT_PER_LEVEL", "DEFAULT_MAX_FLIGHTS", "DEFAULT_AK_TARGET_COV",
+__all__ = ["METHODS", "METHOD_DEFAULTS", "MethodDefaults", "DEFAULT_P0", "DEFAULT_PER_LEVEL", "DEFAULT_MAX_FLIGHTS", "DEFAULT_AK_TARGET_COV",
            "DEFAULT_AK_BATCH", "MAX_REPEATS", "ReliabilitySettings"]
 
-METHODS = ("subset", "ak-subset", "nais")
-"""The estimators of ``--method`` (a method more is one name more here, and its branch in :mod:`.study`)."""
+@dataclass(frozen=True)
+class MethodDefaults:
+    """What an estimator of ``--method`` uses when the flags do not say."""
+
+    per_level: int
+    """Samples per level: flights (subset, nais), surrogate samples (ak-subset)."""
+    max_flights: int
+    """The flight budget (subset and nais: only with a target CoV or repeats)."""
+
+
+METHOD_DEFAULTS = {
+    "subset": MethodDefaults(per_level=1000, max_flights=20_000),
+    "ak-subset": MethodDefaults(per_level=150_000, max_flights=1000),
+    "nais": MethodDefaults(per_level=1000, max_flights=20_000),
+}
+"""The estimators of ``--method`` and their defaults: a method more is one line here, and its
+branch in :mod:`.study`."""
+METHODS = tuple(METHOD_DEFAULTS)
+DEFAULT_PER_LEVEL = {method: d.per_level for method, d in METHOD_DEFAULTS.items()}
+DEFAULT_MAX_FLIGHTS = {method: d.max_flights for method, d in METHOD_DEFAULTS.items()}
 DEFAULT_P0 = 0.1
 """Conditional probability of each intermediate level of subset simulation. [1]"""
-DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000, "nais": 1000}
-"""Samples per level when none is given: flights (subset, nais), surrogate samples (ak-subset)."""
-DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
-"""The flight budget when none is given (subset: only with a target CoV, which repeats runs)."""
 DEFAULT_AK_TARGET_COV = 0.1
 """ak-subset's total CoV aimed at when none is given. [1]"""
 DEFAULT_AK_BATCH = 10
@@ -83,8 +97,9 @@ class ReliabilitySettings(Settings):
                         help="conditional probability of each intermediate level, in (0, 0.5] (default {default})")
     max_flights: int | None = setting(None, type=size("max-flights"), metavar="N",
                                       check=lambda f, v: check_integer(f, v, minimum=1),
-                                      help=f"flight budget (default {DEFAULT_MAX_FLIGHTS['subset']} for subset with "
-                                      f"--target-cov, {DEFAULT_MAX_FLIGHTS['ak-subset']} for ak-subset)")
+                                      help=f"flight budget (default {DEFAULT_MAX_FLIGHTS['subset']} for subset and nais "
+                                      f"with --target-cov or --repeats, {DEFAULT_MAX_FLIGHTS['ak-subset']} for "
+                                      "ak-subset)")
     batch_size: int | None = setting(None, flag="--batch", type=size("batch"), metavar="N",
                                      check=lambda f, v: check_integer(f, v, minimum=1),
                                      help="ak-subset: flights per round, at least the number of workers "
