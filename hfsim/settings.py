@@ -22,16 +22,19 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 from collections.abc import Callable
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
-from .cli_args import output_folder, size
-from .errors import check_integer
+from .cli_args import fpm, output_folder, size
+from .errors import check_integer, check_number
 
 __all__ = ["Setting", "Settings", "setting", "settings_of", "flag_of", "check_settings", "add_settings", "from_args",
-           "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "SETTING_KEY",
-           "Flag", "flag", "out_flag", "verbose_flag", "Part", "part", "add_command", "add_command_group"]
+           "MADE_BY", "ExecutorSettings", "add_executor_arguments", "executor_from_args", "out_setting", "config_setting",
+           "fpm_setting", "SETTING_KEY",
+           "Flag", "flag", "out_flag", "verbose_flag", "quiet_flag", "Part", "part", "add_command", "add_command_group",
+           "command_group"]
 
 SETTING_KEY = "hfsim.setting"
 """The key of a field's :class:`Setting` in its ``dataclasses.field`` metadata."""
@@ -146,7 +149,7 @@ def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] 
         default = None if f.default is MISSING else f.default
         names = (_flag(f, s), *s.aliases)
         if s.switch:
-            target.add_argument(*names, dest=f.name, action="store_true", help=_help(f, s))
+            _made_by(target.add_argument(*names, dest=f.name, action="store_true", help=_help(f, s)), cls)
             continue
         options: dict[str, Any] = {"help": _help(f, s), "metavar": s.metavar}
         if s.type is not None:
@@ -161,9 +164,18 @@ def add_settings(parser: argparse.ArgumentParser, cls, *, skip: tuple[str, ...] 
         if s.positional:
             if f.default is not MISSING:
                 options.update(nargs="?", default=default)
-            target.add_argument(f.name, **options)
+            _made_by(target.add_argument(f.name, **options), cls)
         else:
-            target.add_argument(*names, dest=f.name, default=default, required=s.required, **options)
+            _made_by(target.add_argument(*names, dest=f.name, default=default, required=s.required, **options), cls)
+
+
+MADE_BY = "hfsim_made_by"
+"""The attribute of a parser's action that says what made it: the settings class of a setting's
+flag, or ``Flag`` for one of the contract's hand-written flags (``--out``, ``--verbose``, ``--quiet``)."""
+
+
+def _made_by(action: argparse.Action, maker) -> None:
+    setattr(action, MADE_BY, maker)
 
 
 def from_args(cls, args: argparse.Namespace, **extra):
@@ -174,6 +186,25 @@ def from_args(cls, args: argparse.Namespace, **extra):
             values[f.name] = tuple(values[f.name] or ())
     values.update(extra)
     return cls(**values)
+
+
+CONFIG_HELP = ("campaign TOML file or a shipped name: its population, scenario, aircraft and pilot "
+               "(default: {default}, the Table 1 population)")
+
+
+def config_setting(default: str = "paper", *, help: str = CONFIG_HELP):  # noqa: A002
+    """The campaign config of a study (the positional ``CONFIG``): a campaign TOML file or a
+    shipped name (a :class:`~hfsim.campaign.config.CampaignConfig` from Python)."""
+    return setting(default, positional=True, metavar="CONFIG", help=help)
+
+
+def _positive_m(flag: str, value):
+    return check_number(flag, value, low=0.0, low_open=True, unit="m")
+
+
+def fpm_setting(*, help: str):  # noqa: A002
+    """The required flight performance margin ``--fpm M`` of a study (field ``fpm_m``), > 0. [m]"""
+    return setting(flag="--fpm", required=True, type=fpm, metavar="M", unit="m", check=_positive_m, help=help)
 
 
 def out_setting(default: Any = MISSING, *, help: str, required: bool = False, metavar: str = "DIR"):
@@ -208,6 +239,11 @@ def verbose_flag(help: str = "log each step") -> Flag:  # noqa: A002
     return flag("--verbose", action="store_true", help=help)
 
 
+def quiet_flag(help: str = "no progress display") -> Flag:  # noqa: A002
+    """``--quiet`` of a command that does not fly (a flying one has :class:`ExecutorSettings`'s)."""
+    return flag("--quiet", action="store_true", help=help)
+
+
 @dataclass(frozen=True)
 class Part:
     """Some of the flags of a settings class (:func:`add_settings`'s `only` and `skip`)."""
@@ -222,14 +258,19 @@ def part(cls, *, only: tuple[str, ...] | None = None, skip: tuple[str, ...] = ()
     return Part(cls, only, skip)
 
 
-def add_command(subparsers, name: str, *, help: str, description: str, flags=(),  # noqa: A002
+def add_command(subparsers, name: str, *, help: str, description: str | None = None, flags=(),  # noqa: A002
                 func: Callable | None = None) -> argparse.ArgumentParser:
     """The subcommand `name` of `subparsers`, its `flags` in order (a settings class: all its flags;
-    a :class:`Part`: some of them; a :class:`Flag`: one hand-written flag), running `func`."""
+    a :class:`Part`: some of them; a :class:`Flag`: one hand-written flag), running `func`.
+
+    Its description (``hfsim NAME --help``) is `description`, else the docstring of `func`: one
+    text for the command's help and its function's."""
+    if description is None and func is not None and func.__doc__:
+        description = " ".join(inspect.cleandoc(func.__doc__).split())
     parser = subparsers.add_parser(name, help=help, description=description)
     for item in flags:
         if isinstance(item, Flag):
-            parser.add_argument(*item.names, **item.options)
+            _made_by(parser.add_argument(*item.names, **item.options), Flag)
         elif isinstance(item, Part):
             add_settings(parser, item.cls, only=item.only, skip=item.skip)
         else:
@@ -237,6 +278,22 @@ def add_command(subparsers, name: str, *, help: str, description: str, flags=(),
     if func is not None:
         parser.set_defaults(func=func)
     return parser
+
+
+def command_group(name: str, *, help: str):  # noqa: A002
+    """A decorator of a verb's ``register(subparsers)`` that adds its subcommands: the verb `name`
+    of subcommands (:func:`add_command_group`, its description the docstring of ``register``),
+    whose subparsers ``register`` is given."""
+
+    def decorate(register: Callable) -> Callable:
+        def register_group(subparsers) -> None:
+            description = " ".join(inspect.cleandoc(register.__doc__ or help).split())
+            register(add_command_group(subparsers, name, help=help, description=description))
+
+        register_group.__doc__ = register.__doc__
+        return register_group
+
+    return decorate
 
 
 def add_command_group(subparsers, name: str, *, help: str, description: str):  # noqa: A002

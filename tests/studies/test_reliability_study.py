@@ -311,23 +311,37 @@ def test_cli_errors_are_one_line(tmp_path, args, fragments):
 
 
 def test_cli_help_states_the_library_defaults():
-    from hfsim.studies.reliability import cli
+    """The help is made from ReliabilitySettings, whose defaults the estimators use."""
     from hfsim.studies.reliability.ak_subset import DEFAULT_AK_PER_LEVEL
-    from hfsim.studies.reliability.study import METHODS
-    from hfsim.studies.reliability.subset import DEFAULT_P0, DEFAULT_PER_LEVEL
+    from hfsim.studies.reliability.settings import DEFAULT_PER_LEVEL as BY_METHOD
+    from hfsim.studies.reliability.subset import DEFAULT_PER_LEVEL
 
-    assert cli._METHODS == METHODS
-    assert cli._DEFAULT_P0 == DEFAULT_P0
-    assert cli._DEFAULT_PER_LEVEL == {"subset": DEFAULT_PER_LEVEL, "ak-subset": DEFAULT_AK_PER_LEVEL,
-                                      "nais": DEFAULT_PER_LEVEL}
-    assert cli._DEFAULT_AK_TARGET == DEFAULT_AK_TARGET_COV and cli._DEFAULT_MAX_FLIGHTS == DEFAULT_MAX_FLIGHTS
-    assert cli._DEFAULT_AK_BATCH == DEFAULT_AK_BATCH
+    assert (DEFAULT_PER_LEVEL, DEFAULT_AK_PER_LEVEL) == (BY_METHOD["subset"], BY_METHOD["ak-subset"])
     proc = run_hfsim("reliability", "run", "--help")
     assert proc.returncode == 0
     text = " ".join(proc.stdout.split())
     for fragment in ("--target-cov", "CoV of their mean", "T/2", "departed flight is the worst outcome",
                      "DIR/reliability/summary.json", "default 0.1", "default 1000", "default 150000"):
         assert fragment in text, fragment
+
+
+def test_python_callers_get_the_flags_messages_and_the_documented_defaults():
+    """reliability_study takes ReliabilitySettings' fields: a bad value is the CLI's one line (the
+    flag named, never rewritten), and each method's default per-level N is the help's."""
+    from hfsim.studies.reliability.settings import DEFAULT_PER_LEVEL as BY_METHOD
+    from hfsim.studies.reliability.study import reliability_study
+
+    factory = AnalyticFactory("linear")
+    with pytest.raises(ConfigError, match=r"^--fpm must be a finite number > 0 \[m\]; got -1$"):
+        reliability_study("paper", fpm_m=-1, flyer_factory=factory)
+    with pytest.raises(ConfigError, match=r"^--per-level must be such that p0 \* per_level is a whole number"):
+        reliability_study("paper", fpm_m=10.0, per_level=25, flyer_factory=factory)
+    with pytest.raises(ConfigError, match=r"^--batch must be an integer >= 1; got 0$"):
+        reliability_study("paper", fpm_m=10.0, method="ak-subset", batch_size=0, flyer_factory=factory)
+    for method in BY_METHOD:
+        study = reliability_study("paper", fpm_m=10.0, method=method, flyer_factory=factory)
+        assert study.per_level == BY_METHOD[method], method
+    assert BY_METHOD["nais"] == BY_METHOD["subset"] == 1000
 
 
 @pytest.mark.jsbsim
