@@ -17,7 +17,7 @@ import json
 import logging
 import os
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -603,6 +603,14 @@ def _row_groups(part: Path, columns: list[str]):
             yield f.read_row_group(i, columns=columns)
     except (pa.ArrowException, OSError, ValueError) as exc:
         raise _bad_shard(part, str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+
+
+def row_groups(path: str | Path, columns) -> Iterator:
+    """The runs of the dataset folder `path` as pyarrow Tables of `columns`, one per row group of
+    each committed shard, in shard order (not sorted by run_id): for a reader that streams (a row
+    group at a time in memory). The dataset's checks are :func:`load_dataset`'s, not made here."""
+    for part in shards(path, RUNS_DIR):
+        yield from _row_groups(part, list(columns))
 
 
 def _rows_of(part: Path) -> int:

@@ -98,8 +98,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+import pyarrow.compute as pc
 
-from ..errors import check_integer, check_number, unknown_name
+from ..dataset import is_dataset, row_groups
+from ..errors import check_integer, check_number, must_be, unknown_name
+from ..schema import STATUS_FAILED, STATUS_OK
 from ..seeds import check_seed
 from .labels import Labels
 from .settings import METRICS
@@ -145,6 +148,12 @@ _KERNEL_REACH = 6.0
 """Bandwidths beyond which the Gaussian kernel is taken as 0 (exp(-18) relative)."""
 _DIRECT_RUNS = 20_000
 """Up to this many runs, resamples are drawn run by run; above, bin by bin (cheaper then)."""
+_QUANTILE_BINS = 1 << 16
+"""Histogram bins of a class's range in which a streamed binning finds its quartiles' order statistics."""
+STREAM_ABOVE_RUNS = 2_000_000
+"""Above this many usable runs (and where the labels are those of a dataset folder), the factors
+are binned by streaming the folder's row groups (`_stream_bins`), not from the labels' columns:
+the same bins with one row group in memory. Below, the in-memory binning (the paper's numbers)."""
 _BATCH_ROWS = 128
 """Resamples convolved at once: memory about 2 * 128 rows * 2048 complex nodes per class."""
 
@@ -179,8 +188,12 @@ def silverman_bandwidth(x: np.ndarray) -> float:
     x = np.asarray(x, float)
     sd = float(np.std(x, ddof=1)) if x.size > 1 else 0.0
     q75, q25 = np.percentile(x, [75, 25]) if x.size else (0.0, 0.0)
+    return _silverman(x.size, sd, q25, q75)
+
+
+def _silverman(n: int, sd: float, q25: float, q75: float) -> float:
     spread = min(sd, (q75 - q25) / 1.349) if q75 > q25 else sd
-    return 0.9 * spread * max(x.size, 1) ** -0.2
+    return 0.9 * spread * max(n, 1) ** -0.2
 
 
 def _binned_bandwidth(counts: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -311,29 +324,36 @@ def _distance(metric: str, f: np.ndarray, g: np.ndarray, cf: np.ndarray, cg: np.
     return np.abs(ecdf_f - ecdf_g).max(axis=1)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class FactorDensities:
-    """The good and poor KDE curves of one factor on its grid."""
+    """The good and poor KDE curves of one factor on its grid.
+
+    ``grid``: the grid nodes [factor unit]; ``density_good``, ``density_poor``: the two classes'
+    KDEs on it [1/factor unit]; ``bandwidth_good``, ``bandwidth_poor``: their Silverman bandwidths
+    [factor unit]; ``reflect_low``, ``reflect_high``: True where the grid starts (ends) at a bound
+    of the support (reflection applied); ``null_scores``: the raw distances of the label
+    permutations (the null of ``score_raw``); ``bootstrap_scores``: the score of each bootstrap
+    resample (``D*``; for tv, the leave-one-out TV); ``score_replicates``: ``score - (D* -
+    mean(D*))``, whose quantiles are the score interval and whose ranks among the factors the
+    rank interval.
+    """
 
     factor: str
-    grid: np.ndarray = field(repr=False)
-    """Grid nodes, in the factor's unit."""
-    density_good: np.ndarray = field(repr=False)
-    """KDE of the good runs on the grid. [1/unit]"""
-    density_poor: np.ndarray = field(repr=False)
+    grid: np.ndarray
+    density_good: np.ndarray
+    density_poor: np.ndarray
     bandwidth_good: float
-    """Silverman bandwidth of the good runs. [unit]"""
     bandwidth_poor: float
     reflect_low: bool
-    """True where the grid starts at the support's lower bound (reflection applied)."""
     reflect_high: bool
-    null_scores: np.ndarray = field(repr=False)
-    """Raw distances of the label permutations (the null of ``score_raw``)."""
-    bootstrap_scores: np.ndarray = field(repr=False)
-    """The score of each bootstrap resample (``D*``; for tv, the leave-one-out TV)."""
-    score_replicates: np.ndarray | None = field(default=None, repr=False)
-    """``score - (D* - mean(D*))``: their quantiles are the score interval, their ranks among
-    the factors the rank interval."""
+    null_scores: np.ndarray
+    bootstrap_scores: np.ndarray
+    score_replicates: np.ndarray | None = None
+
+    def __repr__(self) -> str:  # the arrays by their sizes
+        return (f"FactorDensities(factor={self.factor!r}, nodes={self.grid.size}, bandwidth_good={self.bandwidth_good!r}, "
+                f"bandwidth_poor={self.bandwidth_poor!r}, permutations={self.null_scores.size}, "
+                f"bootstrap={self.bootstrap_scores.size})")
 
     def to_frame(self) -> pd.DataFrame:
         return pd.DataFrame(
@@ -390,21 +410,151 @@ class _Binned:
     nodes_poor: np.ndarray = field(repr=False)
 
 
-def _bin_factor(x: np.ndarray, good: np.ndarray, support: tuple[float, float]) -> _Binned:
-    xg, xp = x[good], x[~good]
-    hg, hp = silverman_bandwidth(xg), silverman_bandwidth(xp)
+def _grid(x_min: float, x_max: float, hg: float, hp: float, support: tuple[float, float]):
+    """A factor's grid (see the module docstring) from its pooled range and raw class bandwidths:
+    (grid, dx, reflect_low, reflect_high)."""
     pad = _PAD_BANDWIDTHS * max(hg, hp, 1e-12)
     low_s, high_s = support
-    lo, hi = float(x.min()) - pad, float(x.max()) + pad
+    lo, hi = float(x_min) - pad, float(x_max) + pad
     reflect_low, reflect_high = lo <= low_s, hi >= high_s
     lo, hi = max(lo, low_s), min(hi, high_s)
     wanted = _NODES_PER_BANDWIDTH * (hi - lo) / max(min(hg, hp), 1e-12)
     nodes = int(np.clip(2 ** np.ceil(np.log2(max(wanted, 2.0))), MIN_GRID_POINTS, GRID_POINTS))
     grid = np.linspace(lo, hi, nodes)
-    dx = float(grid[1] - grid[0])
-    ig, ip = (np.clip(np.rint((v - lo) / dx).astype(np.int64), 0, nodes - 1) for v in (xg, xp))
-    return _Binned(grid, dx, bool(reflect_low), bool(reflect_high),
-                   np.bincount(ig, minlength=nodes), np.bincount(ip, minlength=nodes), ig, ip)
+    return grid, float(grid[1] - grid[0]), bool(reflect_low), bool(reflect_high)
+
+
+def _node_of(v: np.ndarray, grid: np.ndarray, dx: float) -> np.ndarray:
+    """The nearest grid node of each value."""
+    return np.clip(np.rint((v - grid[0]) / dx).astype(np.int64), 0, grid.size - 1)
+
+
+def _bin_factor(x: np.ndarray, good: np.ndarray, support: tuple[float, float]) -> _Binned:
+    xg, xp = x[good], x[~good]
+    grid, dx, reflect_low, reflect_high = _grid(x.min(), x.max(), silverman_bandwidth(xg), silverman_bandwidth(xp),
+                                                support)
+    ig, ip = _node_of(xg, grid, dx), _node_of(xp, grid, dx)
+    return _Binned(grid, dx, reflect_low, reflect_high,
+                   np.bincount(ig, minlength=grid.size), np.bincount(ip, minlength=grid.size), ig, ip)
+
+
+def _stream_chunks(labels: Labels, factors, with_ids: bool = False):
+    """The usable runs of the labels' dataset folder, one row group at a time: ({factor: values},
+    good, run ids or None)."""
+    columns = dict.fromkeys([*labels.factors, labels.column, "status", *(["run_id"] if with_ids else [])])
+    for table in row_groups(labels.dataset.path, list(columns)):
+        status = table.column("status")
+        ok, failed = (pc.fill_null(pc.equal(status, s), False).to_numpy(zero_copy_only=False)
+                      for s in (STATUS_OK, STATUS_FAILED))
+        x = {n: np.asarray(table.column(n).to_numpy(zero_copy_only=False), float) for n in labels.factors}
+        keep, good = labels.classify(x, table.column(labels.column).to_numpy(zero_copy_only=False), ok, failed)
+        ids = table.column("run_id").to_numpy()[keep] if with_ids else None
+        yield {n: x[n][keep] for n in factors}, good, ids
+
+
+def _quantile_bin(v: np.ndarray, low: float, high: float) -> np.ndarray:
+    scale = _QUANTILE_BINS / (high - low) if high > low else 0.0
+    return np.clip(((v - low) * scale).astype(np.int64), 0, _QUANTILE_BINS - 1)
+
+
+def _percentile_ranks(n: int) -> list[tuple[int, int, float]]:
+    """(lower rank, upper rank, weight) of numpy's linear percentiles 75 and 25 of n values."""
+    out = []
+    for q in (0.75, 0.25):
+        virtual = (n - 1) * q
+        below = float(np.floor(virtual))
+        out.append((int(below), min(int(below) + 1, n - 1), virtual - below))
+    return out
+
+
+def _lerp(a: float, b: float, t: float) -> float:
+    """numpy's linear interpolation of a percentile between two order statistics (bit for bit)."""
+    diff = b - a
+    return b - diff * (1 - t) if t >= 0.5 else a + diff * t
+
+
+def _stream_bins(labels: Labels, factors) -> dict[str, _Binned] | None:
+    """Every factor of `factors` binned as `_bin_factor` bins it, reading the labels' dataset a row
+    group at a time (memory: one row group and the counts), in four passes: each class's count,
+    sum and range; its squared deviations and a 65,536-bin histogram; the values of the bins that
+    hold the order statistics of its quartiles (numpy's linear percentiles, exactly); then the grid
+    and the bin counts (and, for a class of at most `_DIRECT_RUNS` runs, each run's node in run_id
+    order, for the bootstrap). The bins are those of the in-memory binning; the only difference
+    is the order of the sums of the standard deviation (rounding, about 1e-16 of it), which moves a
+    run to another node only if it lies within about 1e-15 of a node's edge. None where the
+    folder's usable runs are not the labels' (a subset, or a folder that changed since)."""
+    keys = [(n, c) for n in factors for c in (True, False)]
+    count = dict.fromkeys(keys, 0)
+    total = dict.fromkeys(keys, 0.0)
+    low, high = dict.fromkeys(keys, np.inf), dict.fromkeys(keys, -np.inf)
+    for xs, good, _ in _stream_chunks(labels, factors):
+        for n, c in keys:
+            v = xs[n][good == c]
+            if v.size:
+                count[n, c] += v.size
+                total[n, c] += float(v.sum())
+                low[n, c], high[n, c] = min(low[n, c], float(v.min())), max(high[n, c], float(v.max()))
+    if factors and (count[factors[0], True], count[factors[0], False]) != (labels.n_good, labels.n_poor):
+        log.info("the runs on disk are not the labels' runs: binning from the labels' columns")
+        return None
+    mean = {k: total[k] / count[k] if count[k] else 0.0 for k in keys}
+    squares = dict.fromkeys(keys, 0.0)
+    hist = {k: np.zeros(_QUANTILE_BINS, np.int64) for k in keys}
+    for xs, good, _ in _stream_chunks(labels, factors):
+        for n, c in keys:
+            v = xs[n][good == c]
+            squares[n, c] += float(((v - mean[n, c]) ** 2).sum())
+            hist[n, c] += np.bincount(_quantile_bin(v, low[n, c], high[n, c]), minlength=_QUANTILE_BINS)
+    wanted = {}  # (factor, class) -> {bin: [(rank within the bin, rank)]}
+    for k in keys:
+        if count[k]:
+            ends = np.cumsum(hist[k])
+            for rank in {r for lo_r, hi_r, _ in _percentile_ranks(count[k]) for r in (lo_r, hi_r)}:
+                b = int(np.searchsorted(ends, rank, side="right"))
+                wanted.setdefault(k, {}).setdefault(b, []).append((rank - int(ends[b - 1] if b else 0), rank))
+    found: dict = {k: {b: [] for b in bins} for k, bins in wanted.items()}
+    for xs, good, _ in _stream_chunks(labels, factors):
+        for k, bins in wanted.items():
+            v = xs[k[0]][good == k[1]]
+            where = _quantile_bin(v, low[k], high[k])
+            for b in bins:
+                found[k][b].append(v[where == b])
+    bandwidth = {}
+    for k in keys:
+        n = count[k]
+        sd = float(np.sqrt(squares[k] / (n - 1))) if n > 1 else 0.0
+        q25 = q75 = 0.0
+        if n:
+            order_stat = {}
+            for b, ranks in wanted[k].items():
+                values = np.sort(np.concatenate(found[k][b]))
+                order_stat.update({rank: float(values[at]) for at, rank in ranks})
+            (a75, b75, t75), (a25, b25, t25) = _percentile_ranks(n)
+            q75 = _lerp(order_stat[a75], order_stat[b75], t75)
+            q25 = _lerp(order_stat[a25], order_stat[b25], t25)
+        bandwidth[k] = _silverman(n, sd, q25, q75)
+    grids = {n: _grid(min(low[n, True], low[n, False]), max(high[n, True], high[n, False]), bandwidth[n, True],
+                      bandwidth[n, False], labels.dataset.supports.get(n, (-np.inf, np.inf))) for n in factors}
+    counts = {k: np.zeros(grids[k[0]][0].size, np.int64) for k in keys}
+    small = [k for k in keys if count[k] <= _DIRECT_RUNS]
+    nodes: dict = {k: [] for k in small}
+    ids: dict = {k: [] for k in small}
+    for xs, good, run_ids in _stream_chunks(labels, factors, with_ids=bool(small)):
+        for n, c in keys:
+            grid, dx = grids[n][:2]
+            at = _node_of(xs[n][good == c], grid, dx)
+            counts[n, c] += np.bincount(at, minlength=grid.size)
+            if (n, c) in nodes:
+                nodes[n, c].append(at)
+                ids[n, c].append(run_ids[good == c])
+    ordered = {}
+    for k in keys:
+        if k in nodes and nodes[k]:
+            ordered[k] = np.concatenate(nodes[k])[np.argsort(np.concatenate(ids[k]), kind="stable")]
+        else:
+            ordered[k] = np.empty(0, np.int64)
+    return {n: _Binned(*grids[n], counts[n, True], counts[n, False], ordered[n, True], ordered[n, False])
+            for n in factors}
 
 
 def _raw_distance(metric: str, b: _Binned, count_g: np.ndarray, count_p: np.ndarray, hg=None, hp=None):
@@ -458,7 +608,7 @@ def _bootstrap_draw(b: _Binned, rng: np.random.Generator):
     m = b.grid.size
 
     def one_class(counts, nodes, rows):
-        n = nodes.size
+        n = int(counts.sum())
         if n > _DIRECT_RUNS:
             return rng.multinomial(n, counts / n, size=rows)
         picks = nodes[rng.integers(0, n, (rows, n), dtype=np.int32)] + (m * np.arange(rows))[:, None]
@@ -540,6 +690,16 @@ def rank_intervals(
             "tied_with": tied, "tie_group": group}
 
 
+def _streamed(labels: Labels, factors, stream: bool | None) -> dict[str, _Binned] | None:
+    on_disk = is_dataset(labels.dataset.path)
+    if not (stream or (stream is None and on_disk and len(labels.runs) > STREAM_ABOVE_RUNS)):
+        return None
+    binned = _stream_bins(labels, factors) if on_disk else None
+    if binned is None and stream:
+        raise must_be("stream", "False for labels that are not those of a whole dataset folder", True)
+    return binned
+
+
 def rank_factors(
     labels: Labels,
     *,
@@ -550,6 +710,7 @@ def rank_factors(
     confidence: float = 0.95,
     alpha: float = 0.05,
     seed: int | np.random.SeedSequence = 0,
+    stream: bool | None = None,
 ) -> RankingResult:
     """KDE of each factor for the good and the poor runs; rank by their bias-corrected distance.
 
@@ -561,7 +722,9 @@ def rank_factors(
     `alpha`. A dataset where no factor matters gives a table with nothing significant (not an
     error). `seed` (int or SeedSequence) spawns one stream per factor of the dataset, so a
     factor's numbers do not depend on which other factors are ranked. The module docstring
-    describes every column.
+    describes every column. `stream` bins the factors by reading the labels' dataset folder a row
+    group at a time (True), from the labels' columns in memory (False), or the first above
+    `STREAM_ABOVE_RUNS` usable runs (None): the same bins either way (see `_stream_bins`).
     """
     if metric not in METRICS:
         raise unknown_name("metric", str(metric), METRICS)
@@ -578,8 +741,10 @@ def rank_factors(
     good = labels.good
     tail = (1.0 - confidence) / 2.0
     rows, densities, replicates = [], {}, []
+    binned = _streamed(labels, factors, stream)
     for name in factors:
-        b = _bin_factor(labels.runs[name].to_numpy(float), good, labels.dataset.supports.get(name, (-np.inf, np.inf)))
+        b = binned[name] if binned else _bin_factor(labels.runs[name].to_numpy(float), good,
+                                                    labels.dataset.supports.get(name, (-np.inf, np.inf)))
         rng_boot, rng_perm = (np.random.default_rng(s) for s in streams[labels.factors.index(name)].spawn(2))
         hg, hp = (float(_binned_bandwidth(c, b.grid)[0]) for c in (b.counts_good, b.counts_poor))
         observed, fg, fp = _raw_distance(metric, b, b.counts_good, b.counts_poor, hg, hp)

@@ -73,6 +73,17 @@ class Labels:
         """Factor values of the usable runs, one column per factor. [factor units]"""
         return self.runs[list(factors or self.factors)].to_numpy(float)
 
+    def classify(self, factor_values, values: np.ndarray, ok: np.ndarray, failed: np.ndarray):
+        """The labels' rule applied to other rows of the same dataset (a row group, when streaming):
+        `factor_values` maps each of `factors` to its column, `values` is the label column, `ok`
+        and `failed` are the rows' status flags. Returns (usable, good), good for the usable rows."""
+        keep = ~np.asarray(failed, bool)
+        for name in self.factors:
+            keep &= np.isfinite(factor_values[name])
+        good = np.asarray(ok, bool)[keep] & _good_side(np.asarray(values, float)[keep], self.fpm_m, self.column,
+                                                       self.worse)
+        return keep, good
+
     def summary(self) -> dict:
         return {
             **({} if self.column == "fpi_m" else {"label_column": self.column, "worse": self.worse}),
@@ -89,6 +100,15 @@ class Labels:
     def to_frame(self) -> pd.DataFrame:
         cols = ["run_id", *self.factors, *dict.fromkeys(["fpi_m", self.column]), "status", "good"]
         return self.runs[cols].copy()
+
+
+def _good_side(values: np.ndarray, fpm: float, column: str, worse: str) -> np.ndarray:
+    """True where a run's `column` value is on the good side of the margin (its status aside)."""
+    with np.errstate(invalid="ignore"):
+        if column == "fpi_m":
+            return (values >= 0) & (values <= fpm)
+        # NaN is on neither side
+        return np.isfinite(values) & ((values <= fpm) if worse == "higher" else (values >= fpm))
 
 
 def _check_fpm(fpm_m: object) -> float:
@@ -171,13 +191,7 @@ def label_runs(
     for name in dataset.factors:
         keep &= np.isfinite(runs[name].to_numpy(float))
     usable = runs.loc[keep].reset_index(drop=True)
-    fpi = usable[column].to_numpy(float)
-    with np.errstate(invalid="ignore"):
-        if column == "fpi_m":
-            side = (fpi >= 0) & (fpi <= fpm)
-        else:  # NaN is on neither side
-            side = np.isfinite(fpi) & ((fpi <= fpm) if worse == "higher" else (fpi >= fpm))
-        good = (usable["status"] == STATUS_OK).to_numpy() & side
+    good = (usable["status"] == STATUS_OK).to_numpy() & _good_side(usable[column].to_numpy(float), fpm, column, worse)
     usable["good"] = good
     where = f"dataset {str(dataset.path)!r} at " + (f"fpm_m={fpm:g}" if column == "fpi_m" else f"{column} = {fpm:g}")
     if not good.any() and not (allow_one_class and len(usable)):

@@ -9,10 +9,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+from hfsim.analysis import kde_ranking as kr
 from hfsim.analysis import label_runs, prim_box, rank_factors
+from hfsim.analysis.boxes import subset_labels
 from hfsim.analysis.synthetic import synthetic_runs, write_synthetic_dataset
 from hfsim.dataset import Dataset, load_dataset, read_manifest, read_runs
-from hfsim.errors import DatasetError
+from hfsim.errors import DatasetError, HfsimError
 
 RUNS = 100_000
 
@@ -92,3 +94,52 @@ def test_an_unknown_status_in_a_row_group_is_named_as_before(tmp_path):
     with pytest.raises(DatasetError, match=r"status in .*part-00000.parquet' must be one of ok, departed, failed; "
                                            r"got 'crashed'"):
         load_dataset(tmp_path)
+
+
+@pytest.mark.parametrize("poor_fraction", [0.5, 0.95])
+def test_the_ranking_streamed_over_row_groups_equals_the_in_memory_one_on_1e5_runs(scattered, poor_fraction):
+    """Exactly, not within a tolerance: the same grids and bin counts (at 0.95 the good class has
+    about 4,900 runs, so its bootstrap draws runs by their nodes, which the stream orders by run id)."""
+    labels = label_runs(load_dataset(scattered), poor_fraction=poor_fraction)
+    for name, b in kr._stream_bins(labels, labels.factors).items():
+        a = kr._bin_factor(labels.runs[name].to_numpy(float), labels.good, labels.dataset.supports[name])
+        for part in ("grid", "counts_good", "counts_poor", "nodes_good", "nodes_poor"):
+            small = part.startswith("nodes") and getattr(a, part).size > kr._DIRECT_RUNS
+            assert small or np.array_equal(getattr(a, part), getattr(b, part)), (name, part)
+        assert (a.dx, a.reflect_low, a.reflect_high) == (b.dx, b.reflect_low, b.reflect_high)
+    kw = dict(n_bootstrap=20, n_permutations=20, seed=1)
+    streamed = rank_factors(labels, stream=True, **kw).to_frame()
+    pd.testing.assert_frame_equal(streamed, rank_factors(labels, stream=False, **kw).to_frame(), check_exact=True)
+
+
+def test_the_streamed_ranking_holds_one_row_group_and_is_chosen_above_its_size(scattered, monkeypatch):
+    labels = label_runs(load_dataset(scattered))
+    sizes = [good.size for _, good, _ in kr._stream_chunks(labels, labels.factors)]
+    assert max(sizes) <= 7_000 and sum(sizes) == len(labels.runs)
+    calls = []
+    real = kr._stream_bins
+    monkeypatch.setattr(kr, "_stream_bins", lambda *a: calls.append(1) or real(*a))
+    rank_factors(labels, n_bootstrap=10, n_permutations=10)
+    assert not calls  # 1e5 runs: in memory
+    monkeypatch.setattr(kr, "STREAM_ABOVE_RUNS", 50_000)
+    rank_factors(labels, n_bootstrap=10, n_permutations=10)
+    assert calls == [1]
+
+
+def test_labels_of_part_of_a_folder_are_not_streamed(scattered):
+    labels = label_runs(load_dataset(scattered))
+    part = subset_labels(labels, np.arange(0, len(labels.runs), 3))
+    assert kr._stream_bins(part, part.factors) is None
+    with pytest.raises(HfsimError) as info:
+        rank_factors(part, stream=True, n_bootstrap=10, n_permutations=10)
+    assert str(info.value) == "stream must be False for labels that are not those of a whole dataset folder; got True"
+    rank_factors(part, stream=None, n_bootstrap=10, n_permutations=10)  # the auto choice reads the labels' columns
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 8, 101, 1000])
+def test_the_streamed_quartiles_are_numpys_bit_for_bit(n):
+    rng = np.random.default_rng(n)
+    for x in (rng.normal(size=n), np.round(rng.normal(size=n), 1)):  # ties too
+        s = np.sort(x)
+        got = [kr._lerp(s[a], s[b], t) for a, b, t in kr._percentile_ranks(n)]
+        assert got == list(np.percentile(x, [75, 25]))
