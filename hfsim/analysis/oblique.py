@@ -116,6 +116,7 @@ def _pca_prim_group(labels, factors, group, x_all, y_all, idx, settings, name) -
     rotated_all = z_all @ vectors
     x = np.column_stack([rotated_all[idx], x_all[idx][:, others]])
     y = y_all[idx]
+    del z_all, rotated_all  # two columns a run, not held through the fit and the region's statistics
     pcs = [f"pc{k + 1}" for k in range(len(cols))]
     names = (*pcs, *[factors[j] for j in others])
     fit = prim_fit(x, y, names=names, **settings)

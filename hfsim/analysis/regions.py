@@ -126,9 +126,11 @@ class HalfSpace:
     def factors(self) -> tuple[str, ...]:
         return tuple(self.coefficients)
 
-    def value(self, values: np.ndarray) -> np.ndarray:
-        """``sum_j a_j x_j`` of the rows of `values`, columns in `FACTOR_NAMES` order. [1]"""
-        return sum(float(a) * values[:, FACTOR_NAMES.index(n)] for n, a in self.coefficients.items())
+    def value(self, values) -> np.ndarray:
+        """``sum_j a_j x_j`` of the rows of `values`: a frame with the factor columns, or an (n, 6)
+        array in `FACTOR_NAMES` order. [1]"""
+        column = _columns(values, self.factors)[1]
+        return sum(float(a) * column(n) for n, a in self.coefficients.items())
 
     def to_dict(self) -> dict:
         return {"coefficients": {n: float(a) for n, a in self.coefficients.items()}, "bound": float(self.bound)}
@@ -279,15 +281,15 @@ class Region:
     def contains(self, values: pd.DataFrame | np.ndarray) -> np.ndarray:
         """True for the rows inside: a frame with the factor columns, or an (n, 6) array in
         `FACTOR_NAMES` order."""
-        x = as_array(values, self.factors)
-        inside = np.ones(len(x), bool)
+        n, column = _columns(values, self.factors)  # a frame's columns as they are: no (n, 6) copy
+        inside = np.ones(n, bool)
         for name, (low, high) in self.limits.items():
-            v = x[:, FACTOR_NAMES.index(name)]
+            v = column(name)
             inside &= (v >= low) & (v <= high)
         for h in self.halfspaces:
-            inside &= h.value(x) <= h.bound
+            inside &= h.value(values) <= h.bound
         if self.surrogate is not None:
-            inside &= self.predictor.contains(x)
+            inside &= self.predictor.contains(as_array(values, self.factors))
         return inside
 
     def restrictions(self) -> str:
@@ -452,6 +454,16 @@ def _label_column(data: Mapping, where: str) -> str:
 def _from_json(obj) -> dict:
     """Stats read back: null as NaN."""
     return {k: (float("nan") if v is None else v) for k, v in dict(obj or {}).items()}
+
+
+def _columns(values, needed: Sequence[str]):
+    """(rows, name -> that factor's values) of a frame or an (n, 6) array, checked as `as_array`."""
+    if isinstance(values, pd.DataFrame):
+        as_array(values.iloc[:0], needed)  # the missing-column error, on no rows
+        return len(values), lambda name: (values[name].to_numpy(float) if name in values.columns
+                                          else np.full(len(values), np.nan))
+    x = as_array(values, needed)
+    return len(x), lambda name: x[:, FACTOR_NAMES.index(name)]
 
 
 def as_array(values, needed: Sequence[str] = FACTOR_NAMES) -> np.ndarray:
