@@ -1,10 +1,20 @@
 """Benchmark: the whole `hfsim analyze` on a synthetic dataset: time and peak memory (targets: 1,000,000 runs in <= 30 s; 10,000,000 in <= 300 s and <= 4 GB).
 
     python scripts/bench_analyze.py [--runs 1000000] [--workdir DIR] [--bootstrap N] [--permutations N] [--no-checks]
+                                    [--nested N [--prim-seeds K]]
 
-The peak resident memory is that of the `hfsim analyze` process alone (getrusage of the
-children, as `/usr/bin/time -v` reports it). With --workdir, a dataset already written there
-with the same number of runs is reused (writing 10,000,000 runs takes minutes).
+The peak resident memory and CPU time are those of the `hfsim analyze` process alone (os.wait4's
+rusage of that child, what `/usr/bin/time -v` reports). With --workdir, a dataset already
+written there with the same number of runs is reused (writing 10,000,000 runs takes minutes).
+
+With --nested N (e.g. --runs 10000000 --nested 1000000), the first N runs (run_id < N) of the
+dataset are written as a dataset of their own and analyzed the same way (timed too), and the two
+analyses are compared: the same population and, for those N runs, the same draws, so the
+comparison is of the analysis at two sizes, not of two unrelated samples. Each difference is
+printed beside what sampling alone gives it: for a ranking score, the N-run bootstrap standard
+error (the interval's width / 3.92), as sqrt(se_N^2 - se_all^2) since the N runs are part of
+all; for the PRIM box, which both analyses peel on a stratified 200,000-run subsample, sqrt(2)
+times the standard deviation of the default box over K such subsamples of the N runs.
 
 The dataset is the planted model of hfsim.analysis.synthetic written in the real layout (8
 Parquet shards) to a temporary folder; writing it is not part of the timed command. The timed
@@ -33,7 +43,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -50,6 +59,9 @@ def main() -> int:
     ap.add_argument("--target-s", type=float, default=None, help="default 30 s up to 1,000,000 runs, else 300 s")
     ap.add_argument("--target-gb", type=float, default=4.0, help="peak resident memory target [GB]")
     ap.add_argument("--no-checks", action="store_true", help="skip the subsampling checks (slow at 10,000,000 runs)")
+    ap.add_argument("--nested", type=int, default=0, metavar="N",
+                    help="also analyze the first N runs as a dataset of their own, and compare (e.g. 1000000)")
+    ap.add_argument("--prim-seeds", type=int, default=5, help="with --nested: PRIM subsamples for the sampling spread")
     from hfsim.analysis.kde_ranking import DEFAULT_N_BOOTSTRAP, DEFAULT_N_PERMUTATIONS
 
     ap.add_argument("--bootstrap", type=int, default=DEFAULT_N_BOOTSTRAP, help="KDE ranking bootstrap resamples")
@@ -71,33 +83,129 @@ def main() -> int:
         write_synthetic_dataset(data, args.runs, seed=7, shards=8, failed_fraction=0.001)
         print(f"wrote {args.runs:,} synthetic runs in {time.perf_counter() - t:.1f} s (not timed)")
 
-    cmd = [sys.executable, "-m", "hfsim.cli", "analyze", str(data), "--out", str(report),
-           "--bootstrap", str(args.bootstrap), "--permutations", str(args.permutations)]
-    load_before = os.getloadavg()[0]
-    t = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    wall = time.perf_counter() - t
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    peak_gb = usage.ru_maxrss * 1024 / 1e9  # kB on Linux
-    cpu_s = usage.ru_utime + usage.ru_stime
-    if proc.returncode != 0:
-        print(proc.stderr)
+    ok = _timed(data, report, args, args.runs, args.target_s)
+    if ok is None:
         return 1
-    print(proc.stdout.strip())
-    steps = (report / "summary.md").read_text().strip().splitlines()[-1]
-    ok = wall <= args.target_s and peak_gb <= args.target_gb
-    print(f"\n`hfsim analyze` on {args.runs:,} runs ({args.bootstrap} bootstrap resamples, {args.permutations} "
-          f"permutations): {wall:.1f} s wall, peak resident memory {peak_gb:.2f} GB "
-          f"({'PASS' if ok else 'FAIL'}, targets {args.target_s:.0f} s and {args.target_gb:g} GB)")
-    print(f"  CPU time {cpu_s:.1f} s (user + system); load average {load_before:.1f} before, "
-          f"{os.getloadavg()[0]:.1f} after (on a shared machine the wall time is the CPU time stretched)")
-    print(f"  {steps} (the rest is Python/library imports and the figures)")
-
+    if args.nested:
+        small = _first_runs(data, work / f"first-{args.nested}" / "dataset", args.nested)
+        small_ok = _timed(small, small.parent / "report", args, args.nested, 30.0)
+        if small_ok is None:
+            return 1
+        agreement(small, small.parent / "report", report, args.prim_seeds)
     if not args.no_checks:
         checks(data)
     if tmp:
         tmp.cleanup()
     return 0 if ok else 1
+
+
+def _timed(data: Path, report: Path, args, runs: int, target_s: float) -> bool | None:
+    """`hfsim analyze` of `data` in a fresh process: print its wall and CPU time and peak resident
+    memory (wait4's rusage of that process alone, as /usr/bin/time -v); whether both targets are
+    met (None: the command failed)."""
+    cmd = [sys.executable, "-m", "hfsim.cli", "analyze", str(data), "--out", str(report),
+           "--bootstrap", str(args.bootstrap), "--permutations", str(args.permutations)]
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0), err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    peak_gb = usage.ru_maxrss * 1024 / 1e9  # kB on Linux
+    cpu_s = usage.ru_utime + usage.ru_stime
+    if proc.returncode != 0:
+        print(stderr)
+        return None
+    print(stdout.strip())
+    steps = (report / "summary.md").read_text().strip().splitlines()[-1]
+    ok = wall <= target_s and peak_gb <= args.target_gb
+    print(f"\n`hfsim analyze` on {runs:,} runs ({args.bootstrap} bootstrap resamples, {args.permutations} "
+          f"permutations): {wall:.1f} s wall, peak resident memory {peak_gb:.2f} GB "
+          f"({'PASS' if ok else 'FAIL'}, targets {target_s:.0f} s and {args.target_gb:g} GB)")
+    print(f"  CPU time {cpu_s:.1f} s (user + system); load average {load_before:.1f} before, "
+          f"{os.getloadavg()[0]:.1f} after (on a shared machine the wall time is the CPU time stretched)")
+    print(f"  {steps} (the rest is Python/library imports and the figures)")
+    return ok
+
+
+def _first_runs(data: Path, out: Path, n: int) -> Path:
+    """The runs of `data` with run_id < n, written as a dataset of their own at `out` (reused if
+    there): a 1e6-run dataset nested in the 1e7-run one, the same population and the same draws."""
+    import json
+
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    from hfsim.dataset import canonical_hash, shards
+
+    if _written(out) == n:
+        print(f"reusing the first {n:,} runs in {out}")
+        return out
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    counts: dict[str, int] = {}
+    for part in shards(data):
+        table = pq.read_table(part)
+        table = table.filter(pc.less(table.column("run_id"), n))
+        if table.num_rows:
+            pq.write_table(table, out / "runs" / part.name)
+            for status, c in zip(*np.unique(table.column("status").to_numpy(zero_copy_only=False), return_counts=True)):
+                counts[str(status)] = counts.get(str(status), 0) + int(c)
+    manifest = json.loads((data / "manifest.json").read_text())
+    manifest["config"]["campaign"]["runs"] = manifest["runs"] = n
+    manifest["config_hash"] = canonical_hash(manifest["config"])
+    manifest["status_counts"] = {s: counts.get(s, 0) for s in manifest["status_counts"]}
+    manifest["nested_in"] = str(data)
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    print(f"wrote the first {n:,} runs of {data} to {out} (not timed)")
+    return out
+
+
+def agreement(small: Path, small_report: Path, big_report: Path, prim_seeds: int) -> None:
+    """The nested analyses side by side, each difference beside the standard deviation that
+    sampling alone gives it. A ranking score: the small analysis's bootstrap standard error se
+    (its interval's width / 3.92) times sqrt(1 - n_small / n_all), since the small dataset is part
+    of the big one (var(diff) = var_small - var_all for a variance that goes as 1/n). The PRIM box,
+    which both analyses peel on a stratified subsample of m = 200,000 runs: the standard deviation
+    s of the default box over `prim_seeds` subsamples of the small dataset is the within-dataset
+    part, s^2 / (1 - m / n_small) the whole variance of a box peeled on m runs, and the two boxes'
+    subsamples hardly overlap, so sd(diff) = s sqrt(2 / (1 - m / n_small))."""
+    import json
+
+    import pandas as pd
+
+    from hfsim.analysis import label_runs, load_dataset, prim_box
+    from hfsim.analysis.boxes import DEFAULT_PRIM_MAX_RUNS
+
+    rk = [pd.read_csv(r / "ranking.csv").set_index("factor") for r in (small_report, big_report)]
+    box = [json.loads((r / "box.json").read_text()) for r in (small_report, big_report)]
+    n = [b["stats"]["n_runs"] for b in box]
+    print(f"\n| quantity | first {n[0]:,} runs | all {n[1]:,} runs | difference | sampling sd of the difference |")
+    print("| --- | --- | --- | --- | --- |")
+    for name in rk[0].index:
+        t = rk[0].loc[name]
+        se = (t["score_high"] - t["score_low"]) / (2 * 1.96) * np.sqrt(1 - n[0] / n[1])
+        a, b = t["score"], rk[1].loc[name, "score"]
+        print(f"| score {name} | {a:.4f} | {b:.4f} | {b - a:+.4f} | {se:.4f} |")
+    labels = label_runs(load_dataset(small))
+    fits = [prim_box(labels, seed=s).box for s in range(prim_seeds)]
+    factor = np.sqrt(2 / (1 - DEFAULT_PRIM_MAX_RUNS / n[0])) if n[0] > DEFAULT_PRIM_MAX_RUNS else np.nan
+
+    def sd(values) -> float:
+        return float(factor * np.std(values, ddof=1))
+
+    for name in box[0]["limits"]:
+        for i, side in enumerate(("low", "high")):
+            a, b = box[0]["limits"][name][side], box[1]["limits"].get(name, {}).get(side, np.nan)
+            spread = sd([f.limits[name][i] if name in f.limits else np.nan for f in fits])
+            print(f"| PRIM {name} {side} | {a:.5g} | {b:.5g} | {b - a:+.2g} | {spread:.2g} |")
+    for stat in ("coverage", "density", "mass"):
+        a, b = box[0]["stats"][stat], box[1]["stats"][stat]
+        print(f"| PRIM {stat} | {a:.4f} | {b:.4f} | {b - a:+.4f} | {sd([f.stats[stat] for f in fits]):.4f} |")
+    print(f"(PRIM's spread: its default box on {prim_seeds} stratified {DEFAULT_PRIM_MAX_RUNS:,}-run subsamples of "
+          f"the first runs, seeds 0 to {prim_seeds - 1}; nan where PRIM peels all of them)")
 
 
 def _written(data: Path) -> int | None:

@@ -351,8 +351,9 @@ class FactorDensities:
     score_replicates: np.ndarray | None = None
 
     def __repr__(self) -> str:  # the arrays by their sizes
-        return (f"FactorDensities(factor={self.factor!r}, nodes={self.grid.size}, bandwidth_good={self.bandwidth_good!r}, "
-                f"bandwidth_poor={self.bandwidth_poor!r}, permutations={self.null_scores.size}, "
+        return (f"FactorDensities(factor={self.factor!r}, nodes={self.grid.size}, "
+                f"bandwidth_good={self.bandwidth_good!r}, bandwidth_poor={self.bandwidth_poor!r}, "
+                f"permutations={self.null_scores.size}, "
                 f"bootstrap={self.bootstrap_scores.size})")
 
     def to_frame(self) -> pd.DataFrame:

@@ -93,6 +93,8 @@ def test_contains_takes_a_frame_or_an_array():
     assert np.array_equal(region.contains(runs[list(FACTOR_NAMES)].to_numpy()), inside)
     with pytest.raises(ConfigError, match=r"^factor values must be an \(n, 6\) array"):
         region.contains(np.zeros((3, 2)))
+    with pytest.raises(ConfigError, match=r"^unknown factor column 'pitch_observation_error_rad'"):
+        region.contains(runs.drop(columns=[TH]))  # a frame's columns are read as they are, checked the same
 
 
 @pytest.mark.parametrize("mode", ["population", "uniform"])
