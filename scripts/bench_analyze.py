@@ -204,6 +204,9 @@ def agreement(small: Path, small_report: Path, big_report: Path, prim_seeds: int
     for stat in ("coverage", "density", "mass"):
         a, b = box[0]["stats"][stat], box[1]["stats"][stat]
         print(f"| PRIM {stat} | {a:.4f} | {b:.4f} | {b - a:+.4f} | {sd([f.stats[stat] for f in fits]):.4f} |")
+    print("\nPRIM's default box on each subsample: " + "; ".join(
+        f"coverage {f.stats['coverage']:.4f}, density {f.stats['density']:.4f}, mass {f.stats['mass']:.4f}"
+        for f in fits))
     print(f"(PRIM's spread: its default box on {prim_seeds} stratified {DEFAULT_PRIM_MAX_RUNS:,}-run subsamples of "
           f"the first runs, seeds 0 to {prim_seeds - 1}; nan where PRIM peels all of them)")
 

@@ -6,7 +6,9 @@ Method, for each factor:
   spanning the pooled sample padded by 4 bandwidths, cut at the bounds of the factor's support
   (a Rayleigh factor starts at its shift); 8 nodes per bandwidth, between `MIN_GRID_POINTS` and
   `GRID_POINTS` nodes. Every later step works on the integer bin counts, so its cost does not
-  grow with the number of runs (a million runs are as fast as a thousand).
+  grow with the number of runs (a million runs are as fast as a thousand). Above
+  `STREAM_ABOVE_RUNS` usable runs the counts are made by reading the dataset folder a row group
+  at a time (`_stream_bins`): the same grid and counts, with one row group in memory.
 * **Bandwidth.** Silverman's rule of thumb, per class:
   ``h = 0.9 * min(sd, IQR / 1.349) * n ** (-1/5)`` (Silverman 1986, Eq 3.31), recomputed for
   every resample.
