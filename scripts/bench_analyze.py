@@ -1,7 +1,7 @@
 """Benchmark: the whole `hfsim analyze` on a synthetic dataset: time and peak memory (targets: 1,000,000 runs in <= 30 s; 10,000,000 in <= 300 s and <= 4 GB).
 
     python scripts/bench_analyze.py [--runs 1000000] [--workdir DIR] [--bootstrap N] [--permutations N] [--no-checks]
-                                    [--nested N [--prim-seeds K]]
+                                    [--nested N [--prim-seeds K] [--blocks]]
 
 The peak resident memory and CPU time are those of the `hfsim analyze` process alone (os.wait4's
 rusage of that child, what `/usr/bin/time -v` reports). With --workdir, a dataset already
@@ -62,6 +62,8 @@ def main() -> int:
     ap.add_argument("--nested", type=int, default=0, metavar="N",
                     help="also analyze the first N runs as a dataset of their own, and compare (e.g. 1000000)")
     ap.add_argument("--prim-seeds", type=int, default=5, help="with --nested: PRIM subsamples for the sampling spread")
+    ap.add_argument("--blocks", action="store_true",
+                    help="with --nested N: also the top scores of every disjoint block of N runs (their spread and bias)")
     from hfsim.analysis.kde_ranking import DEFAULT_N_BOOTSTRAP, DEFAULT_N_PERMUTATIONS
 
     ap.add_argument("--bootstrap", type=int, default=DEFAULT_N_BOOTSTRAP, help="KDE ranking bootstrap resamples")
@@ -92,6 +94,8 @@ def main() -> int:
         if small_ok is None:
             return 1
         agreement(small, small.parent / "report", report, args.prim_seeds)
+        if args.blocks:
+            block_scores(data, args.nested)
     if not args.no_checks:
         checks(data)
     if tmp:
@@ -209,6 +213,31 @@ def agreement(small: Path, small_report: Path, big_report: Path, prim_seeds: int
         for f in fits))
     print(f"(PRIM's spread: its default box on {prim_seeds} stratified {DEFAULT_PRIM_MAX_RUNS:,}-run subsamples of "
           f"the first runs, seeds 0 to {prim_seeds - 1}; nan where PRIM peels all of them)")
+
+
+def block_scores(data: Path, n: int, factors=("pitch_observation_error_rad", "dwell_time_s",
+                                                "elevator_motor_error_deg")) -> None:
+    """The ranking's scores of `factors` on each disjoint block of n runs (run_id in [k n, (k+1) n))
+    of the dataset, each labelled at its own median as an n-run analysis is: their spread is the
+    sampling sd of an n-run score, measured instead of bootstrapped, and their mean against the
+    whole dataset's score is the score's bias at n runs."""
+    import pandas as pd
+
+    from hfsim.analysis import label_runs, rank_factors
+    from hfsim.dataset import Dataset, load_dataset
+
+    ds = load_dataset(data)
+    runs, rows = ds.runs, []
+    for k in range(len(runs) // n):
+        block = runs.iloc[k * n:(k + 1) * n]
+        sub = Dataset.from_frame(block.assign(status=block["status"].astype(str)), path=f"<block {k}>",
+                                 manifest=ds.manifest)
+        table = rank_factors(label_runs(sub), factors=list(factors), n_bootstrap=10, n_permutations=10, seed=0)
+        rows.append(table.to_frame().set_index("factor").loc[list(factors), "score"].to_numpy())
+    scores = pd.DataFrame(rows, columns=list(factors))
+    print(f"\nscores of the {len(rows)} disjoint blocks of {n:,} runs:")
+    print(scores.round(4).to_string())
+    print("mean", scores.mean().round(4).to_dict(), "sd", scores.std(ddof=1).round(4).to_dict())
 
 
 def _written(data: Path) -> int | None:
