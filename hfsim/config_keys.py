@@ -68,6 +68,8 @@ _CAMPAIGN = (
         Key("design", "string", "mc", "how the factor values are drawn", allowed="mc, lhs, sobol, file"),
         Key("design_file", "string", None, "Parquet or CSV file of factor values (beside the config), one run a "
             "row; only with design = \"file\""),
+        Key("flyer", "string", None, "a flyer factory by import path flying instead of JSBSim (tests and crash "
+            "harnesses name a fake flight here)", allowed="module:callable or module:Callable(key=literal, ...)"),
     )),
     Section("output", "what the dataset holds besides the runs table", (
         Key("trajectories", "boolean", True, "write trajectories/part-*.parquet"),

@@ -160,13 +160,12 @@ def _one_line(argv, *fragments) -> str:
 @pytest.fixture
 def fake_dataset(tmp_path):
     """A 12-run campaign flown with the fake flight, in three shards."""
-    from campaign.fakes import fake_flyer
+    from campaign.fakes import FAKE
 
     from hfsim.campaign import InlineExecutor, load_campaign, run_campaign
 
-    config = load_campaign("paper").replace(runs=12, name="fake")
-    return run_campaign(config, tmp_path / "d", InlineExecutor(), quiet=True, flyer_factory=fake_flyer,
-                        shard_runs=4, merge=False)
+    config = load_campaign("paper").replace(runs=12, name="fake", flyer=FAKE)
+    return run_campaign(config, tmp_path / "d", InlineExecutor(), quiet=True, shard_runs=4, merge=False)
 
 
 def _rewrite_shard(shard: Path, change) -> None:
@@ -252,14 +251,14 @@ def test_merged_from_that_is_not_json_is_one_line(fake_dataset):
     first = sorted((fake_dataset / "runs").glob("part-*.parquet"))[0]
     table = pq.read_table(first)
     pq.write_table(table.replace_schema_metadata({**table.schema.metadata, b"hfsim.merged_from": b"[not json"}), first)
-    from campaign.fakes import fake_flyer
+    from campaign.fakes import FAKE
 
     from hfsim.campaign import InlineExecutor, load_campaign, run_campaign
     from hfsim.errors import DatasetError
 
-    config = load_campaign("paper").replace(runs=12, name="fake")
+    config = load_campaign("paper").replace(runs=12, name="fake", flyer=FAKE)
     with pytest.raises(DatasetError, match="hfsim.merged_from of .* must be a JSON list of shard names") as info:
-        run_campaign(config, fake_dataset, InlineExecutor(), quiet=True, flyer_factory=fake_flyer)
+        run_campaign(config, fake_dataset, InlineExecutor(), quiet=True)
     assert "\n" not in str(info.value)  # one line (the CLI's case is in tests/test_fuzz_datasets.py)
 
 

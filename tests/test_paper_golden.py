@@ -79,7 +79,7 @@ def test_paper_defaults_reproduce_the_golden(tmp_path):
 def small_study(tmp_path_factory):
     """A paper-shaped folder (campaign, tornado, analysis, sensitivity, validation) from the
     robustness study's default variant on linear fake flights: the same stages' files, no JSBSim."""
-    from studies.test_robustness import FAST, LinearFactory
+    from studies.test_robustness import FAST, fake_variants
 
     from hfsim.campaign import InlineExecutor
     from hfsim.studies.robustness.study import run_robustness
@@ -88,8 +88,8 @@ def small_study(tmp_path_factory):
     variants = tmp / "variants.toml"
     variants.write_text('[variants.default]\ndescription = "as shipped"\n')
     with InlineExecutor() as ex:
-        run_robustness(variants, tmp / "study", ex, runs=120, validation_runs=20, quiet=True,
-                       flyer_factory=LinearFactory(), analysis_options=FAST)
+        run_robustness(fake_variants(variants), tmp / "study", ex, runs=120, validation_runs=20, quiet=True,
+                       analysis_options=FAST)
     return tmp / "study" / "variants" / "default"
 
 

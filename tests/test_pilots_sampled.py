@@ -62,11 +62,11 @@ def test_a_dataset_flown_before_the_column_stays_readable(tmp_path):
     the column is null for their rows."""
     import pyarrow as pa
 
-    from campaign.fakes import fake_flyer
+    from campaign.fakes import FAKE
 
-    config = _campaign(tmp_path)
+    config = _campaign(tmp_path).replace(flyer=FAKE)
     with InlineExecutor() as ex:
-        out = run_campaign(config, tmp_path / "d", ex, quiet=True, flyer_factory=fake_flyer, shard_runs=1, merge=False)
+        out = run_campaign(config, tmp_path / "d", ex, quiet=True, shard_runs=1, merge=False)
     parts = sorted((out / "runs").glob("part-*.parquet"))
     assert len(parts) == 3
     first = pq.read_table(parts[0])

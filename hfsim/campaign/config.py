@@ -53,6 +53,7 @@ __all__ = [
     "load_campaign",
     "as_campaign",
     "campaign_names",
+    "check_flyer",
     "check_names",
     "to_toml",
 ]
@@ -146,6 +147,9 @@ class CampaignConfig:
     base_dir: str | None = field(default=None, compare=False)
     """The folder of the config file (absolute), which its relative paths are read from (the
     current folder for a config built in code)."""
+    flyer: str | None = None
+    """A flyer factory by import path (``"module:callable"``, :attr:`hfsim.campaign.worker.FlightSpec.flyer`)
+    flying instead of JSBSim (tests, crash harnesses), or None."""
     written: dict = field(default_factory=dict, compare=False)
     """``scenario``, ``aircraft``, ``design_file`` as the file wrote them, where they differ from
     the resolved fields (relative paths): what :meth:`to_dict` writes, so the config, its hash
@@ -212,6 +216,7 @@ class CampaignConfig:
             output=_output(data.get("output", {})),
             pilot=pilots.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
             design_file=design_file,
+            flyer=check_flyer(f"{ROOT}.flyer", head.get("flyer")),
             base_dir=base,
             written={k: v for k, v in written.items() if v != resolved[k]},
         )
@@ -264,6 +269,7 @@ class CampaignConfig:
                 "seed": self.seed,
                 "design": self.design,
                 **({"design_file": as_written["design_file"]} if self.design_file is not None else {}),
+                **({"flyer": self.flyer} if self.flyer is not None else {}),
             },
             "output": self.output.to_dict(),
             "factors": {name: spec.to_dict() for name, spec in self.factors.items()},
@@ -292,6 +298,15 @@ class CampaignConfig:
 
 
 # -- validation helpers -------------------------------------------------------------------------
+
+
+def check_flyer(field: str, value: object) -> str | None:
+    """A ``flyer`` key: None, or an import path ``module:callable`` (imported where it flies)."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or ":" not in value:
+        raise must_be(field, "an import path 'module:callable'", value)
+    return value
 
 
 def _factors(value: object) -> dict[str, DistributionSpec]:

@@ -17,15 +17,15 @@ from .executors import LocalExecutor
 from .fly import fly_tasks
 from .progress import CampaignProgress
 from .store import DatasetSpec, DatasetWriter, flight_metrics, inputs_of
-from .worker import FlightSpec, FlyerFactory, RunTask
+from .worker import FlightSpec, RunTask
 
 __all__ = ["run_campaign", "campaign_tasks", "campaign_spec", "flight_spec"]
 
 logger = logging.getLogger(__name__)
 
 
-def flight_spec(config: CampaignConfig, flyer_factory: FlyerFactory | None = None) -> FlightSpec:
-    """What every run of the campaign shares: scenario, aircraft, pilot, what to keep."""
+def flight_spec(config: CampaignConfig) -> FlightSpec:
+    """What every run of the campaign shares: scenario, aircraft, pilot, what to keep, its flyer."""
     return FlightSpec(
         scenario=config.scenario,
         aircraft=config.aircraft,
@@ -33,15 +33,15 @@ def flight_spec(config: CampaignConfig, flyer_factory: FlyerFactory | None = Non
         trajectories=config.output.trajectories,
         trajectory_rate_hz=config.output.trajectory_rate_hz,
         signals=config.output.trajectory_signals,
-        flyer_factory=flyer_factory,
+        flyer=config.flyer,
     )
 
 
-def campaign_spec(config: CampaignConfig, flyer_factory: FlyerFactory | None = None, *, kind: str = "campaign",
+def campaign_spec(config: CampaignConfig, *, kind: str = "campaign",
                   columns: dict | None = None) -> DatasetSpec:
     """The dataset a campaign writes: its config, flight, input hashes and run count; its identity
     (the config without ``runs``), so that a larger ``runs`` extends an mc or file campaign."""
-    flight = flight_spec(config, flyer_factory)
+    flight = flight_spec(config)
     inputs = inputs_of(flight)
     if config.design_file is not None:
         inputs[f"design file {Path(config.design_file).name}"] = config.design_file_sha256()
@@ -54,10 +54,10 @@ def campaign_spec(config: CampaignConfig, flyer_factory: FlyerFactory | None = N
 
 
 def campaign_tasks(
-    config: CampaignConfig, run_ids=None, *, flyer_factory: FlyerFactory | None = None
+    config: CampaignConfig, run_ids=None
 ) -> list[RunTask]:
     """The tasks of a campaign (all runs, or those of `run_ids`), in run_id order."""
-    spec = flight_spec(config, flyer_factory)
+    spec = flight_spec(config)
     values = design_factors(config)
     ids = range(config.runs) if run_ids is None else sorted(run_ids)
     return [
@@ -74,7 +74,6 @@ def run_campaign(
     *,
     quiet: bool = False,
     progress: CampaignProgress | None = None,
-    flyer_factory: FlyerFactory | None = None,
     shard_runs: int | None = None,
     merge: bool = True,
 ) -> Path:
@@ -83,23 +82,23 @@ def run_campaign(
     `executor` is where the runs fly (a :class:`LocalExecutor`, :class:`DaskExecutor`, ...; the
     caller keeps it open across calls); by default local processes, one per core, started and
     stopped here. `progress` is a bar of the caller's to count the runs on, else the campaign
-    shows its own (unless `quiet`). `flyer_factory` replaces the JSBSim flight (tests); `shard_runs`
+    shows its own (unless `quiet`). The config's `flyer` replaces the JSBSim flight (tests); `shard_runs`
     writes a shard every so many runs (default every 2 s or 200 runs) and ``merge=False`` keeps
     them unmerged when the session ends (tests). Ctrl-C
     stops cleanly: finished runs are on disk and the next call resumes.
     """
     if not isinstance(config, CampaignConfig):
         config = load_campaign(config)
-    if flyer_factory is None:
+    if config.flyer is None:
         check_names(config)
     own = executor is None
     executor = LocalExecutor() if own else executor
-    executor.prepare(flight_spec(config, flyer_factory))  # the workers build the model meanwhile
-    tasks = campaign_tasks(config, flyer_factory=flyer_factory)
+    executor.prepare(flight_spec(config))  # the workers build the model meanwhile
+    tasks = campaign_tasks(config)
     bar = progress or CampaignProgress(config.name, config.runs, quiet=quiet)
     try:
         options = {"merge": merge, **({} if shard_runs is None else {"shard_runs": shard_runs})}
-        with DatasetWriter(Path(out_dir), campaign_spec(config, flyer_factory), **options) as store, \
+        with DatasetWriter(Path(out_dir), campaign_spec(config), **options) as store, \
                 (contextlib.nullcontext(bar) if progress else bar):
             fly_tasks(tasks, store, executor, progress=bar)
     finally:

@@ -355,7 +355,7 @@ def flight_metrics(flight: FlightSpec) -> dict[str, dict[str, object]]:
 
 
 def inputs_of(flight: FlightSpec) -> dict[str, str]:
-    """The input hashes of a flight spec; a test flyer (``flyer_factory`` or ``flyer``) is named instead of the
+    """The input hashes of a flight spec; a test flyer (``flyer``) is named instead of the
     JSBSim files it does not read."""
     if flight.fake:
         return {"flyer": flight.to_dict()["flyer"], "scenario": str(flight.scenario),

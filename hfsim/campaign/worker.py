@@ -10,12 +10,13 @@ with ``flyer.fly(factors, seed) -> FlightResult``. The default builds ``hfsim.fl
 result may carry ``columns``, a dict of the study's own columns it measured: they go into the row
 (and are written where the dataset's spec declares them). A
 flyer holds a JSBSim instance, which cannot be pickled, so each worker process (and thread)
-builds its own and keeps it for the next runs. Tests pass their own factories (a picklable,
-hashable, module-level callable).
+builds its own and keeps it for the next runs. Tests name their own factories by import path
+(:attr:`FlightSpec.flyer`, from the config's ``flyer`` key).
 """
 
 from __future__ import annotations
 
+import ast
 import importlib
 import json
 import logging
@@ -23,12 +24,13 @@ import math
 import threading
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 
 import numpy as np
 
 from ..aircraft import load_aircraft
 from ..factors import FACTOR_NAMES
+from ..errors import ConfigError, must_be
 from ..flight import Flyer
 from ..pilots import settings_for
 from ..schema import MARGIN_COLUMNS, RUN_COLUMNS, STATUSES, STATUS_FAILED, STATUS_OK, trajectory_columns
@@ -41,12 +43,52 @@ __all__ = [
     "prepare_flyer",
     "failed_outcome",
     "jsbsim_flyer",
+    "load_flyer",
+    "flyer_path",
     "decimate",
 ]
 
 logger = logging.getLogger(__name__)
 
 FlyerFactory = Callable[[str, str, "Mapping[str, object] | None"], object]
+
+
+def load_flyer(path: str, *, field: str = "flyer") -> FlyerFactory:
+    """The flyer factory an import path names: ``"module:name"`` (a callable of the module) or
+    ``"module:Name(key=value, ...)"`` (``Name`` called with those literal keywords)."""
+    module, _, call = path.partition(":")
+    try:
+        expr = ast.parse(call, mode="eval").body
+        if isinstance(expr, ast.Call):
+            if expr.args or not isinstance(expr.func, ast.Name):
+                raise ValueError("only keyword arguments after a plain name")
+            kwargs = {k.arg: ast.literal_eval(k.value) for k in expr.keywords}
+            return getattr(importlib.import_module(module), expr.func.id)(**kwargs)
+        if not isinstance(expr, ast.Name):
+            raise ValueError("not a name")
+        return getattr(importlib.import_module(module), expr.id)
+    except (ImportError, AttributeError, ValueError, SyntaxError, TypeError) as exc:
+        raise must_be(field, f"an importable 'module:callable' or 'module:Callable(key=literal, ...)' ({exc})",
+                      path) from None
+
+
+def flyer_path(factory: FlyerFactory) -> str:
+    """The import path :func:`load_flyer` reads back to `factory`: a module-level callable's
+    ``"module:name"``, a module-level dataclass instance's ``"module:Name(field=value, ...)"``
+    (its fields literals)."""
+    kind = type(factory)
+    if is_dataclass(factory) and not isinstance(factory, type):
+        args = ", ".join(f"{f.name}={getattr(factory, f.name)!r}" for f in fields(factory) if f.init)
+        path = f"{kind.__module__}:{kind.__qualname__}({args})"
+    else:
+        path = f"{getattr(factory, '__module__', kind.__module__)}:{getattr(factory, '__qualname__', kind.__qualname__)}"
+    try:
+        same = load_flyer(path) == factory
+    except ConfigError:
+        same = False
+    if not same:
+        raise must_be("flyer", "a module-level callable or a dataclass instance with literal fields", factory)
+    return path
 
 
 def jsbsim_flyer(scenario: str, aircraft: str, pilot: Mapping[str, object] | None, *, signals=None):
@@ -68,30 +110,21 @@ class FlightSpec:
     """Rate of the stored trajectory. [Hz]"""
     signals: tuple[str, ...] | None = None
     """Signals of the stored trajectory (None: the standard ones, ``schema.TRAJECTORY_COLUMNS``)."""
-    flyer_factory: FlyerFactory | None = None
-    """None means :func:`jsbsim_flyer` (or :attr:`flyer`)."""
     flyer: str | None = None
-    """A flyer factory by import path, ``"package.module:callable"`` (a plain string: picklable
-    and the same in every process; tests name a fake flight here). Used where `flyer_factory`
-    is None."""
+    """The flyer factory by import path (None: :func:`jsbsim_flyer`): ``"package.module:name"``,
+    a module-level factory, or ``"package.module:Name(key=value, ...)"``, a factory built from
+    literal keywords (:func:`load_flyer`). A plain string: picklable, the same in every process,
+    and named in the manifest; tests and crash harnesses name a fake flight here, through the
+    config's ``flyer`` key."""
 
     def factory(self) -> FlyerFactory:
-        """The flyer factory: `flyer_factory`, else the one `flyer` names, else :func:`jsbsim_flyer`."""
-        if self.flyer_factory is not None:
-            return self.flyer_factory
-        if self.flyer is None:
-            return jsbsim_flyer
-
-        module, _, name = self.flyer.partition(":")
-        try:
-            return getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError, ValueError) as exc:
-            raise ValueError(f"flyer {self.flyer!r} cannot be imported ({exc}); give 'module:callable'") from None
+        """The flyer factory: the one :attr:`flyer` names, else :func:`jsbsim_flyer`."""
+        return jsbsim_flyer if self.flyer is None else load_flyer(self.flyer)
 
     @property
     def fake(self) -> bool:
         """True where the flight is not JSBSim's (a test's flyer)."""
-        return self.flyer_factory is not None or self.flyer is not None
+        return self.flyer is not None
 
     def to_dict(self) -> dict[str, object]:
         """Plain data for the manifest (the flyer factory by name)."""
@@ -102,12 +135,12 @@ class FlightSpec:
             "trajectories": self.trajectories,
             "trajectory_rate_hz": self.trajectory_rate_hz,
             "signals": None if self.signals is None else list(self.signals),
-            "flyer": repr(self.flyer_factory) if self.flyer_factory is not None else self.flyer,
+            "flyer": self.flyer,
         }
 
     def cache_key(self) -> tuple:
         pilot = None if self.pilot is None else json.dumps(self.pilot, sort_keys=True, default=str)
-        return (self.flyer_factory or self.flyer or jsbsim_flyer, self.scenario, self.aircraft, pilot, self.signals)
+        return (self.flyer, self.scenario, self.aircraft, pilot, self.signals)
 
 
 @dataclass(frozen=True)

@@ -46,12 +46,12 @@ def study_config(kind: str, settings: Mapping, config, **extra) -> dict:
     return data
 
 
-def study_dataset_spec(kind: str, config, study_config: Mapping, *, flyer_factory=None, **kwargs):
+def study_dataset_spec(kind: str, config, study_config: Mapping, **kwargs):
     """The :class:`~hfsim.campaign.store.DatasetSpec` of a study's dataset: its runs fly the
-    campaign `config`'s scenario, aircraft and pilot without trajectories; `study_config` is what
+    campaign `config`'s scenario, aircraft, pilot and flyer without trajectories; `study_config` is what
     the manifest pins (:func:`study_config`); `kwargs` go to ``DatasetSpec`` (seed, columns, ...)."""
     flight = FlightSpec(scenario=config.scenario, aircraft=config.aircraft, pilot=config.pilot,
-                        trajectories=False, flyer_factory=flyer_factory)
+                        trajectories=False, flyer=config.flyer)
     return DatasetSpec.for_flight(kind, config.name, study_config, flight, **kwargs)
 
 

@@ -1,6 +1,8 @@
 """Stand-ins for the JSBSim flight, for unit tests of code that does not need a real flight.
 
-They are module-level and picklable, so worker processes can build them. A fake's result is a
+They are module-level, so that a campaign names them by import path (its config's ``flyer``:
+``FAKE``, or :func:`hfsim.campaign.worker.flyer_path` of a factory) and worker processes import
+them (``tests/`` is on pytest's ``pythonpath``, which spawned workers inherit). A fake's result is a
 pure function of (factors, seed), like the real flight's.
 """
 
@@ -14,6 +16,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from hfsim.campaign.worker import load_flyer
 from hfsim.schema import TRAJECTORY_COLUMNS
 
 
@@ -53,6 +56,12 @@ def fake_flyer(scenario, aircraft, pilot):
     return FakeFlyer()
 
 
+FAKE = "campaign.fakes:fake_flyer"
+"""The fake flight, by import path (a config's ``flyer``)."""
+JSBSIM = "hfsim.campaign.worker:jsbsim_flyer"
+"""JSBSim's flight, by import path (the `inner` of a wrapper below)."""
+
+
 @dataclass(frozen=True)
 class RaisingFakeFactory:
     """A fake whose flight raises for the given run ids."""
@@ -65,19 +74,19 @@ class RaisingFakeFactory:
 
 @dataclass(frozen=True)
 class KillingFactory:
-    """Wraps a flyer factory; its flight SIGKILLs its own process on some runs.
+    """Wraps a flyer factory (`inner`, by import path); its flight SIGKILLs its own process on some runs.
 
     ``kill_always``: every attempt dies. ``kill_once``: only the first attempt dies (a marker
     file in `marker_dir` remembers it).
     """
 
-    inner: object
+    inner: str
     marker_dir: str
     kill_always: tuple[int, ...] = ()
     kill_once: tuple[int, ...] = ()
 
     def __call__(self, scenario, aircraft, pilot):
-        return _KillingFlyer(self.inner(scenario, aircraft, pilot), self)
+        return _KillingFlyer(load_flyer(self.inner)(scenario, aircraft, pilot), self)
 
 
 class _KillingFlyer:
@@ -95,13 +104,14 @@ class _KillingFlyer:
 
 @dataclass(frozen=True)
 class RaisingWrapper:
-    """Wraps a flyer factory; its flight raises on the given run ids, otherwise flies as `inner`."""
+    """Wraps a flyer factory (`inner`, by import path); its flight raises on the given run ids,
+    otherwise flies as `inner`."""
 
-    inner: object
+    inner: str
     raise_on: tuple[int, ...]
 
     def __call__(self, scenario, aircraft, pilot):
-        return _RaisingFlyer(self.inner(scenario, aircraft, pilot), self.raise_on)
+        return _RaisingFlyer(load_flyer(self.inner)(scenario, aircraft, pilot), self.raise_on)
 
 
 class _RaisingFlyer:

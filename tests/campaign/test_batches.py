@@ -13,11 +13,11 @@ from hfsim.campaign import DaskExecutor, LocalExecutor, make_executor
 from hfsim.campaign.config import load_campaign
 from hfsim.campaign.executors import DEFAULT_RUN_COST_S, TARGET_TASK_S, runs_per_task
 from hfsim.campaign.run import run_campaign
-from hfsim.campaign.worker import jsbsim_flyer
+from hfsim.campaign.worker import flyer_path
 from hfsim.dataset import read_runs
 from hfsim.errors import ConfigError
 
-from .fakes import KillingFactory
+from .fakes import JSBSIM, KillingFactory
 
 
 def test_the_default_lasts_the_target_and_spreads_a_batch_over_the_workers():
@@ -76,8 +76,8 @@ def _values(frame: pd.DataFrame) -> pd.DataFrame:
 @pytest.mark.slow
 @pytest.mark.jsbsim
 def test_a_local_worker_that_dies_loses_only_the_run_it_was_flying(config, reference, tmp_path):
-    factory = KillingFactory(inner=jsbsim_flyer, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
-    runs, _ = _flown(config.replace(runs=8), tmp_path / "d", LocalExecutor(2, runs_per_task=4), flyer_factory=factory)
+    factory = KillingFactory(inner=JSBSIM, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
+    runs, _ = _flown(config.replace(runs=8, flyer=flyer_path(factory)), tmp_path / "d", LocalExecutor(2, runs_per_task=4))
     expected = reference[0].loc[:7]
     assert runs.index.tolist() == list(range(8))
     assert runs["attempt"].to_dict() == {0: 1, 1: 1, 2: 2, 3: 1, 4: 1, 5: 2, 6: 1, 7: 1}
@@ -92,9 +92,9 @@ def test_a_local_worker_that_dies_loses_only_the_run_it_was_flying(config, refer
 def test_a_dask_worker_that_dies_loses_its_batch_which_flies_again_one_run_per_task(config, reference, tmp_path):
     # tasks [0..3] and [4..7]: each dies once (run 2's first attempt, run 5's every attempt); their
     # runs fly again alone with attempt 2, and run 5, which kills its worker again, fails alone
-    factory = KillingFactory(inner=jsbsim_flyer, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
+    factory = KillingFactory(inner=JSBSIM, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
     executor = DaskExecutor(local_workers=2, runs_per_task=4)
-    runs, _ = _flown(config.replace(runs=8), tmp_path / "d", executor, flyer_factory=factory)
+    runs, _ = _flown(config.replace(runs=8, flyer=flyer_path(factory)), tmp_path / "d", executor)
     expected = reference[0].loc[:7]
     assert runs.index.tolist() == list(range(8))
     assert (runs["attempt"] == 2).all()

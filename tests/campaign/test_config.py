@@ -124,3 +124,41 @@ def test_cli_overrides_are_validated(tmp_path, capsys):
 def test_a_tornado_file_given_as_a_campaign_says_so():
     with pytest.raises(ConfigError, match=r"this is a tornado file, not a campaign: run it with `hfsim tornado FILE`"):
         load_campaign("tornado")
+
+
+# -- the flyer, by import path -------------------------------------------------------------------
+
+
+def test_the_flyer_key_round_trips_and_leaves_a_jsbsim_config_unchanged(tmp_path):
+    """A config's ``flyer`` is the one way to fly a fake; without it the config (and its hash) is
+    the one it always was."""
+    from hfsim.campaign.run import flight_spec
+
+    paper = load_campaign("paper")
+    assert paper.flyer is None and "flyer" not in paper.to_dict()["campaign"] and flight_spec(paper).flyer is None
+    fake = paper.replace(flyer="campaign.fakes:fake_flyer")
+    assert fake.to_dict()["campaign"]["flyer"] == "campaign.fakes:fake_flyer"
+    assert fake.config_hash() != paper.config_hash() and fake.replace(flyer=None) == paper
+    path = tmp_path / "fake.toml"
+    path.write_text(fake.to_toml())
+    assert load_campaign(path).flyer == "campaign.fakes:fake_flyer"
+    assert flight_spec(fake).flyer == "campaign.fakes:fake_flyer" and flight_spec(fake).fake
+    with pytest.raises(ConfigError, match=r"^campaign.flyer must be an import path 'module:callable'; got 3$"):
+        paper.replace(flyer=3)
+
+
+def test_a_flyer_path_names_a_factory_that_loads_back_equal():
+    from campaign.fakes import FAKE, RaisingFakeFactory, fake_flyer
+
+    from hfsim.campaign.worker import flyer_path, load_flyer
+
+    assert flyer_path(fake_flyer) == FAKE and load_flyer(FAKE) is fake_flyer
+    raising = RaisingFakeFactory((1, 4))
+    assert flyer_path(raising) == "campaign.fakes:RaisingFakeFactory(raise_on=(1, 4))"
+    assert load_flyer(flyer_path(raising)) == raising
+    with pytest.raises(ConfigError, match=r"^flyer must be an importable 'module:callable' .*No module named 'nowhere'.*; got 'nowhere:x'$"):
+        load_flyer("nowhere:x")
+    with pytest.raises(ConfigError, match=r"^flyer must be an importable .*; got 'campaign.fakes:RaisingFakeFactory\(1\)'$"):
+        load_flyer("campaign.fakes:RaisingFakeFactory(1)")  # keywords only
+    with pytest.raises(ConfigError, match=r"^flyer must be a module-level callable or a dataclass instance"):
+        flyer_path(lambda scenario, aircraft, pilot: None)

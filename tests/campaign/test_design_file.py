@@ -15,7 +15,7 @@ from hfsim.design import read_design_file
 from hfsim.errors import ConfigError
 from hfsim.factors import FACTOR_NAMES, table1_population, table2_baseline
 
-from .fakes import fake_flyer
+from .fakes import FAKE
 
 
 def _points(n=7, seed=4) -> pd.DataFrame:
@@ -30,7 +30,8 @@ def _config(tmp_path, points: pd.DataFrame, suffix=".parquet", extra=""):
     else:
         points.to_csv(path, index=False)
     toml = tmp_path / "c.toml"
-    toml.write_text(f'[campaign]\nname = "f"\nseed = 3\ndesign = "file"\ndesign_file = "{path.name}"\n{extra}')
+    toml.write_text(f'[campaign]\nname = "f"\nseed = 3\ndesign = "file"\ndesign_file = "{path.name}"\n'
+                    f'flyer = "{FAKE}"\n{extra}')
     return toml
 
 
@@ -39,7 +40,7 @@ def test_a_file_design_flies_exactly_its_rows_in_file_order(tmp_path, suffix):
     points = _points()[list(reversed(FACTOR_NAMES))].assign(note="ignored")  # any column order, extra columns
     config = load_campaign(_config(tmp_path, points, suffix))
     assert config.runs == 7 and config.design == "file"
-    out = run_campaign(config, tmp_path / "d", InlineExecutor(), quiet=True, flyer_factory=fake_flyer)
+    out = run_campaign(config, tmp_path / "d", InlineExecutor(), quiet=True)
     runs = read_runs(out).to_pandas()
     assert runs["run_id"].tolist() == list(range(7))
     np.testing.assert_array_equal(runs[list(FACTOR_NAMES)].to_numpy(), points[list(FACTOR_NAMES)].to_numpy())
@@ -56,11 +57,11 @@ def test_runs_takes_the_first_rows_and_may_not_exceed_the_file(tmp_path):
 def test_an_edited_design_file_is_refused_on_resume(tmp_path):
     points = _points()
     toml = _config(tmp_path, points)
-    out = run_campaign(load_campaign(toml), tmp_path / "d", InlineExecutor(), quiet=True, flyer_factory=fake_flyer)
+    out = run_campaign(load_campaign(toml), tmp_path / "d", InlineExecutor(), quiet=True)
     points.iloc[2, 0] = 0.3
     points.to_parquet(tmp_path / "points.parquet", index=False)
     with pytest.raises(ConfigError, match=r"was flown with other inputs than these \(design file points.parquet was"):
-        run_campaign(load_campaign(toml), out, InlineExecutor(), quiet=True, flyer_factory=fake_flyer)
+        run_campaign(load_campaign(toml), out, InlineExecutor(), quiet=True)
 
 
 @pytest.mark.parametrize("damage, fragment", [

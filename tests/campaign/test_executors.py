@@ -22,10 +22,10 @@ import pytest
 from hfsim.campaign import DaskExecutor, InlineExecutor, LocalExecutor
 from hfsim.campaign.config import load_campaign
 from hfsim.campaign.run import flight_spec, run_campaign
-from hfsim.campaign.worker import jsbsim_flyer
+from hfsim.campaign.worker import flyer_path
 from hfsim.dataset import dataset_status, load_dataset, read_runs
 
-from .fakes import KillingFactory, RaisingWrapper, fake_flyer
+from .fakes import JSBSIM, KillingFactory, RaisingWrapper, fake_flyer
 
 pytestmark = [pytest.mark.slow, pytest.mark.jsbsim]
 
@@ -214,7 +214,7 @@ def sleepy(monkeypatch):
 
     original = run_module.flight_spec
     monkeypatch.setattr(run_module, "flight_spec",
-                        lambda c, f=None: dataclasses.replace(original(c, f), flyer=SLEEPY))
+                        lambda c: dataclasses.replace(original(c), flyer=SLEEPY))
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
@@ -238,7 +238,7 @@ def test_a_signal_at_random_moments_leaves_true_counts_and_resumes_identically(t
             from hfsim.cli import main
             DatasetWriter.__init__.__kwdefaults__["shard_runs"] = 3
             original = run_module.flight_spec
-            run_module.flight_spec = lambda c, f=None: dataclasses.replace(original(c, f), flyer={SLEEPY!r})
+            run_module.flight_spec = lambda c: dataclasses.replace(original(c), flyer={SLEEPY!r})
             sys.exit(main(["campaign", "run", "paper", "--runs", "{runs}", "--seed", "11",
                            "--out", {str(out)!r}, "--workers", "2", "--quiet"]))
         """, tmp_path)
@@ -263,12 +263,12 @@ def test_a_signal_at_random_moments_leaves_true_counts_and_resumes_identically(t
 
 def test_raising_flights_fail_and_dead_workers_are_retried_once(config, reference, tmp_path):
     factory = KillingFactory(
-        inner=RaisingWrapper(jsbsim_flyer, raise_on=(1,)),
+        inner=flyer_path(RaisingWrapper(JSBSIM, raise_on=(1,))),
         marker_dir=str(tmp_path),
         kill_once=(2,),
         kill_always=(5,),
     )
-    out = _run(config.replace(runs=8), tmp_path / "d", LocalExecutor(2), flyer_factory=factory)
+    out = _run(config.replace(runs=8, flyer=flyer_path(factory)), tmp_path / "d", LocalExecutor(2))
     runs = _runs(out).set_index("run_id")
     expected = _runs(reference).set_index("run_id").loc[:7]
     assert runs.loc[1, "status"] == "failed" and runs.loc[1, "error"] == "RuntimeError: planted failure in run 1"
@@ -281,11 +281,11 @@ def test_raising_flights_fail_and_dead_workers_are_retried_once(config, referenc
 
 
 def test_a_dask_worker_that_dies_is_retried_once_then_failed(config, reference, tmp_path):
-    factory = KillingFactory(inner=jsbsim_flyer, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
+    factory = KillingFactory(inner=JSBSIM, marker_dir=str(tmp_path), kill_once=(2,), kill_always=(5,))
     # one run per task, so that a death takes no other run with it (tests/campaign/test_batches.py
     # has the batches)
     executor = DaskExecutor(local_workers=2, runs_per_task=1)
-    out = _run(config.replace(runs=8), tmp_path / "d", executor, flyer_factory=factory)
+    out = _run(config.replace(runs=8, flyer=flyer_path(factory)), tmp_path / "d", executor)
     runs = _runs(out).set_index("run_id")
     expected = _runs(reference).set_index("run_id").loc[:7]
     assert runs.index.tolist() == list(range(8))

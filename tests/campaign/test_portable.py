@@ -19,7 +19,7 @@ from hfsim.errors import ConfigError
 from hfsim.resources import resolve
 from hfsim.schema import SCHEMA_IDENTITY_KEY
 
-from .fakes import fake_flyer
+from .fakes import FAKE
 
 INLINE = InlineExecutor()
 AIRCRAFT_DIR = resolve("aircraft", "f16").parent
@@ -86,14 +86,14 @@ def test_a_design_file_is_read_from_the_config_folder(tmp_path, monkeypatch):
 
 
 def test_extending_an_mc_campaign_keeps_its_rows_and_appends(tmp_path):
-    config = load_campaign("paper").replace(runs=20, name="ext")
-    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True, flyer_factory=fake_flyer)
+    config = load_campaign("paper").replace(runs=20, name="ext", flyer=FAKE)
+    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True)
     before = _rows(out)
-    run_campaign(config.replace(runs=30), out, INLINE, quiet=True, flyer_factory=fake_flyer)
+    run_campaign(config.replace(runs=30), out, INLINE, quiet=True)
     after = _rows(out)
     assert len(after) == 30 and list(after["run_id"]) == list(range(30))
     pd.testing.assert_frame_equal(after.iloc[:20].reset_index(drop=True), before, check_exact=True)
-    fresh = run_campaign(config.replace(runs=30), tmp_path / "fresh", INLINE, quiet=True, flyer_factory=fake_flyer)
+    fresh = run_campaign(config.replace(runs=30), tmp_path / "fresh", INLINE, quiet=True)
     pd.testing.assert_frame_equal(after, _rows(fresh), check_exact=True)
     manifest = read_manifest(out)
     assert manifest["runs_total"] == 30 and manifest["complete"] and manifest["config"]["campaign"]["runs"] == 30
@@ -103,20 +103,20 @@ def test_extending_an_mc_campaign_keeps_its_rows_and_appends(tmp_path):
 
 
 def test_fewer_runs_than_a_dataset_holds_are_refused(tmp_path):
-    config = load_campaign("paper").replace(runs=6, name="ext")
-    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True, flyer_factory=fake_flyer)
+    config = load_campaign("paper").replace(runs=6, name="ext", flyer=FAKE)
+    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True)
     with pytest.raises(ConfigError) as info:
-        run_campaign(config.replace(runs=4), out, INLINE, quiet=True, flyer_factory=fake_flyer)
+        run_campaign(config.replace(runs=4), out, INLINE, quiet=True)
     assert str(info.value) == f"campaign.runs must be >= 6, the runs {str(out)!r} holds already; got 4"
     assert read_manifest(out)["runs_total"] == 6
 
 
 @pytest.mark.parametrize("design", ["lhs", "sobol"])
 def test_extending_an_lhs_or_sobol_campaign_is_refused_in_one_line(tmp_path, design, capsys):
-    config = load_campaign("paper").replace(runs=8, name="ext", design=design)
-    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True, flyer_factory=fake_flyer)
+    config = load_campaign("paper").replace(runs=8, name="ext", design=design, flyer=FAKE)
+    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True)
     with pytest.raises(ConfigError) as info:
-        run_campaign(config.replace(runs=12), out, INLINE, quiet=True, flyer_factory=fake_flyer)
+        run_campaign(config.replace(runs=12), out, INLINE, quiet=True)
     assert str(info.value) == (
         f"{str(out)!r} holds 8 runs of an {design} design, which cannot be extended to 12: its points depend on "
         "the number of runs (the first runs would not be the same); use another --out")
@@ -125,13 +125,13 @@ def test_extending_an_lhs_or_sobol_campaign_is_refused_in_one_line(tmp_path, des
 
 def test_a_dataset_written_before_identities_resumes_when_only_runs_differ(tmp_path):
     """A manifest without identity_hash (written before it) gets the identity of its config."""
-    config = load_campaign("paper").replace(runs=4, name="old")
-    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True, flyer_factory=fake_flyer)
+    config = load_campaign("paper").replace(runs=4, name="old", flyer=FAKE)
+    out = run_campaign(config, tmp_path / "d", INLINE, quiet=True)
     path = out / "manifest.json"
     manifest = json.loads(path.read_text())
     manifest.pop("identity_hash")
     path.write_text(json.dumps(manifest))
-    run_campaign(config.replace(runs=6), out, INLINE, quiet=True, flyer_factory=fake_flyer)
+    run_campaign(config.replace(runs=6), out, INLINE, quiet=True)
     assert len(read_runs(out)) == 6 and read_manifest(out)["identity_hash"] == config.identity_hash()
 
 

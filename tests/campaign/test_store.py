@@ -15,26 +15,27 @@ from hfsim.campaign import DatasetWriter, InlineExecutor, LocalExecutor, fly_tas
 from hfsim.campaign.config import CampaignConfig, load_campaign
 from hfsim.campaign.run import campaign_spec, campaign_tasks, run_campaign
 from hfsim.campaign.store import DatasetLock
-from hfsim.campaign.worker import decimate, fly_task
+from hfsim.campaign.worker import decimate, fly_task, flyer_path
 from hfsim.cli import main
 from hfsim.dataset import dataset_status, load_run, read_runs, read_trajectories, row_seed
 from hfsim.errors import ConfigError, DatasetError, HfsimError
 from hfsim.factors import FACTOR_NAMES
 from hfsim.schema import MERGED_FROM_KEY, RUN_COLUMNS, SCHEMA_HASH_KEY, TRAJECTORY_COLUMNS
 
-from .fakes import KillingFactory, RaisingFakeFactory, fake_flyer
+from .fakes import FAKE, KillingFactory, RaisingFakeFactory
 
 INLINE = InlineExecutor()
 
 
 @pytest.fixture
 def config():
-    return load_campaign("paper").replace(runs=30, name="fake")
+    return load_campaign("paper").replace(runs=30, name="fake", flyer=FAKE)
 
 
-def _fly(config, out, executor=INLINE, **kwargs):
-    return run_campaign(config, out, executor, quiet=True, flyer_factory=kwargs.pop("flyer_factory", fake_flyer),
-                        **kwargs)
+def _fly(config, out, executor=INLINE, *, flyer=None, **kwargs):
+    """Fly `config` (the fake flight, or the factory `flyer`) into `out`."""
+    config = config if flyer is None else config.replace(flyer=flyer_path(flyer))
+    return run_campaign(config, out, executor, quiet=True, **kwargs)
 
 
 def test_dataset_layout_columns_and_manifest(tmp_path, config):
@@ -45,7 +46,7 @@ def test_dataset_layout_columns_and_manifest(tmp_path, config):
     assert runs.column("run_id").to_pylist() == list(range(30))
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["kind"] == "campaign" and manifest["format_version"] == 2
-    assert manifest["config_hash"] == campaign_spec(config, fake_flyer).config_hash
+    assert manifest["config_hash"] == campaign_spec(config).config_hash
     assert manifest["config"] == config.to_dict() and manifest["seed"] == 2014
     assert set(manifest["sessions"][0]["versions"]) >= {"hfsim", "jsbsim", "numpy", "python"}
     assert manifest["complete"] and manifest["ended_at"] and manifest["runs_done"] == 30
@@ -162,14 +163,14 @@ def test_rows_match_the_design_and_seeds(tmp_path, config):
     with LocalExecutor(2) as executor:
         out = _fly(config, tmp_path / "d", executor)
     runs = read_runs(out).to_pylist()
-    for task, row in zip(campaign_tasks(config, flyer_factory=fake_flyer), runs):
+    for task, row in zip(campaign_tasks(config), runs):
         assert tuple(row[n] for n in FACTOR_NAMES) == task.factors
         assert row_seed(row).spawn_key == task.seed().spawn_key
         assert row == {**fly_task(task).row, "wall_time_s": row["wall_time_s"]}
 
 
 def test_a_flight_that_raises_is_a_failed_row(tmp_path, config):
-    out = _fly(config.replace(runs=6), tmp_path / "d", flyer_factory=RaisingFakeFactory((1, 4)))
+    out = _fly(config.replace(runs=6), tmp_path / "d", flyer=RaisingFakeFactory((1, 4)))
     rows = {r["run_id"]: r for r in read_runs(out).to_pylist()}
     assert [i for i, r in rows.items() if r["status"] == "failed"] == [1, 4]
     assert rows[4]["error"] == "RuntimeError: planted failure in run 4"
@@ -264,11 +265,11 @@ def test_a_new_folder_whose_first_write_failed_is_not_refused_later(tmp_path, co
 
 def test_a_stored_run_with_other_factors_is_refused(tmp_path, config):
     out = _fly(config.replace(runs=4), tmp_path / "d")
-    tasks = campaign_tasks(config.replace(runs=4), flyer_factory=fake_flyer)
+    tasks = campaign_tasks(config.replace(runs=4))
     from dataclasses import replace
 
     tasks[2] = replace(tasks[2], factors=(0.5,) * 6)
-    with DatasetWriter(out, campaign_spec(config.replace(runs=4), fake_flyer)) as store:
+    with DatasetWriter(out, campaign_spec(config.replace(runs=4))) as store:
         with pytest.raises(DatasetError, match="run 2 of .* was flown with other factor values or another seed"):
             fly_tasks(tasks, store, INLINE)
 
@@ -279,7 +280,7 @@ def test_load_run_gives_config_and_row(tmp_path, config):
     loaded = CampaignConfig.from_dict(manifest["config"])
     assert loaded == config.replace(runs=4)
     assert row["run_id"] == 2 and set(row) == set(RUN_COLUMNS)
-    task = campaign_tasks(loaded, [2], flyer_factory=fake_flyer)[0]
+    task = campaign_tasks(loaded, [2])[0]
     assert fly_task(task).row["fpi_m"] == row["fpi_m"]
     with pytest.raises(ConfigError, match=r"run_id must be in 0 \.\. 3; got 9"):
         load_run(out, 9)
@@ -324,10 +325,10 @@ def test_decimate_keeps_one_sample_per_period_and_the_last():
 
 
 def test_workers_that_die_before_any_run_stop_the_campaign(tmp_path, config):
-    factory = KillingFactory(inner=fake_flyer, marker_dir=str(tmp_path), kill_always=tuple(range(30)))
+    factory = KillingFactory(inner=FAKE, marker_dir=str(tmp_path), kill_always=tuple(range(30)))
     with LocalExecutor(2) as executor:
         with pytest.raises(HfsimError, match=r"^worker processes die before they return any run \(worker process died"):
-            _fly(config, tmp_path / "d", executor, flyer_factory=factory)
+            _fly(config, tmp_path / "d", executor, flyer=factory)
     assert len(read_runs(tmp_path / "d")) == 0
 
 
@@ -363,11 +364,11 @@ def test_several_datasets_fly_at_once_to_the_same_rows(tmp_path, config):
 
     a, b = config.replace(runs=7, name="a"), config.replace(runs=5, seed=9, name="b")
     alone = [_fly(c, tmp_path / f"alone-{c.name}") for c in (a, b)]
-    with LocalExecutor(2) as executor, DatasetWriter(tmp_path / "a", campaign_spec(a, fake_flyer)) as sa, \
-            DatasetWriter(tmp_path / "b", campaign_spec(b, fake_flyer)) as sb:
-        fly_tasks(campaign_tasks(a, [0, 1], flyer_factory=fake_flyer), sa, executor)  # a part of a first
-        results = fly_batches([(campaign_tasks(a, flyer_factory=fake_flyer), sa),
-                               (campaign_tasks(b, flyer_factory=fake_flyer), sb)], executor)
+    with LocalExecutor(2) as executor, DatasetWriter(tmp_path / "a", campaign_spec(a)) as sa, \
+            DatasetWriter(tmp_path / "b", campaign_spec(b)) as sb:
+        fly_tasks(campaign_tasks(a, [0, 1]), sa, executor)  # a part of a first
+        results = fly_batches([(campaign_tasks(a), sa),
+                               (campaign_tasks(b), sb)], executor)
     for together, single in zip((tmp_path / "a", tmp_path / "b"), alone):
         pd.testing.assert_frame_equal(read_runs(together).to_pandas().drop(columns="wall_time_s"),
                                       read_runs(single).to_pandas().drop(columns="wall_time_s"))

@@ -18,6 +18,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from hfsim.campaign.config import load_campaign
+from hfsim.campaign.worker import flyer_path
 from hfsim.factors import FACTOR_NAMES, table1_population
 from hfsim.studies.transform import FactorSpace
 
@@ -47,6 +49,11 @@ class AnalyticFactory:
 
     def __call__(self, scenario, aircraft, pilot, **_):
         return _AnalyticFlyer(self)
+
+
+def paper_flown_by(factory):
+    """The paper's campaign (Table 1) whose flights `factory` flies (its ``flyer``, by import path)."""
+    return load_campaign("paper").replace(flyer=flyer_path(factory))
 
 
 class _AnalyticFlyer:

@@ -56,7 +56,7 @@ from hfsim.studies.boundary.study import (
 from hfsim.studies.transform import FactorSpace
 
 from . import analytic
-from .analytic import AnalyticFactory
+from .analytic import AnalyticFactory, paper_flown_by
 
 TESTS = Path(__file__).resolve().parent.parent
 FPM_M = 10.0
@@ -95,11 +95,10 @@ def _g(factory: AnalyticFactory, x: np.ndarray) -> np.ndarray:
 
 def _reference_campaign(folder: Path, factory: AnalyticFactory, runs: int = REFERENCE_RUNS) -> Path:
     """A Monte Carlo campaign of the Table 1 population with the analytic flights."""
-    from hfsim.campaign.config import load_campaign
     from hfsim.campaign.run import run_campaign
 
-    config = load_campaign("paper").replace(runs=runs, seed=99, output={"trajectories": False})
-    return run_campaign(config, folder, InlineExecutor(), quiet=True, flyer_factory=factory)
+    config = paper_flown_by(factory).replace(runs=runs, seed=99, output={"trajectories": False})
+    return run_campaign(config, folder, InlineExecutor(), quiet=True)
 
 
 # --- known answers ------------------------------------------------------------------------------
@@ -116,8 +115,8 @@ def linear_study(tmp_path_factory):
     """The linear limit state through run_boundary with a Monte Carlo reference of 4000 runs."""
     root = tmp_path_factory.mktemp("linear")
     reference = _reference_campaign(root / "reference", LINEAR)
-    result = run_boundary("paper", root / "study", InlineExecutor(), fpm_m=FPM_M, budget=100, seed=1,
-                          reference=reference, flyer_factory=LINEAR)
+    result = run_boundary(paper_flown_by(LINEAR), root / "study", InlineExecutor(), fpm_m=FPM_M, budget=100, seed=1,
+                          reference=reference)
     return result, root / "study", reference
 
 
@@ -182,8 +181,8 @@ def test_four_branch_within_100_flights(tmp_path):
     """A rare, curved failure domain on two of six factors: P = 2.2228e-3. Measured: ~14 poor
     of 4000 reference points, so the balanced accuracy is on a larger independent sample."""
     exact = 2.2228e-3
-    result = run_boundary("paper", tmp_path / "fb", InlineExecutor(), fpm_m=FPM_M, budget=100, seed=1,
-                          flyer_factory=FOUR_BRANCH)
+    result = run_boundary(paper_flown_by(FOUR_BRANCH), tmp_path / "fb", InlineExecutor(), fpm_m=FPM_M, budget=100,
+                          seed=1)
     assert result.flights <= 100
     assert abs(result.p_poor - exact) <= 0.02 and result.ci_low <= exact <= result.ci_high, (result.p_poor,
                                                                                            result.ci_low, result.ci_high)
@@ -195,7 +194,7 @@ def test_four_branch_within_100_flights(tmp_path):
 
 # --- the same flights after a kill, and on any executor -----------------------------------------
 
-SMALL = {"fpm_m": FPM_M, "budget": 42, "batch": 12, "candidates": 20_000, "seed": 4, "flyer_factory": LINEAR}
+SMALL = {"fpm_m": FPM_M, "budget": 42, "batch": 12, "candidates": 20_000, "seed": 4}
 
 
 def _interrupt_after(monkeypatch, flights: int, how):
@@ -218,7 +217,7 @@ def _keyboard_interrupt():
 @pytest.fixture(scope="module")
 def small_study(tmp_path_factory):
     folder = tmp_path_factory.mktemp("small") / "study"
-    return run_boundary("paper", folder, InlineExecutor(), **SMALL), folder
+    return run_boundary(paper_flown_by(LINEAR), folder, InlineExecutor(), **SMALL), folder
 
 
 @pytest.mark.slow
@@ -229,11 +228,11 @@ def test_an_interrupted_study_resumes_to_the_same_flights(tmp_path, monkeypatch,
     with monkeypatch.context() as patch:
         _interrupt_after(patch, 24, _keyboard_interrupt)
         with pytest.raises(KeyboardInterrupt):
-            run_boundary("paper", tmp_path / "cut", InlineExecutor(), **SMALL)
+            run_boundary(paper_flown_by(LINEAR), tmp_path / "cut", InlineExecutor(), **SMALL)
     manifest = read_manifest(tmp_path / "cut")
     assert manifest["runs_done"] == 24 and not manifest["complete"]
     assert not (tmp_path / "cut" / RESULTS_DIR).exists()
-    again = run_boundary("paper", tmp_path / "cut", InlineExecutor(), **SMALL)
+    again = run_boundary(paper_flown_by(LINEAR), tmp_path / "cut", InlineExecutor(), **SMALL)
     sessions = read_manifest(tmp_path / "cut")["sessions"]
     assert [s["runs_flown"] for s in sessions] == [24, whole.flights - 24]
     assert again.history == whole.history and again.model_dict() == whole.model_dict()
@@ -241,7 +240,7 @@ def test_an_interrupted_study_resumes_to_the_same_flights(tmp_path, monkeypatch,
     assert _history(tmp_path / "cut").equals(_history(whole_dir))
     assert _summary(tmp_path / "cut") == _summary(whole_dir)
     # a finished study called again flies nothing and writes the same results
-    run_boundary("paper", tmp_path / "cut", InlineExecutor(), **SMALL)
+    run_boundary(paper_flown_by(LINEAR), tmp_path / "cut", InlineExecutor(), **SMALL)
     assert read_manifest(tmp_path / "cut")["sessions"] == sessions
     assert _summary(tmp_path / "cut") == _summary(whole_dir)
 
@@ -260,8 +259,8 @@ _KILLED = textwrap.dedent("""
             os.kill(os.getpid(), signal.SIGKILL)
         return real(self, factors, seed)
     analytic._AnalyticFlyer.fly = fly
-    run_boundary("paper", {folder!r}, InlineExecutor(), fpm_m={fpm}, budget=42, batch=12, candidates=20_000,
-                 seed=4, flyer_factory=analytic.AnalyticFactory("linear", fpm_m={fpm}, beta=1.0))
+    paper = analytic.paper_flown_by(analytic.AnalyticFactory("linear", fpm_m={fpm}, beta=1.0))
+    run_boundary(paper, {folder!r}, InlineExecutor(), fpm_m={fpm}, budget=42, batch=12, candidates=20_000, seed=4)
 """)
 
 
@@ -276,7 +275,7 @@ def test_a_killed_study_resumes_to_the_same_flights(tmp_path, small_study):
     assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
     done = read_manifest(tmp_path / "cut")["runs_done"]
     assert done <= 36 and not (tmp_path / "cut" / RESULTS_DIR).exists()
-    run_boundary("paper", tmp_path / "cut", InlineExecutor(), **SMALL)
+    run_boundary(paper_flown_by(LINEAR), tmp_path / "cut", InlineExecutor(), **SMALL)
     flown = [s["runs_flown"] for s in read_manifest(tmp_path / "cut")["sessions"]]
     assert flown[-1] == whole.flights - done
     assert _rows(tmp_path / "cut").equals(_rows(whole_dir))
@@ -288,7 +287,7 @@ def test_a_killed_study_resumes_to_the_same_flights(tmp_path, small_study):
 def test_one_or_two_workers_give_the_same_rows_and_results(tmp_path, small_study):
     whole, whole_dir = small_study
     with LocalExecutor(2) as executor:
-        two = run_boundary("paper", tmp_path / "two", executor, **SMALL)
+        two = run_boundary(paper_flown_by(LINEAR), tmp_path / "two", executor, **SMALL)
     assert _rows(tmp_path / "two").equals(_rows(whole_dir))
     assert two.history == whole.history
     assert _summary(tmp_path / "two") == _summary(whole_dir)
@@ -473,7 +472,7 @@ def test_an_unfinished_study_is_named_as_such(tmp_path, monkeypatch):
     with monkeypatch.context() as patch:
         _interrupt_after(patch, 10, _keyboard_interrupt)
         with pytest.raises(KeyboardInterrupt):
-            run_boundary("paper", tmp_path / "cut", InlineExecutor(), **SMALL)
+            run_boundary(paper_flown_by(LINEAR), tmp_path / "cut", InlineExecutor(), **SMALL)
     from hfsim.errors import DatasetError
 
     with pytest.raises(DatasetError, match="has no boundary/model.json: its boundary study has not finished"):

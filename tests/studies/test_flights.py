@@ -8,7 +8,7 @@ import pytest
 
 from hfsim.campaign import InlineExecutor, LocalExecutor
 from hfsim.campaign.store import DatasetSpec
-from hfsim.campaign.worker import FlightSpec
+from hfsim.campaign.worker import FlightSpec, flyer_path
 from hfsim.dataset import read_manifest, read_runs
 from hfsim.errors import DatasetError
 from hfsim.factors import table1_population
@@ -21,7 +21,7 @@ FACTORY = AnalyticFactory("linear", fpm_m=10.0, beta=2.0)
 
 
 def _spec(seed=5):
-    flight = FlightSpec("paper", "f16", trajectories=False, flyer_factory=FACTORY)
+    flight = FlightSpec("paper", "f16", trajectories=False, flyer=flyer_path(FACTORY))
     return DatasetSpec.for_flight("boundary", "toy", {"toy": {"seed": seed}}, flight, seed=seed,
                                   columns={"round": "int64"})
 

@@ -24,6 +24,7 @@ import pytest
 from cli_helpers import assert_one_line_error, run_hfsim
 from hfsim.analysis.synthetic import write_synthetic_dataset
 from hfsim.campaign import InlineExecutor, LocalExecutor, load_campaign
+from hfsim.campaign.worker import flyer_path
 from hfsim.dataset import read_manifest, read_runs
 from hfsim.errors import ConfigError
 from hfsim.factors import FACTOR_NAMES
@@ -70,6 +71,8 @@ class _IshigamiFlyer:
 
 
 FACTORY = IshigamiFactory()
+FLYER = "studies.test_gsa_study:FACTORY"
+"""The Ishigami fake flight, by import path (a config's ``flyer``)."""
 
 
 @dataclass(frozen=True)
@@ -90,9 +93,10 @@ class _LinearFlyer(_IshigamiFlyer):
         return out
 
 
-def ishigami_config(seed: int = 1):
+def ishigami_config(seed: int = 1, flyer: str = FLYER):
+    """The Ishigami population (x1, x2, x3 uniform, the others constant), flown by `flyer`."""
     uniform = {"distribution": "uniform", "low": -math.pi, "high": math.pi}
-    return load_campaign("paper").replace(name="ishigami", seed=seed, factors={
+    return load_campaign("paper").replace(name="ishigami", seed=seed, flyer=flyer, factors={
         X1: uniform, X2: uniform, X3: {"distribution": "uniform", "low": 0.0, "high": 2 * math.pi},
         "dwell_time_s": {"distribution": "constant", "value": 0.5},
         "pitch_observation_error_rad": {"distribution": "constant", "value": 0.02},
@@ -116,7 +120,7 @@ N = 512  # 2560 fake flights: about 3 s inline
 def sobol_study(tmp_path_factory):
     """The Ishigami Sobol' study flown once, inline, into a real dataset."""
     folder = tmp_path_factory.mktemp("gsa") / "sobol"
-    result = run_sobol(ishigami_config(), folder, InlineExecutor(), n=N, flyer_factory=FACTORY)
+    result = run_sobol(ishigami_config(), folder, InlineExecutor(), n=N)
     paths = write_gsa(result, folder)
     return folder, result, paths
 
@@ -179,7 +183,7 @@ def test_one_and_two_workers_give_the_same_indices_csv(tmp_path):
     for workers in (1, 2):
         executor = InlineExecutor() if workers == 1 else LocalExecutor(2)
         with executor:
-            result = run_sobol(ishigami_config(), tmp_path / str(workers), executor, n=128, flyer_factory=FACTORY)
+            result = run_sobol(ishigami_config(), tmp_path / str(workers), executor, n=128)
         csv[workers] = write_gsa(result, tmp_path / str(workers))["csv"].read_bytes()
         assert read_manifest(tmp_path / str(workers))["sessions"][0]["workers"] == workers
     assert csv[1] == csv[2]
@@ -189,14 +193,14 @@ def test_a_killed_study_resumes_flying_only_the_missing_rows(sobol_study, tmp_pa
     _, _, paths = sobol_study
     folder = tmp_path / "killed"
     with pytest.raises(KeyboardInterrupt):
-        run_sobol(ishigami_config(), folder, InlineExecutor(), n=N, flyer_factory=FACTORY, progress=StopAfter(900))
+        run_sobol(ishigami_config(), folder, InlineExecutor(), n=N, progress=StopAfter(900))
     assert read_manifest(folder)["runs_done"] == 900
-    result = run_sobol(ishigami_config(), folder, InlineExecutor(), n=N, flyer_factory=FACTORY)
+    result = run_sobol(ishigami_config(), folder, InlineExecutor(), n=N)
     sessions = read_manifest(folder)["sessions"]
     assert [s["runs_flown"] for s in sessions] == [900, N * 5 - 900]
     assert [s["ended"] for s in sessions] == ["interrupted", "ok"]
     assert write_gsa(result, folder)["csv"].read_bytes() == paths["csv"].read_bytes()
-    again = run_sobol(ishigami_config(), folder, InlineExecutor(), n=N, flyer_factory=FACTORY)  # complete: flies none
+    again = run_sobol(ishigami_config(), folder, InlineExecutor(), n=N)  # complete: flies none
     assert len(read_manifest(folder)["sessions"]) == 2
     assert again.to_frame().equals(result.to_frame())
 
@@ -204,16 +208,16 @@ def test_a_killed_study_resumes_flying_only_the_missing_rows(sobol_study, tmp_pa
 def test_a_resume_with_another_n_is_refused(sobol_study):
     folder, _, _ = sobol_study
     with pytest.raises(ConfigError, match=r"holds a gsa with another config \(gsa.n is 512 there, 1024 here"):
-        run_sobol(ishigami_config(), folder, InlineExecutor(), n=1024, flyer_factory=FACTORY)
+        run_sobol(ishigami_config(), folder, InlineExecutor(), n=1024)
     with pytest.raises(ConfigError, match=r"gsa.method is 'sobol' there, 'morris' here"):
-        run_morris(ishigami_config(), folder, InlineExecutor(), trajectories=10, flyer_factory=FACTORY)
+        run_morris(ishigami_config(), folder, InlineExecutor(), trajectories=10)
 
 
 def test_morris_through_the_machinery(tmp_path):
     """FPI = c1 x1 + c2 x2 (x3 inert): a Morris step is half the population in probability, pi in
     x, so every elementary effect per unit probability of x_i is c_i pi / 0.5 = 2 pi c_i [m]."""
     factory = LinearFactory(1.0, -0.5)
-    result = run_morris(ishigami_config(), tmp_path / "m", InlineExecutor(), trajectories=12, flyer_factory=factory)
+    result = run_morris(ishigami_config(flyer=flyer_path(factory)), tmp_path / "m", InlineExecutor(), trajectories=12)
     frame = result.to_frame()
     assert set(frame["index"]) == {"mu_star", "sigma", "mu"}
     manifest = read_manifest(tmp_path / "m")
@@ -231,7 +235,7 @@ def test_from_data_refuses_a_design_and_names_its_verb(sobol_study, tmp_path):
     with pytest.raises(ConfigError, match="not a random sample of the population") as info:
         indices_from_data(folder, "hdmr", seed=0)
     assert f"hfsim gsa sobol CONFIG --n {N} --seed 1 --out {folder}" in str(info.value)
-    run_morris(ishigami_config(), tmp_path / "m", InlineExecutor(), trajectories=10, flyer_factory=FACTORY)
+    run_morris(ishigami_config(), tmp_path / "m", InlineExecutor(), trajectories=10)
     proc = run_hfsim("gsa", "from-data", tmp_path / "m", "--out", tmp_path / "res")
     assert_one_line_error(proc, "is a Morris design", "not a random sample of the population",
                           "hfsim gsa morris CONFIG --trajectories 10 --seed 1")
@@ -305,13 +309,11 @@ def test_from_data_one_line_errors(planted, tmp_path):
 
 def test_sobol_verb_with_fake_flights(tmp_path, monkeypatch, capsys):
     """The verb's own path (config file, checks, fly, analyse, print, write), on fake flights."""
-    from hfsim.campaign import worker
     import hfsim.studies.gsa.cli as gsa_cli
     from hfsim.cli import main
 
     toml = tmp_path / "ishigami.toml"
     toml.write_text(ishigami_config().to_toml())
-    monkeypatch.setattr(worker, "jsbsim_flyer", FACTORY)
     monkeypatch.setattr(gsa_cli, "executor_from_args", lambda args: InlineExecutor())
     out = tmp_path / "out"
     assert main(["gsa", "sobol", str(toml), "--n", "64", "--out", str(out), "--quiet"]) == 0

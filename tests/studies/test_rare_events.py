@@ -28,6 +28,8 @@ from hfsim.studies.transform import FactorSpace
 
 from cli_helpers import assert_one_line_error, run_hfsim
 
+from .analytic import paper_flown_by
+
 
 @dataclass(frozen=True)
 class IslandFactory:
@@ -80,9 +82,9 @@ def test_nais_through_the_dataset_with_repeats_a_screen_and_a_resume(tmp_path):
 
     factory, exact = _island_factory(2e-2)
     out = tmp_path / "n"
-    kwargs = dict(fpm_m=10.0, method="nais", seed=2, repeats=2, per_level=300, screen="reaction_time_s",
-                  flyer_factory=factory)
-    result = run_reliability("paper", out, InlineExecutor(), **kwargs)
+    kwargs = dict(fpm_m=10.0, method="nais", seed=2, repeats=2, per_level=300, screen="reaction_time_s")
+    paper = paper_flown_by(factory)
+    result = run_reliability(paper, out, InlineExecutor(), **kwargs)
     assert result.ci_low <= exact <= result.ci_high, (result.p_failure, result.cov, exact)
     s = _summary(out)
     for part in ("p_departure", "p_poor_no_departure"):
@@ -112,14 +114,14 @@ def test_nais_through_the_dataset_with_repeats_a_screen_and_a_resume(tmp_path):
     assert (out / RESULTS_DIR / "screen_risk.png").stat().st_size > 0
     assert set(s["fpi_return_levels_m"]) == {"1e-02", "1e-03"}
 
-    again = run_reliability("paper", out, InlineExecutor(), **kwargs)
+    again = run_reliability(paper, out, InlineExecutor(), **kwargs)
     assert again.p_failure == result.p_failure and len(read_runs(out)) == len(runs)
 
 
 def test_one_nais_run_writes_its_summary(tmp_path):
     factory, exact = _island_factory(2e-2)
-    result = run_reliability("paper", tmp_path / "one", InlineExecutor(), fpm_m=10.0, method="nais", seed=3,
-                             per_level=200, flyer_factory=factory)
+    result = run_reliability(paper_flown_by(factory), tmp_path / "one", InlineExecutor(), fpm_m=10.0, method="nais", seed=3,
+                             per_level=200)
     s = _summary(tmp_path / "one")
     assert s["method"] == "nais" and s["repeats"] == 1 and s["p_failure"] == result.p_failure
     assert s["p_departure"] + s["p_poor_no_departure"] == pytest.approx(s["p_failure"], rel=1e-12)

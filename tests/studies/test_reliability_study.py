@@ -39,7 +39,7 @@ from hfsim.studies.reliability.study import (
 )
 
 from . import analytic
-from .analytic import AnalyticFactory
+from .analytic import AnalyticFactory, paper_flown_by
 
 TESTS = Path(__file__).resolve().parent.parent
 
@@ -73,8 +73,8 @@ def test_linear_limit_state_within_3_sigma(tmp_path):
     """P(FPI > FPM) = Phi(-2) = 0.0228 through the dataset: within 3 reported sigma (misses over
     300 other seeds of this setting, N = 300: below 1 %; at N = 200, 0.3 %)."""
     beta = 2.0
-    result = run_reliability("paper", tmp_path / "s", InlineExecutor(), fpm_m=10.0, per_level=300, seed=0,
-                             flyer_factory=AnalyticFactory("linear", fpm_m=10.0, beta=beta))
+    result = run_reliability(paper_flown_by(AnalyticFactory("linear", fpm_m=10.0, beta=beta)), tmp_path / "s",
+                             InlineExecutor(), fpm_m=10.0, per_level=300, seed=0)
     exact = _phi(-beta)
     assert _within_3_sigma(result, exact), (result.p_failure, result.cov, exact)
     assert result.levels == 2 and len(result.thresholds_m) == 1 and result.thresholds_m[0] < 10.0
@@ -107,8 +107,9 @@ def test_ak_subset_through_the_dataset(tmp_path):
     """AK subset at P = Phi(-4.5) = 3.4e-6 with a few dozen flights, within 3 sigma and inside its
     interval (seen on 8 seeds of ak_subset at this per_level: 21-31 flights, all inside)."""
     beta = 4.5
-    result = run_reliability("paper", tmp_path / "a", InlineExecutor(), fpm_m=10.0, method="ak-subset",
-                             per_level=10_000, seed=0, flyer_factory=AnalyticFactory("linear", fpm_m=10.0, beta=beta))
+    result = run_reliability(paper_flown_by(AnalyticFactory("linear", fpm_m=10.0, beta=beta)), tmp_path / "a",
+                             InlineExecutor(), fpm_m=10.0, method="ak-subset",
+                             per_level=10_000, seed=0)
     exact = _phi(-beta)
     assert _within_3_sigma(result, exact) and result.ci_low <= exact <= result.ci_high, (result.p_failure, result.cov)
     assert result.flights <= 60 and result.runs[0].converged
@@ -124,8 +125,9 @@ def test_ak_subset_through_the_dataset(tmp_path):
 
 def test_target_cov_repeats_subset_runs_until_the_mean_reaches_it(tmp_path):
     """With a target, independent runs are averaged until the CoV of their mean reaches it."""
-    result = run_reliability("paper", tmp_path / "t", InlineExecutor(), fpm_m=10.0, per_level=100, seed=3,
-                             target_cov=0.25, flyer_factory=AnalyticFactory("linear", fpm_m=10.0, beta=1.5))
+    result = run_reliability(paper_flown_by(AnalyticFactory("linear", fpm_m=10.0, beta=1.5)), tmp_path / "t",
+                             InlineExecutor(), fpm_m=10.0, per_level=100, seed=3,
+                             target_cov=0.25)
     covs = [r.cov for r in result.runs]
     assert result.repeats >= 2 and result.target_reached and result.cov <= 0.25
     assert combine_repeats(result.runs[:-1])[1] > 0.25, "it stops at the first repeat that reaches it"
@@ -145,10 +147,11 @@ def test_target_cov_repeats_subset_runs_until_the_mean_reaches_it(tmp_path):
 @pytest.mark.parametrize("method, per_level", [("subset", 100), ("ak-subset", 2000)])
 def test_one_or_two_workers_give_the_same_rows_and_summary(tmp_path, method, per_level):
     factory = AnalyticFactory("linear", fpm_m=10.0, beta=2.5)
-    kw = {"fpm_m": 10.0, "method": method, "per_level": per_level, "seed": 7, "flyer_factory": factory}
-    run_reliability("paper", tmp_path / "one", InlineExecutor(), **kw)
+    paper = paper_flown_by(factory)
+    kw = {"fpm_m": 10.0, "method": method, "per_level": per_level, "seed": 7}
+    run_reliability(paper, tmp_path / "one", InlineExecutor(), **kw)
     with LocalExecutor(2) as executor:
-        run_reliability("paper", tmp_path / "two", executor, **kw)
+        run_reliability(paper, tmp_path / "two", executor, **kw)
     assert _rows(tmp_path / "one").equals(_rows(tmp_path / "two"))
     assert _summary(tmp_path / "one") == _summary(tmp_path / "two")
 
@@ -174,23 +177,24 @@ def _keyboard_interrupt():
 def test_an_interrupted_study_resumes_flying_only_the_missing_runs(tmp_path, monkeypatch):
     """Ctrl-C in the middle of level 1; the same call again flies only the rest and gives the
     same rows and summary as a study never stopped."""
-    kw = {"fpm_m": 10.0, "per_level": 200, "seed": 4, "flyer_factory": AnalyticFactory("linear", fpm_m=10.0, beta=2.5)}
-    whole = run_reliability("paper", tmp_path / "whole", InlineExecutor(), **kw)
+    paper = paper_flown_by(AnalyticFactory("linear", fpm_m=10.0, beta=2.5))
+    kw = {"fpm_m": 10.0, "per_level": 200, "seed": 4}
+    whole = run_reliability(paper, tmp_path / "whole", InlineExecutor(), **kw)
     with monkeypatch.context() as patch:
         _interrupt_after(patch, 290, _keyboard_interrupt)
         with pytest.raises(KeyboardInterrupt):
-            run_reliability("paper", tmp_path / "cut", InlineExecutor(), **kw)
+            run_reliability(paper, tmp_path / "cut", InlineExecutor(), **kw)
     manifest = read_manifest(tmp_path / "cut")
     assert manifest["runs_done"] == 290 and not manifest["complete"]
     assert not (tmp_path / "cut" / RESULTS_DIR).exists()
-    again = run_reliability("paper", tmp_path / "cut", InlineExecutor(), **kw)
+    again = run_reliability(paper, tmp_path / "cut", InlineExecutor(), **kw)
     sessions = read_manifest(tmp_path / "cut")["sessions"]
     assert [s["runs_flown"] for s in sessions] == [290, whole.flights - 290]
     assert again.flights == whole.flights
     assert _rows(tmp_path / "cut").equals(_rows(tmp_path / "whole"))
     assert _summary(tmp_path / "cut") == _summary(tmp_path / "whole")
     # a complete study called again flies nothing and writes the same summary
-    run_reliability("paper", tmp_path / "cut", InlineExecutor(), **kw)
+    run_reliability(paper, tmp_path / "cut", InlineExecutor(), **kw)
     assert read_manifest(tmp_path / "cut")["sessions"] == sessions
     assert _summary(tmp_path / "cut") == _summary(tmp_path / "whole")
 
@@ -209,8 +213,9 @@ _KILLED = textwrap.dedent("""
             os.kill(os.getpid(), signal.SIGKILL)
         return real(self, factors, seed)
     analytic._AnalyticFlyer.fly = fly
-    run_reliability("paper", {folder!r}, InlineExecutor(), fpm_m=10.0, method="ak-subset", per_level=2000,
-                    seed=2, flyer_factory=analytic.AnalyticFactory("linear", fpm_m=10.0, beta=3.0))
+    run_reliability(analytic.paper_flown_by(analytic.AnalyticFactory("linear", fpm_m=10.0, beta=3.0)), {folder!r},
+                    InlineExecutor(), fpm_m=10.0, method="ak-subset", per_level=2000,
+                    seed=2)
 """)
 
 
@@ -218,9 +223,9 @@ _KILLED = textwrap.dedent("""
 def test_a_killed_ak_study_resumes(tmp_path):
     """SIGKILL in the middle of AK subset's rounds (no clean close); the same call resumes and
     gives what a study never killed gives."""
-    kw = {"fpm_m": 10.0, "method": "ak-subset", "per_level": 2000, "seed": 2,
-          "flyer_factory": AnalyticFactory("linear", fpm_m=10.0, beta=3.0)}
-    whole = run_reliability("paper", tmp_path / "whole", InlineExecutor(), **kw)
+    paper = paper_flown_by(AnalyticFactory("linear", fpm_m=10.0, beta=3.0))
+    kw = {"fpm_m": 10.0, "method": "ak-subset", "per_level": 2000, "seed": 2}
+    whole = run_reliability(paper, tmp_path / "whole", InlineExecutor(), **kw)
     assert whole.flights > 20
     script = _KILLED.format(tests=str(TESTS), kill_after=18, folder=str(tmp_path / "cut"))
     proc = subprocess.run([sys.executable, "-c", script], check=False, capture_output=True, text=True, timeout=300,
@@ -228,7 +233,7 @@ def test_a_killed_ak_study_resumes(tmp_path):
     assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
     done = read_manifest(tmp_path / "cut")["runs_done"]
     assert done <= 18 and not (tmp_path / "cut" / RESULTS_DIR).exists()
-    run_reliability("paper", tmp_path / "cut", InlineExecutor(), **kw)
+    run_reliability(paper, tmp_path / "cut", InlineExecutor(), **kw)
     flown = [s["runs_flown"] for s in read_manifest(tmp_path / "cut")["sessions"]]
     assert flown[-1] == whole.flights - done
     assert _rows(tmp_path / "cut").equals(_rows(tmp_path / "whole"))
@@ -236,12 +241,13 @@ def test_a_killed_ak_study_resumes(tmp_path):
 
 
 def test_a_resume_with_other_settings_is_refused(tmp_path):
-    kw = {"fpm_m": 10.0, "per_level": 100, "seed": 1, "flyer_factory": AnalyticFactory("linear", fpm_m=10.0, beta=2.0)}
-    run_reliability("paper", tmp_path / "s", InlineExecutor(), **kw)
+    paper = paper_flown_by(AnalyticFactory("linear", fpm_m=10.0, beta=2.0))
+    kw = {"fpm_m": 10.0, "per_level": 100, "seed": 1}
+    run_reliability(paper, tmp_path / "s", InlineExecutor(), **kw)
     with pytest.raises(ConfigError, match="reliability.per_level is 100 there, 200 here"):
-        run_reliability("paper", tmp_path / "s", InlineExecutor(), **{**kw, "per_level": 200})
+        run_reliability(paper, tmp_path / "s", InlineExecutor(), **{**kw, "per_level": 200})
     with pytest.raises(ConfigError, match="reliability.fpm_m"):
-        run_reliability("paper", tmp_path / "s", InlineExecutor(), **{**kw, "fpm_m": 11.0})
+        run_reliability(paper, tmp_path / "s", InlineExecutor(), **{**kw, "fpm_m": 11.0})
 
 
 # --- regions ------------------------------------------------------------------------------------
@@ -260,8 +266,8 @@ def test_region_restricts_every_flight(tmp_path):
     """Every flown point is inside the region; the limit state ignores the region's factors, so
     the answer is still Phi(-2) (within 3 sigma; misses as for the whole population)."""
     path, region = _region_file(tmp_path)
-    result = run_reliability("paper", tmp_path / "r", InlineExecutor(), fpm_m=10.0, per_level=300, seed=0, region=path,
-                             flyer_factory=AnalyticFactory("linear", fpm_m=10.0, beta=2.0))
+    result = run_reliability(paper_flown_by(AnalyticFactory("linear", fpm_m=10.0, beta=2.0)), tmp_path / "r",
+                             InlineExecutor(), fpm_m=10.0, per_level=300, seed=0, region=path)
     runs = _rows(tmp_path / "r")
     assert len(runs) == result.flights and region.contains(runs).all()
     assert result.runs[0].to_frame()["outside"].iloc[1] > 0, "chain moves left the region and were not flown"
@@ -279,8 +285,8 @@ def test_region_restricts_every_flight(tmp_path):
 def test_a_region_of_almost_no_population_is_refused_before_any_flight(tmp_path):
     path = Region("tiny", {"altitude_threshold_m": (30.0, 31.0)}).write(tmp_path / "tiny.json")
     with pytest.raises(ConfigError, match="region 'tiny' must be holding at least 0.001 of the population"):
-        run_reliability("paper", tmp_path / "x", InlineExecutor(), fpm_m=10.0, region=path,
-                        flyer_factory=AnalyticFactory("linear"))
+        run_reliability(paper_flown_by(AnalyticFactory("linear")), tmp_path / "x", InlineExecutor(), fpm_m=10.0,
+                        region=path)
     assert not (tmp_path / "x").exists()
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 from cli_helpers import assert_one_line_error, run_hfsim
 
+from hfsim.campaign.worker import flyer_path
 from hfsim.errors import ConfigError
 from hfsim.studies.robustness.findings import (
     FINDINGS_COLUMNS,
@@ -67,6 +68,11 @@ class _LinearFlyer:
                                trajectory=_TRAJECTORY)
 
 
+def fake_variants(path):
+    """The variants file at `path`, every variant flown by the linear fake (by import path)."""
+    return replace(load_variants(path), flyer=flyer_path(LinearFactory()))
+
+
 _TRAJECTORY = {name: np.zeros(2) for name in ("altitude_m", "reference_altitude_m", "pitch_rad", "elevator_deg",
                                               "pilot_elevator_command_deg", "throttle_norm", "airspeed_mps")}
 _TRAJECTORY["time_s"] = np.array([0.0, 1.0])
@@ -103,8 +109,8 @@ def _study(tmp_path, text=VARIANTS, *, runs=200, validation_runs=30, name="study
     path = tmp_path / "variants.toml"
     path.write_text(text)
     with InlineExecutor() as ex:
-        return run_robustness(path, tmp_path / name, ex, runs=runs, validation_runs=validation_runs, quiet=True,
-                              flyer_factory=LinearFactory(), analysis_options=FAST)
+        return run_robustness(fake_variants(path), tmp_path / name, ex, runs=runs, validation_runs=validation_runs,
+                              quiet=True, analysis_options=FAST)
 
 
 @pytest.fixture(scope="module")
@@ -264,7 +270,7 @@ def test_a_rerun_flies_nothing(study, tmp_path):
 
     with InlineExecutor() as ex:
         again = run_robustness(result.variants, result.out_dir, ex, runs=200, validation_runs=30, quiet=True,
-                               flyer_factory=LinearFactory(), analysis_options=FAST)
+                               analysis_options=FAST)
     assert FLOWN["count"] == before
     pd.testing.assert_frame_equal(again.findings, result.findings)
 

@@ -67,6 +67,15 @@ def linear_flyer(scenario, aircraft, pilot):
     return LinearFlyer(noisy=(pilot or {}).get("error_mode") == "noise")
 
 
+LINEAR = "studies.test_tornado:linear_flyer"
+"""The linear fake flight, by import path (a config's ``flyer``)."""
+
+
+def _fake(config: TornadoConfig) -> TornadoConfig:
+    """`config` flown by the linear fake flight."""
+    return config.replace(flyer=LINEAR)
+
+
 def expected_swing(config: TornadoConfig, name: str) -> float:
     return abs(COEF[name]) * 2 * config.fraction * abs(config.baseline[name])
 
@@ -133,7 +142,7 @@ def test_bad_config_is_named_in_the_error(data, message):
 
 def test_planted_inert_factor_ranks_last_and_swings_are_exact():
     config = load_tornado()
-    result = run_tornado(config, executor=InlineExecutor(), flyer_factory=linear_flyer)
+    result = run_tornado(_fake(config), executor=InlineExecutor())
     assert result.ranking()[-1] == "dwell_time_s"
     assert result.swing("dwell_time_s").swing_m == 0.0
     for name in FACTOR_NAMES:
@@ -148,7 +157,7 @@ def test_planted_inert_factor_ranks_last_and_swings_are_exact():
 
 def test_common_random_numbers_cancel_noise_from_the_swings():
     config = load_tornado().replace(pilot={"error_mode": "noise"}, replicates=8)
-    result = run_tornado(config, executor=InlineExecutor(), flyer_factory=linear_flyer)
+    result = run_tornado(_fake(config), executor=InlineExecutor())
     assert result.flights_per_point == 8
     inert = result.swing("dwell_time_s")
     assert inert.swing_m == pytest.approx(0.0, abs=1e-9)  # the same noise at every point
@@ -176,9 +185,9 @@ def test_departed_flights_are_left_out_and_counted():
 
 def test_same_tasks_same_result_in_any_order():
     config = load_tornado().replace(pilot={"error_mode": "noise"}, replicates=3)
-    a = run_tornado(config, executor=InlineExecutor(), flyer_factory=linear_flyer)
+    a = run_tornado(_fake(config), executor=InlineExecutor())
     with LocalExecutor(2) as executor:
-        b = run_tornado(config, executor=executor, flyer_factory=linear_flyer)
+        b = run_tornado(_fake(config), executor=executor)
     assert a.to_dict() == b.to_dict()
 
 
@@ -187,7 +196,7 @@ def test_same_tasks_same_result_in_any_order():
 
 @pytest.fixture(scope="module")
 def fake_result():
-    return run_tornado(load_tornado(), executor=InlineExecutor(), flyer_factory=linear_flyer)
+    return run_tornado(_fake(load_tornado()), executor=InlineExecutor())
 
 
 def _moved(result, factor, level, delta_m):
@@ -221,7 +230,7 @@ def test_comparison_fails_when_the_ranking_changes(fake_result):
 
 
 def test_comparison_fails_when_the_points_differ(fake_result):
-    other = run_tornado(load_tornado().replace(fraction=0.1), executor=InlineExecutor(), flyer_factory=linear_flyer)
+    other = run_tornado(load_tornado().replace(fraction=0.1, flyer=LINEAR), executor=InlineExecutor())
     comparison = compare_tornado(other, fake_result, rtol=1.0, atol_m=100.0)
     assert not comparison.passed
     assert "reaction_time_s low is 0.27; the reference's is 0.24" in comparison.report()
@@ -268,13 +277,13 @@ def test_the_flights_are_a_dataset_in_the_output_folder(tmp_path):
     from hfsim.dataset import dataset_status, read_runs
 
     config = load_tornado().replace(pilot={"error_mode": "noise"}, replicates=3)
-    result = run_tornado(config, tmp_path / "t", InlineExecutor(), flyer_factory=linear_flyer)
+    result = run_tornado(_fake(config), tmp_path / "t", InlineExecutor())
     status = dataset_status(tmp_path / "t")
     assert status["kind"] == "tornado" and status["complete"] and status["runs_done"] == 39
     runs = read_runs(tmp_path / "t").to_pandas()
     assert runs["point"].tolist() == [p for p in range(13) for _ in range(3)]
     assert runs["replicate"].tolist() == [0, 1, 2] * 13
-    again = run_tornado(config, tmp_path / "t", InlineExecutor(), flyer_factory=linear_flyer)  # all on disk
+    again = run_tornado(_fake(config), tmp_path / "t", InlineExecutor())  # all on disk
     assert again.to_dict() == result.to_dict()
 
 

@@ -10,6 +10,7 @@ from cli_helpers import assert_one_line_error, run_hfsim
 
 from hfsim.analysis import Box, as_region, paper_region
 from hfsim.campaign import InlineExecutor, load_campaign, run_campaign
+from hfsim.campaign.worker import flyer_path
 from hfsim.dataset import read_manifest, read_runs
 from hfsim.errors import ConfigError
 from hfsim.studies.validation import run_region_validation
@@ -21,28 +22,14 @@ FACTORY = AnalyticFactory("linear", fpm_m=10.0, beta=0.5)  # poor where u_1 (e_t
 
 @pytest.fixture
 def original(tmp_path):
-    config = load_campaign("paper").replace(name="orig", runs=60, output={"trajectories": False})
-    return run_campaign(config, tmp_path / "orig", InlineExecutor(), quiet=True, flyer_factory=FACTORY)
+    config = load_campaign("paper").replace(name="orig", runs=60, output={"trajectories": False},
+                                            flyer=flyer_path(FACTORY))
+    return run_campaign(config, tmp_path / "orig", InlineExecutor(), quiet=True)
 
 
 def _validate(original, region, out, **kwargs):
-    import hfsim.studies.validation as v
-    from hfsim.campaign.run import flight_spec
-
-    # the analytic flight instead of JSBSim: the same FlightSpec with its flyer factory
-    real = v.validation_spec
-
-    def spec(config, region, **kw):
-        s = real(config, region, **kw)
-        from dataclasses import replace
-
-        return replace(s, flight=flight_spec(config, FACTORY), inputs={"flyer": repr(FACTORY)})
-
-    v.validation_spec = spec
-    try:
-        return run_region_validation(original, region, out, InlineExecutor(), quiet=True, **kwargs)
-    finally:
-        v.validation_spec = real
+    """The validation flies the original's flight: its config names the analytic flyer."""
+    return run_region_validation(original, region, out, InlineExecutor(), quiet=True, **kwargs)
 
 
 def test_pilots_are_drawn_inside_the_region_and_judged_against_its_claims(original, tmp_path):

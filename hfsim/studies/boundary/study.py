@@ -226,7 +226,6 @@ class BoundaryStudy:
     map_factors: tuple[str, str] | None = None
     reference: object = field(default=None, repr=False)
     """The :class:`~hfsim.analysis.labels.Labels` of the Monte Carlo reference, or None."""
-    flyer_factory: object = field(default=None, repr=False)
 
     @property
     def seed_sequence(self) -> np.random.SeedSequence:
@@ -245,7 +244,7 @@ class BoundaryStudy:
 
     def dataset_spec(self):
         """The :class:`~hfsim.campaign.store.DatasetSpec` of the study's dataset."""
-        return study_dataset_spec(BOUNDARY_KIND, self.config, self.design_config(), flyer_factory=self.flyer_factory,
+        return study_dataset_spec(BOUNDARY_KIND, self.config, self.design_config(),
                                   seed=self.seed, columns=dict(STUDY_COLUMNS))
 
     def run(self, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None):
@@ -281,7 +280,6 @@ def boundary_study(
     seed: int | None = None,
     reference=None,
     map_factors: tuple[str, str] | None = None,
-    flyer_factory=None,
 ) -> BoundaryStudy:
     """Check every setting (nothing is flown, nothing written) and return the study.
 
@@ -315,14 +313,12 @@ def boundary_study(
     map_factors
         The boundary map's pair of random factors (default: the pitch observation error and the
         elevator motor error).
-    flyer_factory
-        Replaces the JSBSim flight (tests).
     """
     settings = BoundarySettings(config=config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial,
                                 candidates=candidates, learning=learning, stop_u=stop_u, seed=seed,
                                 reference=reference, map_factors=map_factors)
     config = as_campaign(config)
-    if flyer_factory is None:
+    if config.flyer is None:
         check_names(config)
     seed = config.seed if settings.seed is None else settings.seed
     space = FactorSpace(config.factors)
@@ -338,7 +334,7 @@ def boundary_study(
     labels = _reference_labels(settings.reference, config, fpm_m)
     return BoundaryStudy(config=config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial,
                          candidates=candidates, learning=settings.learning, stop_u=stop_u, seed=seed, space=space,
-                         map_factors=pair, reference=labels, flyer_factory=flyer_factory)
+                         map_factors=pair, reference=labels)
 
 
 def run_boundary(
@@ -358,7 +354,6 @@ def run_boundary(
     map_factors: tuple[str, str] | None = None,
     quiet: bool = True,
     progress=None,
-    flyer_factory=None,
 ):
     """Learn the good/poor boundary of `config`'s population with at most `budget` flights,
     flying into the dataset folder `out_dir` (or resuming it there); write ``out_dir/boundary/``
@@ -370,7 +365,7 @@ def run_boundary(
     """
     study = boundary_study(config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial, candidates=candidates,
                            learning=learning, stop_u=stop_u, seed=seed, reference=reference,
-                           map_factors=map_factors, flyer_factory=flyer_factory)
+                           map_factors=map_factors)
     return study.run(out_dir, executor, quiet=quiet, progress=progress)
 
 

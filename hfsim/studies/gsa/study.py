@@ -103,13 +103,13 @@ def gsa_config(config, design) -> dict:
                                 "aircraft": config.aircraft, **design.settings, "runs": design.n_runs}, config)
 
 
-def gsa_spec(config, design, *, flyer_factory=None):
+def gsa_spec(config, design):
     """The :class:`~hfsim.campaign.store.DatasetSpec` of a flown design: kind ``gsa``, the
     config of :func:`gsa_config`, ``runs_total`` the design's rows, the design's seed."""
     seed = design.settings["seed"]
     if not isinstance(seed, int):
         raise must_be("seed", "an integer >= 0 for a flown design (the runs' seeds derive from it)", seed)
-    return study_dataset_spec(GSA_KIND, config, gsa_config(config, design), flyer_factory=flyer_factory,
+    return study_dataset_spec(GSA_KIND, config, gsa_config(config, design),
                               runs_total=design.n_runs, seed=seed, columns=dict(STUDY_COLUMNS))
 
 
@@ -121,19 +121,18 @@ def run_design(
     *,
     quiet: bool = True,
     progress=None,
-    flyer_factory=None,
 ):
     """Fly `design` (or the rows of it not on disk yet) into the dataset folder `out_dir`;
     return ``(status, fpi_m)`` in design-row order (FPI NaN unless ok) [m].
 
     `executor` None starts local processes, one per core, and stops them after. `progress` is a
-    caller's bar, else one of its own unless `quiet`. `flyer_factory` replaces the JSBSim flight
-    (tests).
+    caller's bar, else one of its own unless `quiet`. The config's `flyer` replaces the JSBSim
+    flight (tests).
     """
     config = load_population(config)
-    if flyer_factory is None:
+    if config.flyer is None:
         check_names(config)
-    spec = gsa_spec(config, design, flyer_factory=flyer_factory)
+    spec = gsa_spec(config, design)
     with open_study(Path(out_dir), spec, executor, quiet=quiet, progress=progress, total=design.n_runs) as (evaluate, _):
         out = evaluate(design.factors, design.columns())
     counts = {s: int((out.status == s).sum()) for s in ("departed", "failed")}
@@ -157,7 +156,6 @@ def run_sobol(
     departed: str = "cap",
     quiet: bool = True,
     progress=None,
-    flyer_factory=None,
 ):
     """Fly a Saltelli design of base sample `n` over the population of `config` into the
     dataset `out_dir` (or resume it) and return its Sobol' indices (S1, ST; S2 with
@@ -170,7 +168,7 @@ def run_sobol(
     checked before any flight.
     """
     return _fly_indices(config, "sobol", out_dir, executor, seed=seed, departed=departed, quiet=quiet,
-                        progress=progress, flyer_factory=flyer_factory, n=n, second_order=second_order)
+                        progress=progress, n=n, second_order=second_order)
 
 
 def run_morris(
@@ -184,30 +182,28 @@ def run_morris(
     departed: str = "cap",
     quiet: bool = True,
     progress=None,
-    flyer_factory=None,
 ):
     """Fly `trajectories` Morris trajectories on `levels` probability levels over the population
     of `config` into the dataset `out_dir` (or resume it) and return mu_star, sigma and mu with
     their intervals, per unit probability of each factor [m].
 
     ``trajectories (D + 1)`` flights (``7 r`` for Table 1); `trajectories` >= 10, `levels` even
-    (default 4). `seed`, `departed`, `executor`, `quiet`, `progress`, `flyer_factory` as for
+    (default 4). `seed`, `departed`, `executor`, `quiet`, `progress` as for
     :func:`run_sobol`.
     """
     return _fly_indices(config, "morris", out_dir, executor, seed=seed, departed=departed, quiet=quiet,
-                        progress=progress, flyer_factory=flyer_factory, trajectories=trajectories, levels=levels)
+                        progress=progress, trajectories=trajectories, levels=levels)
 
 
 def _fly_indices(config, method: str, out_dir, executor, *, seed, departed: str, quiet: bool, progress,
-                 flyer_factory, **design_settings):
+                 **design_settings):
     """The design `method` (``sobol`` or ``morris``) of `design_settings` over the population of
     `config`, flown into `out_dir`, and its indices (everything checked before any flight)."""
     if departed not in DEPARTED_RULES:
         raise unknown_name("departed rule", str(departed), DEPARTED_RULES)
     config = load_population(config)
     design = make_design(config, method, seed=seed, **design_settings)
-    status, fpi = run_design(config, design, out_dir, executor, quiet=quiet, progress=progress,
-                             flyer_factory=flyer_factory)
+    status, fpi = run_design(config, design, out_dir, executor, quiet=quiet, progress=progress)
     indices = sobol_indices if method == "sobol" else morris_indices
     return indices(design, fpi, status=status, seed=design.settings["seed"], departed=departed)
 

@@ -409,7 +409,6 @@ class ReliabilityStudy:
     region_mass: tuple[float, float, float] | None
     """(mass, 95 % low, 95 % high): the share of the population inside the region. [1]"""
     space: object = field(repr=False)
-    flyer_factory: object = field(default=None, repr=False)
     repeats: int = 1
     """Independent runs at least (subset, nais); with two or more the interval is their spread's."""
     screen: str | None = None
@@ -441,7 +440,7 @@ class ReliabilityStudy:
 
     def dataset_spec(self):
         """The :class:`~hfsim.campaign.store.DatasetSpec` of the study's dataset."""
-        return study_dataset_spec(RELIABILITY_KIND, self.config, self.design_config(), flyer_factory=self.flyer_factory,
+        return study_dataset_spec(RELIABILITY_KIND, self.config, self.design_config(),
                                   seed=self.seed, columns=self.columns)
 
     def run(self, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None) -> ReliabilityResult:
@@ -602,7 +601,6 @@ def reliability_study(
     max_levels: int | None = None,
     batch_size: int | None = None,
     seed: int | None = None,
-    flyer_factory=None,
     repeats: int | None = None,
     screen: str | None = None,
 ) -> ReliabilityStudy:
@@ -636,8 +634,6 @@ def reliability_study(
         ak-subset: flights per round (default 10; at least the number of workers).
     seed
         Seed of the estimator and of every run (default: the campaign's).
-    flyer_factory
-        Replaces the JSBSim flight (tests).
     repeats
         subset and nais: independent runs at least (default 1; 4 recommended for nais); with two
         or more the interval is from their spread.
@@ -648,7 +644,7 @@ def reliability_study(
     if not isinstance(method, str) or method not in METHODS:
         raise unknown_name("method", str(method), METHODS)
     config = as_campaign(config)
-    if flyer_factory is None:
+    if config.flyer is None:
         check_names(config)
     seed = config.seed if seed is None else check_seed_value("seed", seed)
     p0 = DEFAULT_P0 if p0 is None else p0
@@ -680,7 +676,7 @@ def reliability_study(
     envelope = dict(load_aircraft(config.aircraft).envelope)
     return ReliabilityStudy(config=config, method=method, fpm_m=fpm_m, p0=p0, per_level=per_level,
                             max_levels=max_levels, seed=seed, target_cov=target_cov, max_flights=max_flights,
-                            batch_size=batch_size, region=region, region_mass=mass, space=space, flyer_factory=flyer_factory,
+                            batch_size=batch_size, region=region, region_mass=mass, space=space,
                             repeats=repeats, screen=screen, envelope=envelope)
 
 
@@ -701,7 +697,6 @@ def run_reliability(
     seed: int | None = None,
     quiet: bool = True,
     progress=None,
-    flyer_factory=None,
     repeats: int | None = None,
     screen: str | None = None,
 ) -> ReliabilityResult:
@@ -715,7 +710,7 @@ def run_reliability(
     """
     study = reliability_study(config, fpm_m=fpm_m, method=method, region=region, p0=p0, per_level=per_level,
                               target_cov=target_cov, max_flights=max_flights, max_levels=max_levels,
-                              batch_size=batch_size, seed=seed, flyer_factory=flyer_factory, repeats=repeats,
+                              batch_size=batch_size, seed=seed, repeats=repeats,
                               screen=screen)
     return study.run(out_dir, executor, quiet=quiet, progress=progress)
 

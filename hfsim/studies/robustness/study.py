@@ -152,15 +152,6 @@ def planned_flights(configs: dict[str, VariantConfigs], validation_runs: int) ->
     return total
 
 
-def _with_flyer(spec, tasks, flyer_factory):
-    """A validation's spec and tasks flown by a test flyer (validation_tasks builds JSBSim's)."""
-    if flyer_factory is None:
-        return spec, tasks
-
-    flight = replace(spec.flight, flyer_factory=flyer_factory)
-    return replace(spec, flight=flight, inputs=inputs_of(flight)), [replace(t, spec=flight) for t in tasks]
-
-
 def run_robustness(
     variants: VariantsFile | str | Path | None,
     out_dir: str | Path,
@@ -171,7 +162,6 @@ def run_robustness(
     seed: int | None = None,
     quiet: bool = False,
     progress=None,
-    flyer_factory=None,
     analysis_options: dict | None = None,
     announce: Callable[[str], None] | None = None,
 ) -> RobustnessResult:
@@ -182,7 +172,7 @@ def run_robustness(
     campaigns' and tornadoes' seed (None: the shipped files', 2014, so that the ``default``
     variant is `hfsim paper`'s study). `executor` flies everything (default: local processes,
     one per core, started and stopped here); one progress bar (`progress`, or the study's own
-    unless `quiet`) counts every flight. `flyer_factory` replaces the JSBSim flight (tests);
+    unless `quiet`) counts every flight. The variants file's `flyer` replaces the JSBSim flight (tests);
     `analysis_options` are passed to :func:`hfsim.analysis.analyze` (``figures=False``: no
     figures of the analyses and validations, for tests), the same for every variant (default: the analysis's defaults, as `hfsim
     paper`). `announce(text)` is told each stage as it starts.
@@ -197,22 +187,18 @@ def run_robustness(
     out.mkdir(parents=True, exist_ok=True)
     say = announce or (lambda text: None)
     folders = {v.name: out / "variants" / v.name for v in vf.variants}
-    configs = {v.name: prepare_variant(v, folders[v.name], runs=runs, seed=seed) for v in vf.variants}
+    configs = {v.name: prepare_variant(v, folders[v.name], runs=runs, seed=seed, flyer=vf.flyer) for v in vf.variants}
     records = {name: StageRecord(folder) for name, folder in folders.items()}
     for folder in folders.values():
         folder.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
 
-    def inputs_key(flight) -> dict:
-        return inputs_of(replace(flight, flyer_factory=flyer_factory))
-
     keys: dict[str, dict[str, str]] = {}
     for name, c in configs.items():
-        campaign_key = stage_key(c.campaign.config_hash(), inputs_key(flight_spec(c.campaign)),
-                                 repr(flyer_factory))
+        campaign_key = stage_key(c.campaign.config_hash(), inputs_of(flight_spec(c.campaign)), repr(vf.flyer))
         analysis_key = stage_key(campaign_key, None, POOR_FRACTION, None, options, figures)
         keys[name] = {"campaign": campaign_key,
-                      "tornado": stage_key(c.tornado.to_dict(), inputs_key(tornado_flight(c.tornado)), repr(flyer_factory)),
+                      "tornado": stage_key(c.tornado.to_dict(), inputs_of(tornado_flight(c.tornado)), repr(vf.flyer)),
                       "analysis": analysis_key}
 
     with contextlib.ExitStack() as stack:
@@ -248,8 +234,8 @@ def run_robustness(
         # 1. every campaign at once
         plans = {}
         for name, c in configs.items():
-            spec = campaign_spec(c.campaign, flyer_factory)
-            tasks = campaign_tasks(c.campaign, flyer_factory=flyer_factory)
+            spec = campaign_spec(c.campaign)
+            tasks = campaign_tasks(c.campaign)
             plans[name] = (keys[name]["campaign"], [(spec, tasks, folders[name] / "campaign")], len(tasks))
         flown, took = fly_stage("campaign", plans)
         for name in flown:
@@ -258,9 +244,9 @@ def run_robustness(
         # 2. every tornado at once
         plans, tornado_task_lists = {}, {}
         for name, c in configs.items():
-            tasks = tornado_tasks(c.tornado, flyer_factory=flyer_factory)
+            tasks = tornado_tasks(c.tornado)
             tornado_task_lists[name] = tasks
-            plans[name] = (keys[name]["tornado"], [(tornado_spec(c.tornado, flyer_factory=flyer_factory), tasks,
+            plans[name] = (keys[name]["tornado"], [(tornado_spec(c.tornado), tasks,
                                                     folders[name] / "tornado")], len(tasks))
         flown, took = fly_stage("tornado", plans)
         broken = []
@@ -326,7 +312,6 @@ def run_robustness(
             datasets = []
             for r, region in regions.items():
                 region, spec, tasks = validation_tasks(folders[name] / "campaign", region, runs=validation_runs)
-                spec, tasks = _with_flyer(spec, tasks, flyer_factory)
                 datasets.append((spec, tasks, validation_dir / r))
                 regions[r] = region
             validation_regions[name] = regions

@@ -172,6 +172,9 @@ class VariantsFile:
 
     source: str
     variants: tuple[Variant, ...]
+    flyer: str | None = None
+    """A flyer factory by import path that flies every variant instead of JSBSim (tests:
+    ``dataclasses.replace(load_variants(path), flyer="module:callable")``), or None."""
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -184,7 +187,8 @@ class VariantsFile:
         raise _unknown(ROOT, name, self.names)
 
     def to_dict(self) -> dict[str, object]:
-        return {"source": self.source, "variants": [v.to_dict() for v in self.variants]}
+        return {"source": self.source, "variants": [v.to_dict() for v in self.variants],
+                **({"flyer": self.flyer} if self.flyer is not None else {})}
 
 
 def _text(field: str, value: object) -> str:
@@ -374,17 +378,19 @@ def prepare_variant(
     seed: int | None = None,
     campaign: str = "paper",
     tornado: str = "tornado",
+    flyer: str | None = None,
 ) -> VariantConfigs:
     """The variant's campaign config (`runs` runs; `seed` None keeps the campaign file's) and
     tornado config, writing its scenario and aircraft files under ``folder/inputs`` when it
     changes them. A variant without settings gives the shipped configs unchanged but for runs
-    and name, whose flights are `hfsim paper`'s."""
+    and name, whose flights are `hfsim paper`'s. `flyer` (an import path) flies both instead of JSBSim."""
     base = load_campaign(campaign)
     base_tornado = load_tornado(tornado)
     inputs = Path(folder) / INPUTS_DIR
     scenario = _scenario_file(variant, base.scenario, inputs) if variant.scenario else base.scenario
     aircraft = _aircraft_file(variant, base.aircraft, inputs) if variant.aircraft else base.aircraft
-    changes: dict[str, object] = {"name": variant.name, "runs": runs, "scenario": scenario, "aircraft": aircraft}
+    changes: dict[str, object] = {"name": variant.name, "runs": runs, "scenario": scenario, "aircraft": aircraft,
+                                  **({"flyer": flyer} if flyer is not None else {})}
     if seed is not None:
         changes["seed"] = seed
     if variant.pilot:
@@ -394,7 +400,7 @@ def prepare_variant(
         raise ConfigError(f"the tornado file {tornado!r} flies another scenario or aircraft than the campaign "
                           f"{campaign!r}; a variant changes both the same way")
     t_changes: dict[str, object] = {"name": variant.name, "scenario": scenario, "aircraft": aircraft,
-                                    **variant.tornado}
+                                    **({"flyer": flyer} if flyer is not None else {}), **variant.tornado}
     if seed is not None:
         t_changes["seed"] = seed
     if variant.pilot:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ... import pilots
-from ...campaign.config import CampaignConfig, head_table
+from ...campaign.config import CampaignConfig, check_flyer, head_table
 from ...errors import check_integer, check_name, check_number, must_be, unknown_name
 from ...factors import FACTORS, table2_baseline, validate_factor_values
 from ...resources import read_toml, resolve
@@ -27,7 +27,7 @@ ROOT = "tornado"
 """Prefix of field names in errors about the tornado file."""
 
 _SECTIONS = ("tornado", "baseline", "low", "high", "pilot")
-_TORNADO_KEYS = ("name", "scenario", "aircraft", "fraction", "replicates", "seed")
+_TORNADO_KEYS = ("name", "scenario", "aircraft", "fraction", "replicates", "seed", "flyer")
 _DEFAULTS = {"aircraft": "f16", "fraction": 0.2, "replicates": 20, "seed": 2014}
 LEVELS = ("low", "baseline", "high")
 MAX_REPLICATES = 100_000
@@ -61,6 +61,8 @@ class TornadoConfig:
     without a ``[tornado]`` section: the population's 25 % quantile). [see glossary]"""
     high: dict[str, float] | None = None
     """Each factor's high value (the population's 75 % quantile, with `low`). [see glossary]"""
+    flyer: str | None = None
+    """A flyer factory by import path flying instead of JSBSim (tests; :attr:`CampaignConfig.flyer`), or None."""
 
     @classmethod
     def from_dict(cls, data: Mapping[str, object], *, default_name: str | None = None) -> TornadoConfig:
@@ -90,6 +92,7 @@ class TornadoConfig:
             pilot=pilots.checked_table(data.get("pilot"), field=f"{ROOT}.pilot"),
             low=_levels("low", data.get("low")),
             high=_levels("high", data.get("high")),
+            flyer=check_flyer(f"{ROOT}.flyer", head.get("flyer")),
         )
 
     @classmethod
@@ -114,6 +117,7 @@ class TornadoConfig:
                                      minimum=1, maximum=MAX_REPLICATES),
             seed=campaign.seed,
             pilot=campaign.pilot,
+            flyer=campaign.flyer,
         )
 
     @property
@@ -154,6 +158,8 @@ class TornadoConfig:
             },
             "baseline": dict(self.baseline),
         }
+        if self.flyer is not None:
+            data["tornado"]["flyer"] = self.flyer
         if self.pilot is not None:
             data["pilot"] = dict(self.pilot)
         for level in ("low", "high"):

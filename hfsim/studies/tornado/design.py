@@ -36,19 +36,19 @@ def tornado_points(config: TornadoConfig) -> list[TornadoPoint]:
     return points
 
 
-def tornado_flight(config: TornadoConfig, *, flyer_factory=None):
+def tornado_flight(config: TornadoConfig):
     """What every flight of the tornado shares (no trajectories are kept)."""
     return FlightSpec(scenario=config.scenario, aircraft=config.aircraft, pilot=config.pilot,
-                      trajectories=False, flyer_factory=flyer_factory)
+                      trajectories=False, flyer=config.flyer)
 
 
-def tornado_tasks(config: TornadoConfig, *, flyer_factory=None) -> list:
+def tornado_tasks(config: TornadoConfig) -> list:
     """The flights of the tornado as runs: point p, replicate r is run ``p * R + r``.
 
     Replicate r has the seed ``SeedSequence(config.seed, spawn_key=(r,))`` at every point
     (common random numbers). Each run carries its ``point`` and ``replicate`` columns.
     """
-    spec = tornado_flight(config, flyer_factory=flyer_factory)
+    spec = tornado_flight(config)
     r_count = config.flights_per_point
     tasks = []
     for p, point in enumerate(tornado_points(config)):

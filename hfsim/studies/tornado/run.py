@@ -37,10 +37,10 @@ logger = logging.getLogger(__name__)
 
 
 
-def tornado_spec(config: TornadoConfig, *, flyer_factory=None):
+def tornado_spec(config: TornadoConfig):
     """The dataset the tornado writes."""
     flights = len(tornado_points(config)) * config.flights_per_point
-    return DatasetSpec.for_flight("tornado", config.name, config.to_dict(), tornado_flight(config, flyer_factory=flyer_factory),
+    return DatasetSpec.for_flight("tornado", config.name, config.to_dict(), tornado_flight(config),
                                   runs_total=flights, seed=config.seed, columns=dict(STUDY_COLUMNS))
 
 
@@ -51,21 +51,20 @@ def run_tornado(
     *,
     quiet: bool = True,
     progress=None,
-    flyer_factory=None,
 ) -> TornadoResult:
     """Fly the tornado (or resume it) into the dataset folder `out_dir` and return its result.
 
     `out_dir` None flies into a temporary folder (nothing to resume). `executor` is where the
     flights run (default: local processes, one per core, started and stopped here); `progress`
-    a caller's bar to count them on, else a bar of its own unless `quiet`. `flyer_factory`
+    a caller's bar to count them on, else a bar of its own unless `quiet`. The config's `flyer`
     replaces the JSBSim flight (tests). A flight that fails (an error, not a departure) raises
     :class:`HfsimError`.
     """
     if not isinstance(config, TornadoConfig):
         config = load_tornado(config)
-    if flyer_factory is None:
+    if config.flyer is None:
         warn_if_untuned(load_aircraft(config.aircraft), load_scenario(config.scenario))
-    tasks = tornado_tasks(config, flyer_factory=flyer_factory)
+    tasks = tornado_tasks(config)
     own = executor is None
     executor = LocalExecutor() if own else executor
     start = time.perf_counter()
@@ -74,7 +73,7 @@ def run_tornado(
             stack.callback(executor.close)
         folder = Path(out_dir) if out_dir is not None else Path(stack.enter_context(tempfile.TemporaryDirectory()))
         bar = progress or stack.enter_context(CampaignProgress(config.name, len(tasks), quiet=quiet))
-        store = stack.enter_context(DatasetWriter(folder, tornado_spec(config, flyer_factory=flyer_factory)))
+        store = stack.enter_context(DatasetWriter(folder, tornado_spec(config)))
         status, fpi = fly_tasks(tasks, store, executor, progress=bar)
     failed = np.flatnonzero(status == STATUS_FAILED)
     if failed.size:
