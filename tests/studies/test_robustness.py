@@ -16,12 +16,8 @@ from cli_helpers import assert_one_line_error, run_hfsim
 
 from hfsim.campaign.worker import flyer_path
 from hfsim.errors import ConfigError
-from hfsim.studies.robustness.findings import (
-    FINDINGS_COLUMNS,
-    findings_row,
-    kde_groups,
-    tornado_groups,
-)
+from hfsim.studies.findings import kde_groups, tornado_groups
+from hfsim.studies.robustness.findings import FINDINGS_COLUMNS, findings_row
 from hfsim.studies.robustness.variants import load_variants, variants_from_dict
 
 # --- a linear fake flight whose answer depends on the variant ------------------------------------
@@ -250,7 +246,8 @@ def test_findings_row_reads_the_folder(study):
 
 
 def test_beside_the_paper_table(study):
-    from hfsim.studies.robustness.findings import FINDINGS, beside_the_paper
+    from hfsim.studies.findings import FINDINGS
+    from hfsim.studies.robustness.findings import beside_the_paper
 
     result, _ = study
     row = result.findings.iloc[0].to_dict()

@@ -35,14 +35,7 @@ from ...campaign.config import load_campaign
 from ...campaign.progress import CampaignProgress
 from ...campaign.run import run_campaign
 from ...errors import DatasetError, check_output_folder
-from ...files import (
-    BOX_JSON,
-    INDEX_HTML,
-    REGION_OBLIQUE_JSON,
-    REGION_PAPER_JSON,
-    SUMMARY_MD,
-    write_text_atomic,
-)
+from ...files import BOX_JSON, INDEX_HTML, REGION_OBLIQUE_JSON, REGION_PAPER_JSON, SUMMARY_MD, write_text_atomic
 from ..gsa.study import indices_from_data, write_gsa
 from ..tornado import load_tornado, run_tornado, tornado_points, write_tornado
 from ..tornado.config import study_tornado
@@ -65,6 +58,7 @@ with departures by rank: its top three are stable over seeds on the paper campai
 the influential factors (intervals clear of 0) from the others, and it takes a second."""
 
 Announce = Callable[[int, str, str], None]
+"""announce(stage number, stage name, what happens: 'running' | 'reused'), for a log."""
 
 
 def given_data_indices(campaign_dir: Path, indices_from_data):
@@ -74,7 +68,6 @@ def given_data_indices(campaign_dir: Path, indices_from_data):
     except DatasetError:
         log.info("sensitivity: too few runs for HDMR; using RBD-FAST")
         return indices_from_data(campaign_dir, SENSITIVITY_METHODS[1], seed=0, departed="rank")
-"""announce(stage number, stage name, what happens: 'running' | 'reused'), for a log."""
 
 
 def run_study(out_dir: str | Path, config: str | Path, settings: StudySettings | None = None, executor=None, *,

@@ -42,7 +42,7 @@ from ...plots import plot_trajectories, save
 from ...scenario import load_scenario
 from ...schema import MANIFEST_NAME
 from ..report_style import report_style
-from ..robustness.findings import TIE_M, tornado_groups
+from ..findings import PAPER_GOOD_RATIO, finding, format_order, symbol, tie_rule_text, tornado_groups
 from ..tornado.config import level_labels, study_tornado
 from .human import human_section
 from .stages import STAGES
@@ -57,10 +57,6 @@ _STYLE = report_style(max_width="70em", table_font=".92em", cell_padding=".6em",
     "h3 { font-size: 1.05em; margin-top: 1.2em; }\n"
     ".grid { display: grid; grid-template-columns: repeat(auto-fit, minmax(28em, 1fr)); gap: 1em; }\n"
 ))
-
-
-def _symbol(name: str) -> str:
-    return FACTORS[name].symbol if name in FACTORS else name
 
 
 def _regions_html(table: pd.DataFrame, frame: pd.DataFrame) -> list[str]:
@@ -155,14 +151,6 @@ _WHY = {
 }
 
 
-TORNADO_TIE_M = TIE_M
-"""Tornado swings within this of each other are a tie (the findings' one rule,
-:func:`hfsim.studies.robustness.findings.tornado_groups`: within max(1 m, the swings' 95 %
-half-widths), which is 1 m in bias mode): the baseline check resolves FPIs to 0.05 m, but a
-change of a metre in a swing is within the spread of the model's readings (see the robustness
-study). [m]"""
-
-
 def _verdict(agree: int, of: int) -> str:
     if agree == of:
         return '<span class="agree">yes</span>'
@@ -170,31 +158,23 @@ def _verdict(agree: int, of: int) -> str:
 
 
 def _names(factors) -> str:
-    return ", ".join(_symbol(f) for f in factors) or "none"
-
-
-def tornado_order(tornado: pd.DataFrame, tie_m: float = TORNADO_TIE_M) -> list[list[str]]:
-    """The tornado's factors from the largest swing down, in tied groups: the findings' one tie
-    rule (:func:`~hfsim.studies.robustness.findings.tornado_groups`)."""
-    return tornado_groups(tornado, tie_m)
-
-
-def order_text(groups: list[list[str]]) -> str:
-    """``e_theta = T_RT > e_de > PCT_h = e_h = t_d``."""
-    return " > ".join(" = ".join(_symbol(f) for f in g) for g in groups)
+    return ", ".join(symbol(f) for f in factors) or "none"
 
 
 def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: pd.DataFrame | None,
                      paper_poor: str = "") -> pd.DataFrame:
-    """The paper's reported findings beside this run's, with ties and intervals, and the model's
+    """The paper's reported findings (:data:`hfsim.studies.findings.FINDINGS`, the table
+    `hfsim robustness` reads too) beside this run's, with ties and intervals, and the model's
     physics behind each difference.
 
     Rules: a tornado finding holds where the paper's factor is in the tied group at that end
-    (swings within TORNADO_TIE_M); a KDE finding reads the Holm-adjusted significance and the
-    rank intervals (a factor tied for first is a best discriminator); "alike" are the factors not
-    significant after Holm; the top three are the significant factors by score, ties shown.
+    (:func:`~hfsim.studies.findings.tornado_groups`, the one tie rule); a KDE finding reads the
+    Holm-adjusted significance and the rank intervals (a factor tied for first is a best
+    discriminator); "alike" are the factors not significant after Holm; the top three are the
+    significant factors by score, ties shown.
     """
-    groups = tornado_order(tornado)
+    groups = tornado_groups(tornado)
+    tied = f" (tied: swings {tie_rule_text(tornado)})"
     ranking = ranking.sort_values("rank")
     significant = ranking["significant"].astype(bool)
     ranked = ranking["factor"].tolist()
@@ -202,49 +182,46 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
     first_group = ranking.loc[ranking["rank_low"] <= 1, "factor"].tolist() if "rank_low" in ranking else ranked[:1]
     rows = []
 
-    def add(finding: str, paper: list[str], ours: str, agree: int, of: int, why: str) -> None:
-        rows.append({"finding": finding, "paper": _names(paper), "hfsim": ours,
-                     "agrees": _verdict(agree, of), "why": html.escape(why)})
+    def add(key: str, ours: str, agree: int, of: int, why: str) -> None:
+        f = finding(key)
+        rows.append({"finding": f.title, "paper": f.paper, "hfsim": ours, "agrees": _verdict(agree, of),
+                     "why": html.escape(why)})
 
     def why_of(factors: list[str]) -> str:
-        return "; ".join(f"{_symbol(f)}: {_WHY[f]}" for f in dict.fromkeys(factors) if f in _WHY) + "."
+        return "; ".join(f"{symbol(f)}: {_WHY[f]}" for f in dict.fromkeys(factors) if f in _WHY) + "."
 
-    e_theta, pct = "pitch_observation_error_rad", "altitude_threshold_m"
-    add("most influential factor (tornado)", [e_theta],
-        f"{_names(groups[0])}" + (" (tied: swings within 1 m)" if len(groups[0]) > 1 else ""),
+    (e_theta,), (pct,), (best,) = (finding(k).factors for k in
+                                   ("most_influential_tornado", "least_influential_tornado", "best_discriminator_kde"))
+    add("most_influential_tornado", f"{_names(groups[0])}" + (tied if len(groups[0]) > 1 else ""),
         int(e_theta in groups[0]), 1, "as in the paper." if groups[0] == [e_theta] else why_of(groups[0]))
-    add("least influential factor (tornado)", [pct],
-        f"{_names(groups[-1])}" + (" (tied: swings within 1 m)" if len(groups[-1]) > 1 else ""),
+    add("least_influential_tornado", f"{_names(groups[-1])}" + (tied if len(groups[-1]) > 1 else ""),
         int(pct in groups[-1]), 1,
         ("as in the paper, tied with the others of the last group: " + why_of(groups[-1])) if pct in groups[-1]
         else why_of([groups[-1][0], pct]))
-    add("best discriminator between good and poor (KDE)", [e_theta],
+    add("best_discriminator_kde",
         f"{_names(first_group)}" + (" (tied for first: rank intervals overlap)" if len(first_group) > 1 else ""),
-        int(e_theta in first_group), 1, "as in the paper." if first_group == [e_theta] else why_of(first_group))
-    paper_alike = ["reaction_time_s", "altitude_observation_error_m"]
+        int(best in first_group), 1, "as in the paper." if first_group == [best] else why_of(first_group))
+    paper_alike = list(finding("alike_kde").factors)
     both = [f for f in paper_alike if f in alike]
-    add("factors alike in good and poor runs (KDE: not significant after Holm)", paper_alike, _names(alike),
-        len(both), len(paper_alike),
+    add("alike_kde", _names(alike), len(both), len(paper_alike),
         "as in the paper." if len(both) == len(paper_alike) and set(alike) == set(paper_alike)
         else why_of([f for f in paper_alike if f not in alike] + [f for f in alike if f not in paper_alike]))
-    paper_top = [e_theta, "elevator_motor_error_deg", "dwell_time_s"]
+    paper_top = list(finding("top_three").factors)
     ours = ranking.loc[significant, "factor"].tolist()[:3]
     common = len(set(paper_top) & set(ours))
-    add("top three factors (boundary, Figs 5-8; significant after Holm, by score)", paper_top,
-        _names(ours) + (f" (only {len(ours)} significant)" if len(ours) < 3 else ""), common, 3,
+    add("top_three", _names(ours) + (f" (only {len(ours)} significant)" if len(ours) < 3 else ""), common, 3,
         "as in the paper." if common == 3 else why_of([f for f in ours if f not in paper_top]
                                                      + [f for f in paper_top if f not in ours]))
     if validations is not None and not validations.empty:
         v = validations.set_index("region")
         if "paper" in v.index:
             r = v.loc["paper"]
-            covers = r["ci_low"] <= 0.988 <= r["ci_high"]
-            add("good ratio of a campaign inside the paper's box", [],
+            covers = r["ci_low"] <= PAPER_GOOD_RATIO <= r["ci_high"]
+            add("validation_paper_box",
                 f"{r['good_ratio']:.1%} [{r['ci_low']:.1%}, {r['ci_high']:.1%}] of {int(r['runs'])} runs", int(covers), 1,
-                "the paper's 494 of 500 (98.8 %) lies in the interval." if covers else
+                f"the paper's {finding('validation_paper_box').paper} lies in the interval." if covers else
                 "the paper's box holds e_theta and e_de near zero, where their standing offsets are small, but it "
                 "leaves the other factors to Table 1; " + (paper_poor or "some flights stay beyond the margin."))
-            rows[-1]["paper"] = "494 of 500 (98.8 %)"
         for name, label in (("prim", "the PRIM box"), ("oblique", "the oblique region")):
             if name in v.index:
                 r = v.loc[name]
@@ -320,15 +297,15 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
                          "point."))
     compact = pd.DataFrame({
         "rank": tornado["rank"],
-        "factor": [html.escape(_symbol(f)) for f in tornado["factor"]],
+        "factor": [html.escape(symbol(f)) for f in tornado["factor"]],
         f"low ({low_label})": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["low_value"])],
         f"high ({high_label})": [f"{v:g} {FACTORS[f].unit}" for f, v in zip(tornado["factor"], tornado["high_value"])],
         **{label: [f"{v:.2f}" for v in tornado[col]] for label, col in (
             ("FPI at low [m]", "fpi_low_m"), ("FPI at baseline [m]", "fpi_baseline_m"),
             ("FPI at high [m]", "fpi_high_m"), ("swing [m]", "swing_m"))}})
     parts.append(_table(compact, numeric=NUMERIC_COLUMNS))
-    parts.append(f"<p>Order, with swings within {TORNADO_TIE_M:g} m tied: "
-                 f"<b>{html.escape(order_text(tornado_order(tornado)))}</b>. The full table is "
+    parts.append(f"<p>Order, with swings {tie_rule_text(tornado)} tied: "
+                 f"<b>{html.escape(format_order(tornado_groups(tornado)))}</b>. The full table is "
                  "<code>tornado/tornado.csv</code>.</p>")
 
     parts.append("<h2>3. Analysis: KDE ranking (Fig 4) and second opinions</h2>")
@@ -353,7 +330,7 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
                          "Good and poor runs in the space of the top three factors (Fig 5)."))
     figs = []
     for png, (a, b) in _maps_by_importance(analysis_dir, ranking):
-        figs.append(_figure(report_dir, png, f"k-NN map of {_symbol(a)} and {_symbol(b)} (k = {knn.get('k')}): "
+        figs.append(_figure(report_dir, png, f"k-NN map of {symbol(a)} and {symbol(b)} (k = {knn.get('k')}): "
                                              "P(good) with its 0.5 boundary, and the regions drawn where they "
                                              "restrict this pair (Figs 6-7)."))
     parts.extend(figs)
@@ -440,7 +417,7 @@ def _no_claim(region: str) -> bool:
 def _ranking_table(ranking: pd.DataFrame, n_permutations: int) -> pd.DataFrame:
     """The KDE ranking with human headers: scores to 0.001, p-values to two significant digits."""
     r = ranking.sort_values("rank")
-    out = {"rank": [str(v) for v in r["rank"]], "factor": [html.escape(_symbol(f)) for f in r["factor"]],
+    out = {"rank": [str(v) for v in r["rank"]], "factor": [html.escape(symbol(f)) for f in r["factor"]],
            "score [1]": [f"{v:+.3f}" for v in r["score"]],
            "95 % interval": [f"[{a:+.3f}, {b:+.3f}]" for a, b in zip(r["score_low"], r["score_high"])],
            "p": [format_p_value(float(v), n_permutations) for v in r["p_value"]]}
@@ -450,7 +427,7 @@ def _ranking_table(ranking: pd.DataFrame, n_permutations: int) -> pd.DataFrame:
     if "rank_low" in r:
         out["rank interval"] = [f"{a}-{b}" for a, b in zip(r["rank_low"], r["rank_high"])]
     if "tied_with" in r:
-        out["tied with"] = [html.escape(", ".join(_symbol(t) for t in str(v).split(";") if t)) or "none"
+        out["tied with"] = [html.escape(", ".join(symbol(t) for t in str(v).split(";") if t)) or "none"
                             for v in r["tied_with"].fillna("")]
     return pd.DataFrame(out)
 
@@ -583,7 +560,7 @@ def second_opinions(ranking: pd.DataFrame, tornado: pd.DataFrame, indices, featu
     (method, its top three factors) in that order."""
     kde = ranking.sort_values("rank")
     kde = kde.loc[kde["significant"].astype(bool), "factor"].tolist()[:3]
-    torn = [f for g in tornado_order(tornado) for f in g][:3]
+    torn = [f for g in tornado_groups(tornado) for f in g][:3]
     rows = [("KDE ranking (significant after Holm)", kde), ("tornado (largest swings)", torn)]
     if indices is not None:
         main = indices[indices["index"] == "ST"] if (indices["index"] == "ST").any() else indices[indices["index"] == "S1"]
@@ -732,7 +709,7 @@ def golden_numbers(out_dir: str | Path) -> dict[str, object]:
         "campaign": {"runs": len(runs), "status_counts": dict(sorted(runs["status"].value_counts().items())),
                      "departure_reasons": _departure_reasons(runs), "fpm_m": fpm_m},
         "tornado": {"rows": _csv_rows(out / "tornado" / TORNADO_CSV),
-                    "order": order_text(tornado_order(tornado))},
+                    "order": format_order(tornado_groups(tornado))},
         "ranking": _csv_rows(analysis_dir / RANKING_CSV),
         "feature_scores": _csv_rows(features_csv),
         "second_opinions": [{"method": _text(m), "top_three": t}

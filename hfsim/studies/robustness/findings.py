@@ -14,9 +14,9 @@ The columns (:data:`FINDINGS_COLUMNS`):
   factors significant after Holm's adjustment, in rank order; two factors whose rank intervals
   overlap (``tie_group``) are joined by ``=``, and a factor tied with the third is shown too.
   ``none`` when no factor is significant.
-* ``tornado_order``: the tornado's factors by swing, largest first; swings within
-  :data:`TIE_M` (1 m) of the largest of their group are tied (``=``); with noise errors a pair
-  is tied also within the 95 % half-width of either swing. A swing that could not be measured (a
+* ``tornado_order``: the tornado's factors by swing, largest first, tied (``=``) by the one tie
+  rule of :func:`hfsim.studies.findings.tornado_groups` (within max(1 m, the 95 % half-width of
+  either swing); 1 m with bias errors). A swing that could not be measured (a
   point whose every flight departed) comes first, marked ``(departed)``.
 * ``gsa_top3``: the three largest from-data indices (HDMR's ST with departed runs by their rank,
   :func:`hfsim.studies.gsa.indices_from_data`; RBD-FAST's S1 below 300 usable runs; ``n/a``
@@ -25,7 +25,8 @@ The columns (:data:`FINDINGS_COLUMNS`):
 * ``good_ratio_oblique``, ``good_ratio_paper``: the good ratio of the validation campaign inside
   the oblique region and inside the paper's box (NaN where the region was not found). [1]
 * ``agrees_<finding>``: ``yes``, ``partly`` or ``no``, one per finding of the paper
-  (:data:`FINDINGS`, each with its rule).
+  (:data:`hfsim.studies.findings.FINDINGS`, the paper's findings with their rules: the one table
+  that `hfsim paper`'s comparison reads too).
 * then ``runs``, ``fpm_m``, ``gsa_method``, ``good_ratio_population`` (the campaign's good ratio
   at its FPM), ``good_ratio_paper_ci_low`` and ``_ci_high`` (its Wilson 95 % interval);
   ``not_judged``: why the runs could not be labelled good and poor (empty when they could).
@@ -59,31 +60,24 @@ from ...files import (
     TORNADO_CSV,
     VALIDATIONS_CSV,
 )
+from ..findings import FINDINGS, PAPER_GOOD_RATIO, TIE_M, finding, format_order, kde_groups, symbol, tornado_groups
 from ..gsa.study import indices_from_data
 
 __all__ = [
-    "FINDINGS",
     "FINDINGS_COLUMNS",
-    "TIE_M",
     "VERDICTS",
-    "Finding",
     "StudyFindings",
     "across_variants",
     "beside_the_paper",
     "compare_runs",
     "findings_row",
-    "format_order",
-    "kde_groups",
     "paired_fpis",
     "sensitivity_indices",
     "study_findings",
-    "tornado_groups",
 ]
 
 log = logging.getLogger(__name__)
 
-TIE_M = 1.0
-"""Tornado swings within this of the largest of their group are shown as tied. [m]"""
 VERDICTS = ("yes", "partly", "no", "n/a")
 """A finding's verdicts; ``n/a``: the study cannot judge it (the tornado's baseline flight
 departed, so no swing is measured)."""
@@ -92,47 +86,9 @@ NOT_JUDGED_JSON = "not_judged.json"
 """In a study folder's ``analysis/`` in place of the analysis: why its runs were not labelled."""
 LABELLED = ("best_discriminator_kde", "alike_kde", "top_three", "validation_paper_box")
 """The findings that need the runs labelled good and poor: n/a when they cannot be."""
-PAPER_GOOD_RATIO = 494 / 500
-"""The paper's validation: 494 of 500 runs good inside its box (section 4.3). [1]"""
 GSA_MIN_HDMR, GSA_MIN_ANY = 300, 100
 """Usable runs for HDMR, and for RBD-FAST below it (no indices below)."""
 
-
-@dataclass(frozen=True)
-class Finding:
-    """One finding of the paper, and the rule that says whether a study agrees with it."""
-
-    key: str
-    title: str
-    paper: str
-    rule: str
-
-    @property
-    def column(self) -> str:
-        return f"agrees_{self.key}"
-
-
-FINDINGS = (
-    Finding("most_influential_tornado", "most influential factor (tornado)", "e_theta",
-            "yes: e_theta alone heads the tornado order; partly: e_theta is tied for first (within 1 m); no: otherwise; "
-            "n/a: the tornado's baseline flight departed"),
-    Finding("least_influential_tornado", "least influential factor (tornado)", "PCT_h",
-            "yes: PCT_h alone ends the tornado order; partly: PCT_h is tied for last; no: otherwise; n/a: the "
-            "tornado's baseline flight departed"),
-    Finding("best_discriminator_kde", "best discriminator between good and poor runs (KDE)", "e_theta",
-            "yes: e_theta is the first significant factor of the KDE ranking and not tied with the next; "
-            "partly: it is tied for first; no: otherwise (or nothing is significant)"),
-    Finding("alike_kde", "T_RT and e_h alike in good and poor runs (KDE)", "T_RT, e_h",
-            "yes: neither T_RT nor e_h is significant after Holm's adjustment; partly: one of them; no: both are"),
-    Finding("top_three", "top three factors (KDE; the boundary of Figs 5-8)", "e_theta, e_de, t_d",
-            "yes: the KDE top three are e_theta, e_de and t_d, in any order, with no tie at the third place; "
-            "partly: one or two of them are among the top three (or all three with a tie); no: none"),
-    Finding("validation_paper_box", "good ratio of a validation campaign inside the paper's box", "98.8 % (494 of 500)",
-            "yes: the Wilson 95 % interval of the good ratio inside the paper's box contains 98.8 %; partly: it "
-            "lies above the population's good ratio (restricting to the box helps, less than in the paper); "
-            "no: otherwise"),
-)
-"""The paper's findings that every study is held against, in the order of the report."""
 
 FINDINGS_COLUMNS = (
     ["variant", "departed_fraction", "kde_top3", "tornado_order", "gsa_top3", "good_ratio_oblique",
@@ -141,67 +97,6 @@ FINDINGS_COLUMNS = (
        "not_judged"]
 )
 """The columns of ``findings.csv``, in order."""
-
-_BY_SYMBOL = {FACTORS[n].symbol: n for n in FACTOR_NAMES}
-
-
-def _symbol(name: str) -> str:
-    return FACTORS[name].symbol if name in FACTORS else name
-
-
-def format_order(groups: Sequence[Sequence[str]], *, marks: dict[str, str] | None = None) -> str:
-    """``[[a], [b, c]] -> "a > b = c"``, factors by their paper symbols (``none`` when empty)."""
-    marks = marks or {}
-    parts = [" = ".join(_symbol(f) + marks.get(f, "") for f in g) for g in groups if g]
-    return " > ".join(parts) or "none"
-
-
-def tornado_groups(tornado, tie_m: float = TIE_M) -> list[list[str]]:
-    """The tornado's factors by swing, largest first, in tied groups (see the module doc).
-
-    `tornado` is the frame of ``tornado.csv``. A factor with a NaN swing heads the order, in a
-    group of its own kind.
-    """
-    rows = [(str(r.factor), float(r.swing_m), float(getattr(r, "swing_ci95_m", math.nan)))
-            for r in tornado.itertuples()]
-    order = {n: i for i, n in enumerate(FACTOR_NAMES)}
-    lost = sorted((f for f, s, _ in rows if not np.isfinite(s)), key=lambda f: order.get(f, 99))
-    kept = sorted(((f, abs(s), c) for f, s, c in rows if np.isfinite(s)), key=lambda r: (-r[1], order.get(r[0], 99)))
-    groups: list[list[str]] = [lost] if lost else []
-    head = None
-    for f, s, c in kept:
-        ci = c if np.isfinite(c) else 0.0
-        if head is not None and head[1] - s <= max(tie_m, ci, head[2]):
-            groups[-1].append(f)
-        else:
-            groups.append([f])
-            head = (f, s, ci)
-    return groups
-
-
-def kde_groups(ranking, n: int = 3) -> list[list[str]]:
-    """The top `n` significant factors of a ranking (``ranking.csv``'s frame) by score, in tied
-    groups (their rank intervals overlap: the same ``tie_group``), and any factor tied with the
-    n-th. Empty when no factor is significant."""
-    t = ranking.sort_values("rank")
-    sig = t[t["significant"].astype(str).str.lower().isin(("true", "1"))]
-    items = [(str(r.factor), int(r.tie_group)) for r in sig.itertuples()]
-    shown = items[:n]
-    for f, g in items[n:]:
-        if shown and g == shown[-1][1]:
-            shown.append((f, g))
-        else:
-            break
-    groups: list[list[str]] = []
-    last = None
-    for f, g in shown:
-        if groups and g == last:
-            groups[-1].append(f)
-        else:
-            groups.append([f])
-        last = g
-    return groups
-
 
 def _verdict(full: bool, some: bool) -> str:
     return "yes" if full else ("partly" if some else "no")
@@ -215,15 +110,16 @@ def _first_last(groups: list[list[str]], factor: str, first: bool) -> str:
 
 
 def _agreements(tgroups, kgroups, significant: set[str], validation: dict) -> dict[str, str]:
-    e_theta, pct_h = "pitch_observation_error_rad", "altitude_threshold_m"
+    (most,), (least,), (best,) = (finding(k).factors for k in
+                                  ("most_influential_tornado", "least_influential_tornado", "best_discriminator_kde"))
     out = {
-        "most_influential_tornado": _first_last(tgroups, e_theta, True) if tgroups is not None else "n/a",
-        "least_influential_tornado": _first_last(tgroups, pct_h, False) if tgroups is not None else "n/a",
-        "best_discriminator_kde": _first_last(kgroups, e_theta, True),
+        "most_influential_tornado": _first_last(tgroups, most, True) if tgroups is not None else "n/a",
+        "least_influential_tornado": _first_last(tgroups, least, False) if tgroups is not None else "n/a",
+        "best_discriminator_kde": _first_last(kgroups, best, True),
     }
-    alike = [f for f in ("reaction_time_s", "altitude_observation_error_m") if f not in significant]
+    alike = [f for f in finding("alike_kde").factors if f not in significant]
     out["alike_kde"] = _verdict(len(alike) == 2, len(alike) == 1)
-    paper_top = {"pitch_observation_error_rad", "elevator_motor_error_deg", "dwell_time_s"}
+    paper_top = set(finding("top_three").factors)
     shown = [f for g in kgroups for f in g]
     top = set(shown[:3])
     out["top_three"] = _verdict(top == paper_top and len(shown) == 3, bool(top & paper_top) or paper_top <= set(shown))
@@ -350,7 +246,7 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
         "departed_fraction": departed / n_usable if n_usable else math.nan,
         "kde_top3": format_order(kgroups) if not not_judged else "n/a",
         "tornado_order": format_order(tgroups, marks=lost) if tgroups is not None else NO_TORNADO,
-        "gsa_top3": " > ".join(_symbol(f) for f in gsa_ranked[:3]) or "n/a",
+        "gsa_top3": " > ".join(symbol(f) for f in gsa_ranked[:3]) or "n/a",
         "good_ratio_oblique": region("oblique", "good_ratio"),
         "good_ratio_paper": paper["ratio"],
         **agreements,

@@ -17,7 +17,8 @@ from ...factors import FACTORS, FACTOR_NAMES
 from ...files import INDEX_HTML, write_text_atomic
 from ...plots import save
 from ..report_style import report_style
-from .findings import FINDINGS, paired_fpis
+from ..findings import FINDINGS
+from .findings import paired_fpis
 from .plots import plot_numerical_check, plot_rank_heatmap, plot_swings
 
 __all__ = ["HEATMAP_PNG", "SWINGS_PNG", "copy_report", "write_robustness_report"]
