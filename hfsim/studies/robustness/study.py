@@ -152,6 +152,165 @@ def planned_flights(configs: dict[str, VariantConfigs], validation_runs: int) ->
     return total
 
 
+@dataclass
+class _Variants:
+    """One run of the study over its variants: their configs, folders, stage records and keys,
+    and where they fly. Each stage below is one method; a flying stage flies every variant at
+    once, interleaved on the one executor (:meth:`fly`)."""
+
+    configs: dict[str, VariantConfigs]
+    folders: dict[str, Path]
+    records: dict[str, StageRecord]
+    keys: dict[str, dict[str, str]]
+    executor: object
+    bar: object
+    say: Callable[[str], None]
+    options: dict
+    figures: bool
+    validation_runs: int
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def fly(self, stage: str, plans: dict[str, tuple[str, list, int]]):
+        """plans: variant -> (key, [(spec, tasks, folder)], flights). Flies the datasets of the
+        variants whose stage is not done; returns those variants, each with its datasets'
+        outcomes (``(status, fpi_m)`` per dataset), and the stage's wall time."""
+        self.bar.describe(f"{stage} of {len(plans)} variants")
+        self.say(stage)
+        t0 = time.perf_counter()
+        batches, owners, started = [], [], {}
+        with contextlib.ExitStack() as writers:
+            for name, (key, datasets, flights) in plans.items():
+                if self.records[name].done(stage, key):
+                    self.bar.advance(flights)
+                    continue
+                self.records[name].start(stage, key)
+                started[name] = []
+                for spec, tasks, folder in datasets:
+                    batches.append((tasks, writers.enter_context(DatasetWriter(Path(folder), spec))))
+                    owners.append(name)
+            outcomes = fly_batches(batches, self.executor, progress=self.bar) if batches else []
+        for name, outcome in zip(owners, outcomes):
+            started[name].append(outcome)
+        self.seconds[stage] = time.perf_counter() - t0
+        return started, self.seconds[stage]
+
+    def campaign(self) -> None:
+        """1. every campaign at once."""
+        plans = {}
+        for name, c in self.configs.items():
+            tasks = campaign_tasks(c.campaign)
+            plans[name] = (self.keys[name]["campaign"], [(campaign_spec(c.campaign), tasks,
+                                                          self.folders[name] / "campaign")], len(tasks))
+        flown, took = self.fly("campaign", plans)
+        for name in flown:
+            self.records[name].finish("campaign", took)
+
+    def tornado(self) -> None:
+        """2. every tornado at once; a failed tornado flight ends the study (its row has the error)."""
+        plans, task_lists = {}, {}
+        for name, c in self.configs.items():
+            tasks = task_lists[name] = tornado_tasks(c.tornado)
+            plans[name] = (self.keys[name]["tornado"], [(tornado_spec(c.tornado), tasks,
+                                                         self.folders[name] / "tornado")], len(tasks))
+        flown, took = self.fly("tornado", plans)
+        broken = []
+        for name, [(status, fpi)] in flown.items():
+            tasks, tc = task_lists[name], self.configs[name].tornado
+            failed = np.flatnonzero(status == STATUS_FAILED)
+            if failed.size:
+                broken.append(f"variant {name}: tornado flight {tasks[failed[0]].run_id} failed ({failed.size} of "
+                              f"{len(tasks)}; its row in {str(self.folders[name] / 'tornado')!r} has the error)")
+                continue
+            r_count = tc.flights_per_point
+            fpis = np.where(status == STATUS_DEPARTED, math.nan, fpi).reshape(len(tasks) // r_count, r_count)
+            _write_tornado(tornado_from_fpis(tc, fpis), self.folders[name] / "tornado", write_tornado)
+            self.records[name].finish("tornado", took)
+        if broken:
+            raise HfsimError("; ".join(broken))
+
+    def in_turn(self, stage: str, key_of: Callable[[str], str], body: Callable[[str, Path], None]) -> None:
+        """A stage that flies nothing, variant after variant: `body(name, folder)` unless done."""
+        t0 = time.perf_counter()
+        for i, name in enumerate(self.configs, start=1):
+            key = key_of(name)
+            if self.records[name].done(stage, key):
+                continue
+            self.bar.describe(f"{stage} {i}/{len(self.configs)}: {name}")
+            self.say(f"{stage} of {name}")
+            self.records[name].start(stage, key)
+            t1 = time.perf_counter()
+            body(name, self.folders[name])
+            self.records[name].finish(stage, time.perf_counter() - t1)
+        self.seconds[stage] = time.perf_counter() - t0
+
+    def analysis(self) -> None:
+        """3. the analyses, in turn; a variant whose runs cannot be labelled gets its reason."""
+        def body(name: str, folder: Path) -> None:
+            reason = _unlabelled(folder / "campaign")
+            if reason is None:
+                result = analyze(folder / "campaign", poor_fraction=POOR_FRACTION, **self.options)
+                write_report(result, folder / "analysis", figures=self.figures)
+            else:  # this variant's findings that need good and poor runs are n/a; the others go on
+                log.warning("variant %s: no analysis (%s); its labelled findings are n/a", name, reason)
+                (folder / "analysis").mkdir(parents=True, exist_ok=True)
+                write_json_atomic({"reason": reason}, folder / "analysis" / NOT_JUDGED_JSON)
+
+        self.in_turn("analysis", lambda name: self.keys[name]["analysis"], body)
+
+    def sensitivity(self) -> None:
+        """4. the from-data sensitivity indices of each campaign, in turn (no flight)."""
+        def body(name: str, folder: Path) -> None:
+            indices = _sensitivity(folder / "campaign")
+            if indices is not None:
+                write_gsa(indices, folder / "sensitivity")
+
+        self.in_turn("sensitivity", lambda name: stage_key(self.keys[name]["campaign"],
+                                                           "hdmr >= 300, rbd-fast >= 100 usable runs", 0), body)
+
+    def validation(self) -> None:
+        """5. every validation campaign at once, inside the regions each analysis found."""
+        plans, validation_regions = {}, {}
+        for name in self.configs:
+            analysis_dir, validation_dir = self.folders[name] / "analysis", self.folders[name] / "validation"
+            regions = {r: read_region(analysis_dir / f) for r, f in VALIDATED_REGIONS.items()
+                       if (analysis_dir / f).is_file()}
+            lost = (len(VALIDATED_REGIONS) - len(regions)) * self.validation_runs
+            if lost:
+                self.bar.advance(lost)
+            datasets = []
+            for r, region in regions.items():
+                region, spec, tasks = validation_tasks(self.folders[name] / "campaign", region,
+                                                       runs=self.validation_runs)
+                datasets.append((spec, tasks, validation_dir / r))
+                regions[r] = region
+            validation_regions[name] = regions
+            key = stage_key(self.keys[name]["analysis"], self.validation_runs,
+                            {r: g.to_dict() for r, g in regions.items()})
+            plans[name] = (key, datasets, self.validation_runs * len(regions))
+        flown, took = self.fly("validation", plans)
+        for name in flown:
+            report_dir = self.folders[name] / "validation" / "report"
+            rows = [validate_region(region, self.folders[name] / "validation" / r)
+                    for r, region in validation_regions[name].items()]
+            if rows and self.figures:
+                write_region_validations(rows, report_dir)
+            else:  # no figure (or the analysis found no region: an empty table)
+                report_dir.mkdir(parents=True, exist_ok=True)
+                write_validations(rows, report_dir)
+            self.records[name].finish("validation", took)
+
+
+def _stage_keys(configs: dict[str, VariantConfigs], flyer: str | None, options: dict, figures: bool) -> dict:
+    """Each variant's keys of its campaign, tornado and analysis stages (the inputs they hash)."""
+    keys: dict[str, dict[str, str]] = {}
+    for name, c in configs.items():
+        campaign_key = stage_key(c.campaign.config_hash(), inputs_of(flight_spec(c.campaign)), repr(flyer))
+        keys[name] = {"campaign": campaign_key,
+                      "tornado": stage_key(c.tornado.to_dict(), inputs_of(tornado_flight(c.tornado)), repr(flyer)),
+                      "analysis": stage_key(campaign_key, None, POOR_FRACTION, None, options, figures)}
+    return keys
+
+
 def run_robustness(
     variants: VariantsFile | str | Path | None,
     out_dir: str | Path,
@@ -172,10 +331,10 @@ def run_robustness(
     campaigns' and tornadoes' seed (None: the shipped files', 2014, so that the ``default``
     variant is `hfsim paper`'s study). `executor` flies everything (default: local processes,
     one per core, started and stopped here); one progress bar (`progress`, or the study's own
-    unless `quiet`) counts every flight. The variants file's `flyer` replaces the JSBSim flight (tests);
-    `analysis_options` are passed to :func:`hfsim.analysis.analyze` (``figures=False``: no
-    figures of the analyses and validations, for tests), the same for every variant (default: the analysis's defaults, as `hfsim
-    paper`). `announce(text)` is told each stage as it starts.
+    unless `quiet`) counts every flight. The variants file's `flyer` replaces the JSBSim flight
+    (tests); `analysis_options` are passed to :func:`hfsim.analysis.analyze` (``figures=False``:
+    no figures of the analyses and validations, for tests), the same for every variant (default:
+    the analysis's defaults, as `hfsim paper`). `announce(text)` is told each stage as it starts.
     """
 
     vf = variants if isinstance(variants, VariantsFile) else load_variants(variants)
@@ -191,143 +350,17 @@ def run_robustness(
     records = {name: StageRecord(folder) for name, folder in folders.items()}
     for folder in folders.values():
         folder.mkdir(parents=True, exist_ok=True)
-    seconds: dict[str, float] = {}
-
-    keys: dict[str, dict[str, str]] = {}
-    for name, c in configs.items():
-        campaign_key = stage_key(c.campaign.config_hash(), inputs_of(flight_spec(c.campaign)), repr(vf.flyer))
-        analysis_key = stage_key(campaign_key, None, POOR_FRACTION, None, options, figures)
-        keys[name] = {"campaign": campaign_key,
-                      "tornado": stage_key(c.tornado.to_dict(), inputs_of(tornado_flight(c.tornado)), repr(vf.flyer)),
-                      "analysis": analysis_key}
 
     with contextlib.ExitStack() as stack:
         if executor is None:
             executor = stack.enter_context(LocalExecutor())
         bar = progress or stack.enter_context(
             CampaignProgress("robustness", planned_flights(configs, validation_runs), quiet=quiet))
-
-        def fly_stage(stage: str, plans: dict[str, tuple[str, list, int]]):
-            """plans: variant -> (key, [(spec, tasks, folder)], flights). Flies the datasets of the
-            variants whose stage is not done; returns those variants, each with its datasets'
-            outcomes (``(status, fpi_m)`` per dataset), and the stage's wall time."""
-            bar.describe(f"{stage} of {len(plans)} variants")
-            say(stage)
-            t0 = time.perf_counter()
-            batches, owners, started = [], [], {}
-            with contextlib.ExitStack() as writers:
-                for name, (key, datasets, flights) in plans.items():
-                    if records[name].done(stage, key):
-                        bar.advance(flights)
-                        continue
-                    records[name].start(stage, key)
-                    started[name] = []
-                    for spec, tasks, folder in datasets:
-                        batches.append((tasks, writers.enter_context(DatasetWriter(Path(folder), spec))))
-                        owners.append(name)
-                outcomes = fly_batches(batches, executor, progress=bar) if batches else []
-            for name, outcome in zip(owners, outcomes):
-                started[name].append(outcome)
-            seconds[stage] = time.perf_counter() - t0
-            return started, seconds[stage]
-
-        # 1. every campaign at once
-        plans = {}
-        for name, c in configs.items():
-            spec = campaign_spec(c.campaign)
-            tasks = campaign_tasks(c.campaign)
-            plans[name] = (keys[name]["campaign"], [(spec, tasks, folders[name] / "campaign")], len(tasks))
-        flown, took = fly_stage("campaign", plans)
-        for name in flown:
-            records[name].finish("campaign", took)
-
-        # 2. every tornado at once
-        plans, tornado_task_lists = {}, {}
-        for name, c in configs.items():
-            tasks = tornado_tasks(c.tornado)
-            tornado_task_lists[name] = tasks
-            plans[name] = (keys[name]["tornado"], [(tornado_spec(c.tornado), tasks,
-                                                    folders[name] / "tornado")], len(tasks))
-        flown, took = fly_stage("tornado", plans)
-        broken = []
-        for name, [(status, fpi)] in flown.items():
-            tasks, tc = tornado_task_lists[name], configs[name].tornado
-            failed = np.flatnonzero(status == STATUS_FAILED)
-            if failed.size:
-                broken.append(f"variant {name}: tornado flight {tasks[failed[0]].run_id} failed ({failed.size} of "
-                              f"{len(tasks)}; its row in {str(folders[name] / 'tornado')!r} has the error)")
-                continue
-            r_count = tc.flights_per_point
-            fpis = np.where(status == STATUS_DEPARTED, math.nan, fpi).reshape(len(tasks) // r_count, r_count)
-            _write_tornado(tornado_from_fpis(tc, fpis), folders[name] / "tornado", write_tornado)
-            records[name].finish("tornado", took)
-        if broken:
-            raise HfsimError("; ".join(broken))
-
-        # 3. the analyses, in turn
-        t0 = time.perf_counter()
-        for i, (name, c) in enumerate(configs.items(), start=1):
-            key = keys[name]["analysis"]
-            if records[name].done("analysis", key):
-                continue
-            bar.describe(f"analysis {i}/{len(configs)}: {name}")
-            say(f"analysis of {name}")
-            records[name].start("analysis", key)
-            t1 = time.perf_counter()
-            reason = _unlabelled(folders[name] / "campaign")
-            if reason is None:
-                result = analyze(folders[name] / "campaign", poor_fraction=POOR_FRACTION, **options)
-                write_report(result, folders[name] / "analysis", figures=figures)
-            else:  # this variant's findings that need good and poor runs are n/a; the others go on
-                log.warning("variant %s: no analysis (%s); its labelled findings are n/a", name, reason)
-                (folders[name] / "analysis").mkdir(parents=True, exist_ok=True)
-                write_json_atomic({"reason": reason}, folders[name] / "analysis" / NOT_JUDGED_JSON)
-            records[name].finish("analysis", time.perf_counter() - t1)
-        seconds["analysis"] = time.perf_counter() - t0
-
-        # 4. the from-data sensitivity indices of each campaign, in turn (no flight)
-        t0 = time.perf_counter()
-        for name in configs:
-            key = stage_key(keys[name]["campaign"], "hdmr >= 300, rbd-fast >= 100 usable runs", 0)
-            if records[name].done("sensitivity", key):
-                continue
-            bar.describe(f"sensitivity: {name}")
-            records[name].start("sensitivity", key)
-            t1 = time.perf_counter()
-            indices = _sensitivity(folders[name] / "campaign")
-            if indices is not None:
-                write_gsa(indices, folders[name] / "sensitivity")
-            records[name].finish("sensitivity", time.perf_counter() - t1)
-        seconds["sensitivity"] = time.perf_counter() - t0
-
-        # 5. every validation campaign at once
-        plans, validation_regions = {}, {}
-        for name in configs:
-            analysis_dir, validation_dir = folders[name] / "analysis", folders[name] / "validation"
-            regions = {r: read_region(analysis_dir / f) for r, f in VALIDATED_REGIONS.items()
-                       if (analysis_dir / f).is_file()}
-            lost = (len(VALIDATED_REGIONS) - len(regions)) * validation_runs
-            if lost:
-                bar.advance(lost)
-            datasets = []
-            for r, region in regions.items():
-                region, spec, tasks = validation_tasks(folders[name] / "campaign", region, runs=validation_runs)
-                datasets.append((spec, tasks, validation_dir / r))
-                regions[r] = region
-            validation_regions[name] = regions
-            key = stage_key(keys[name]["analysis"], validation_runs, {r: g.to_dict() for r, g in regions.items()})
-            plans[name] = (key, datasets, validation_runs * len(regions))
-        flown, took = fly_stage("validation", plans)
-        for name in flown:
-            report_dir = folders[name] / "validation" / "report"
-            rows = [validate_region(region, folders[name] / "validation" / r)
-                    for r, region in validation_regions[name].items()]
-            if rows and figures:
-                write_region_validations(rows, report_dir)
-            else:  # no figure (or the analysis found no region: an empty table)
-                report_dir.mkdir(parents=True, exist_ok=True)
-                write_validations(rows, report_dir)
-            records[name].finish("validation", took)
+        study = _Variants(configs, folders, records, _stage_keys(configs, vf.flyer, options, figures), executor, bar,
+                          say, options, figures, validation_runs)
+        for run_stage in (study.campaign, study.tornado, study.analysis, study.sensitivity, study.validation):
+            run_stage()  # STUDY_STAGES, in order
+    seconds = study.seconds
 
     # 6. findings, checks, report
     t0 = time.perf_counter()
