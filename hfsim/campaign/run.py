@@ -17,7 +17,7 @@ from .executors import LocalExecutor
 from .fly import fly_tasks
 from .progress import CampaignProgress
 from .store import DatasetSpec, DatasetWriter, flight_metrics, inputs_of
-from .worker import FlightSpec, RunTask
+from .worker import FlightSpec, RunTask, load_flyer
 
 __all__ = ["run_campaign", "campaign_tasks", "campaign_spec", "flight_spec"]
 
@@ -91,6 +91,8 @@ def run_campaign(
         config = load_campaign(config)
     if config.flyer is None:
         check_names(config)
+    else:  # a flyer that cannot be imported is the config's mistake, before any flight
+        load_flyer(config.flyer, field="campaign.flyer")
     own = executor is None
     executor = LocalExecutor() if own else executor
     executor.prepare(flight_spec(config))  # the workers build the model meanwhile

@@ -81,7 +81,8 @@ def flyer_path(factory: FlyerFactory) -> str:
         args = ", ".join(f"{f.name}={getattr(factory, f.name)!r}" for f in fields(factory) if f.init)
         path = f"{kind.__module__}:{kind.__qualname__}({args})"
     else:
-        path = f"{getattr(factory, '__module__', kind.__module__)}:{getattr(factory, '__qualname__', kind.__qualname__)}"
+        module, name = getattr(factory, "__module__", kind.__module__), getattr(factory, "__qualname__", "")
+        path = f"{module}:{name}"
     try:
         same = load_flyer(path) == factory
     except ConfigError:

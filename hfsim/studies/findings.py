@@ -78,15 +78,16 @@ _ROWS = (
     ("alike_kde", "factors alike in good and poor runs (KDE: not significant after Holm)",
      ("reaction_time_s", "altitude_observation_error_m"),
      "yes: neither T_RT nor e_h is significant after Holm's adjustment; partly: one of them; no: both are"),
-    ("top_three", "top three factors (boundary, Figs 5-8; significant after Holm, by score)", (_E_THETA, _E_DE, _T_D),
+    ("top_three", "top three factors (boundary, Figs 5-8; significant after Holm, by score)",
+     (_E_THETA, _E_DE, _T_D),
      "yes: the KDE top three are e_theta, e_de and t_d, in any order, with no tie at the third place; "
      "partly: one or two of them are among the top three (or all three with a tie); no: none"),
 )
 FINDINGS = tuple(Finding(*row) for row in _ROWS) + (
     Finding("validation_paper_box", "good ratio of a campaign inside the paper's box", (),
             f"yes: the Wilson 95 % interval of the good ratio inside the paper's box contains "
-            f"{PAPER_GOOD_RATIO * 100:.1f} %; partly: it lies above the population's good ratio (restricting to the box "
-            "helps, less than in the paper); no: otherwise",
+            f"{PAPER_GOOD_RATIO * 100:.1f} %; partly: it lies above the population's good ratio (restricting to "
+            "the box helps, less than in the paper); no: otherwise",
             value=f"{PAPER_BOX_GOOD[0]} of {PAPER_BOX_GOOD[1]} ({PAPER_GOOD_RATIO * 100:.1f} %)"),
 )
 """The paper's findings that every study is held against, in the order of the reports."""

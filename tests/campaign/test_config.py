@@ -145,6 +145,11 @@ def test_the_flyer_key_round_trips_and_leaves_a_jsbsim_config_unchanged(tmp_path
     assert flight_spec(fake).flyer == "campaign.fakes:fake_flyer" and flight_spec(fake).fake
     with pytest.raises(ConfigError, match=r"^campaign.flyer must be an import path 'module:callable'; got 3$"):
         paper.replace(flyer=3)
+    from hfsim.campaign import InlineExecutor, run_campaign
+
+    with pytest.raises(ConfigError, match=r"^campaign.flyer must be an importable .*; got 'nowhere:x'$"):
+        run_campaign(paper.replace(flyer="nowhere:x"), tmp_path / "d", InlineExecutor(), quiet=True)
+    assert not (tmp_path / "d").exists()
 
 
 def test_a_flyer_path_names_a_factory_that_loads_back_equal():
