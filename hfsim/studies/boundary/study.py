@@ -224,7 +224,6 @@ class BoundaryStudy:
     map_factors: tuple[str, str] | None = None
     reference: object = field(default=None, repr=False)
     """The :class:`~hfsim.analysis.labels.Labels` of the Monte Carlo reference, or None."""
-    flyer_factory: object = field(default=None, repr=False)
 
     @property
     def seed_sequence(self) -> np.random.SeedSequence:
@@ -243,7 +242,7 @@ class BoundaryStudy:
 
     def dataset_spec(self):
         """The :class:`~hfsim.campaign.store.DatasetSpec` of the study's dataset."""
-        return study_dataset_spec(BOUNDARY_KIND, self.config, self.design_config(), flyer_factory=self.flyer_factory,
+        return study_dataset_spec(BOUNDARY_KIND, self.config, self.design_config(),
                                   seed=self.seed, columns=dict(STUDY_COLUMNS))
 
     def run(self, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None):
@@ -266,16 +265,16 @@ class BoundaryStudy:
         return result
 
 
-def boundary_study(config="paper", *, flyer_factory=None, **settings) -> BoundaryStudy:
+def boundary_study(config="paper", **settings) -> BoundaryStudy:
     """Check every setting (nothing is flown, nothing written) and return the study.
 
     `config` and the keywords `settings` are the fields of :class:`.settings.BoundarySettings`
-    (their defaults, units and meaning are there); `flyer_factory` replaces the JSBSim flight
-    (tests). A setting's error names its flag.
+    (their defaults, units and meaning are there); the config's ``flyer`` replaces the JSBSim
+    flight (tests). A setting's error names its flag.
     """
     settings = BoundarySettings(config=config, **settings)
     config = as_campaign(settings.config)
-    if flyer_factory is None:
+    if config.flyer is None:
         check_names(config)
     seed = config.seed if settings.seed is None else settings.seed
     space = FactorSpace(config.factors)
@@ -291,11 +290,10 @@ def boundary_study(config="paper", *, flyer_factory=None, **settings) -> Boundar
     labels = _reference_labels(settings.reference, config, fpm_m)
     return BoundaryStudy(config=config, fpm_m=fpm_m, budget=budget, batch=batch, initial=initial,
                          candidates=candidates, learning=settings.learning, stop_u=stop_u, seed=seed, space=space,
-                         map_factors=pair, reference=labels, flyer_factory=flyer_factory)
+                         map_factors=pair, reference=labels)
 
 
-def run_boundary(config, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None,
-                 flyer_factory=None, **settings):
+def run_boundary(config, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None, **settings):
     """:func:`boundary_study` (the same settings, all checked before any flight), run into the
     dataset folder `out_dir` (or resuming it there): the :class:`~.active.BoundaryResult`, with
     ``out_dir/boundary/`` written.
@@ -303,7 +301,7 @@ def run_boundary(config, out_dir: str | Path, executor=None, *, quiet: bool = Tr
     `executor` is where the flights run (default: local processes, one per core, started and
     stopped here); `progress` a caller's bar, else one of its own unless `quiet`.
     """
-    study = boundary_study(config, flyer_factory=flyer_factory, **settings)
+    study = boundary_study(config, **settings)
     return study.run(out_dir, executor, quiet=quiet, progress=progress)
 
 

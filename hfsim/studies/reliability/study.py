@@ -408,7 +408,6 @@ class ReliabilityStudy:
     region_mass: tuple[float, float, float] | None
     """(mass, 95 % low, 95 % high): the share of the population inside the region. [1]"""
     space: object = field(repr=False)
-    flyer_factory: object = field(default=None, repr=False)
     repeats: int = 1
     """Independent runs at least (subset, nais); with two or more the interval is their spread's."""
     screen: str | None = None
@@ -440,7 +439,7 @@ class ReliabilityStudy:
 
     def dataset_spec(self):
         """The :class:`~hfsim.campaign.store.DatasetSpec` of the study's dataset."""
-        return study_dataset_spec(RELIABILITY_KIND, self.config, self.design_config(), flyer_factory=self.flyer_factory,
+        return study_dataset_spec(RELIABILITY_KIND, self.config, self.design_config(),
                                   seed=self.seed, columns=self.columns)
 
     def run(self, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None) -> ReliabilityResult:
@@ -588,17 +587,17 @@ def _region_mass(space, region, seed: int) -> tuple[float, float, float]:
     return k / REGION_MASS_DRAWS, float(lo), float(hi)
 
 
-def reliability_study(config="paper", *, flyer_factory=None, **settings) -> ReliabilityStudy:
+def reliability_study(config="paper", **settings) -> ReliabilityStudy:
     """Check every setting (nothing is flown, nothing written) and return the study.
 
     `config` and the keywords `settings` are the fields of :class:`.settings.ReliabilitySettings`
     (their defaults, units and meaning are there; see the module for what `target_cov` does);
-    `flyer_factory` replaces the JSBSim flight (tests). A setting's error names its flag.
+    the config's ``flyer`` replaces the JSBSim flight (tests). A setting's error names its flag.
     """
     s = ReliabilitySettings(config=config, **settings)
     method = s.method
     config = as_campaign(s.config)
-    if flyer_factory is None:
+    if config.flyer is None:
         check_names(config)
     seed = config.seed if s.seed is None else s.seed
     per_level = DEFAULT_PER_LEVEL[method] if s.per_level is None else s.per_level
@@ -629,12 +628,12 @@ def reliability_study(config="paper", *, flyer_factory=None, **settings) -> Reli
     envelope = dict(load_aircraft(config.aircraft).envelope)
     return ReliabilityStudy(config=config, method=method, fpm_m=fpm_m, p0=p0, per_level=per_level,
                             max_levels=max_levels, seed=seed, target_cov=target_cov, max_flights=max_flights,
-                            batch_size=batch_size, region=region, region_mass=mass, space=space, flyer_factory=flyer_factory,
+                            batch_size=batch_size, region=region, region_mass=mass, space=space,
                             repeats=repeats, screen=s.screen, envelope=envelope)
 
 
 def run_reliability(config, out_dir: str | Path, executor=None, *, quiet: bool = True, progress=None,
-                    flyer_factory=None, **settings) -> ReliabilityResult:
+                    **settings) -> ReliabilityResult:
     """:func:`reliability_study` (the same settings, all checked before any flight), run into the
     dataset folder `out_dir` (or resuming it there): ``ReliabilityStudy.run``'s result, with
     ``out_dir/reliability/`` written.
@@ -642,7 +641,7 @@ def run_reliability(config, out_dir: str | Path, executor=None, *, quiet: bool =
     `executor` is where the flights run (default: local processes, one per core, started and
     stopped here); `progress` a caller's bar, else one of its own unless `quiet`.
     """
-    study = reliability_study(config, flyer_factory=flyer_factory, **settings)
+    study = reliability_study(config, **settings)
     return study.run(out_dir, executor, quiet=quiet, progress=progress)
 
 
