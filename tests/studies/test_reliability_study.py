@@ -341,11 +341,11 @@ def test_python_callers_get_the_flags_messages_and_the_documented_defaults():
     with pytest.raises(ConfigError, match=r"^--fpm must be a finite number > 0 \[m\]; got -1$"):
         reliability_study(paper, fpm_m=-1)
     with pytest.raises(ConfigError, match=r"^--per-level must be such that p0 \* per_level is a whole number"):
-        reliability_study("paper", fpm_m=10.0, per_level=25, flyer_factory=factory)
+        reliability_study(paper, fpm_m=10.0, per_level=25)
     with pytest.raises(ConfigError, match=r"^--batch must be an integer >= 1; got 0$"):
-        reliability_study("paper", fpm_m=10.0, method="ak-subset", batch_size=0, flyer_factory=factory)
+        reliability_study(paper, fpm_m=10.0, method="ak-subset", batch_size=0)
     for method in BY_METHOD:
-        study = reliability_study("paper", fpm_m=10.0, method=method, flyer_factory=factory)
+        study = reliability_study(paper, fpm_m=10.0, method=method)
         assert study.per_level == BY_METHOD[method], method
     assert BY_METHOD["nais"] == BY_METHOD["subset"] == 1000
 
