@@ -406,6 +406,7 @@ def test_a_tornado_killed_mid_way_flies_only_the_missing_points(tmp_path):
         from hfsim.campaign.store import DatasetWriter
         from hfsim.cli import main
         DatasetWriter.__init__.__kwdefaults__["shard_runs"] = 2  # a shard every 2 flights
+        DatasetWriter.__init__.__kwdefaults__["flush_interval_s"] = 1e9  # ... and only then, however slow
         main(["tornado", "--out", {str(out)!r}, "--workers", "1", "--quiet"])
     """)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
