@@ -24,8 +24,10 @@ __all__ = [
     "PAPER_GOOD_RATIO",
     "TIE_M",
     "Finding",
+    "agreements",
     "finding",
     "format_order",
+    "good_ratio",
     "kde_groups",
     "symbol",
     "tie_rule_text",
@@ -162,3 +164,51 @@ def kde_groups(ranking, n: int = 3) -> list[list[str]]:
             groups.append([f])
         last = g
     return groups
+
+
+def _verdict(full: bool, some: bool) -> str:
+    return "yes" if full else ("partly" if some else "no")
+
+
+def _first_last(groups: list[list[str]], factor: str, first: bool) -> str:
+    if not groups:
+        return "no"
+    g = groups[0] if first else groups[-1]
+    return _verdict(g == [factor], factor in g)
+
+
+def agreements(tgroups, kgroups, significant: set[str], validation: dict) -> dict[str, str]:
+    """The one verdict of each finding (``agrees_<key>``: ``yes``, ``partly``, ``no`` or ``n/a``),
+    by the rules of :data:`FINDINGS`, which `hfsim paper`'s comparison and `hfsim robustness` both
+    show. `tgroups` are the tornado's tied groups (:func:`tornado_groups`; None where its baseline
+    departed), `kgroups` the KDE's (:func:`kde_groups`), `significant` the factors significant
+    after Holm, and `validation` the paper's box's ``ratio``, ``low`` and ``high`` with the
+    population's good ratio ``population``."""
+    (most,), (least,), (best,) = (finding(k).factors for k in
+                                  ("most_influential_tornado", "least_influential_tornado", "best_discriminator_kde"))
+    out = {
+        "most_influential_tornado": _first_last(tgroups, most, True) if tgroups is not None else "n/a",
+        "least_influential_tornado": _first_last(tgroups, least, False) if tgroups is not None else "n/a",
+        "best_discriminator_kde": _first_last(kgroups, best, True),
+    }
+    alike = [f for f in finding("alike_kde").factors if f not in significant]
+    out["alike_kde"] = _verdict(len(alike) == 2, len(alike) == 1)
+    paper_top = set(finding("top_three").factors)
+    shown = [f for g in kgroups for f in g]
+    top = set(shown[:3])
+    out["top_three"] = _verdict(top == paper_top and len(shown) == 3, bool(top & paper_top) or paper_top <= set(shown))
+    ratio, low, high, population = (validation.get(k, math.nan) for k in ("ratio", "low", "high", "population"))
+    if not (isinstance(ratio, float) and math.isfinite(ratio)):
+        out["validation_paper_box"] = "no"
+    else:
+        out["validation_paper_box"] = _verdict(low <= PAPER_GOOD_RATIO <= high,
+                                               math.isfinite(population) and low > population)
+    return {f"agrees_{k}": v for k, v in out.items()}
+
+
+def good_ratio(status, fpi_m, fpm_m: float) -> float:
+    """The share of the usable runs (not ``failed``) that are good: ok with an FPI <= `fpm_m`. [1]"""
+    status = np.asarray(status, dtype=object)
+    usable = status != "failed"
+    good = (status == "ok") & (np.nan_to_num(np.asarray(fpi_m, dtype=float), nan=np.inf) <= fpm_m)
+    return float(good[usable].mean()) if usable.any() else math.nan

@@ -42,7 +42,8 @@ from ...plots import plot_trajectories, save
 from ...scenario import load_scenario
 from ...schema import MANIFEST_NAME
 from ..report_style import report_style
-from ..findings import PAPER_GOOD_RATIO, finding, format_order, symbol, tie_rule_text, tornado_groups
+from ..findings import (PAPER_GOOD_RATIO, agreements, finding, format_order, good_ratio, kde_groups, symbol,
+                        tie_rule_text, tornado_groups)
 from ..tornado.config import level_labels, study_tornado
 from .human import human_section
 from .stages import STAGES
@@ -151,10 +152,8 @@ _WHY = {
 }
 
 
-def _verdict(agree: int, of: int) -> str:
-    if agree == of:
-        return '<span class="agree">yes</span>'
-    return '<span class="differ">partly</span>' if agree else '<span class="differ">no</span>'
+def _verdict(verdict: str) -> str:
+    return f'<span class="{"agree" if verdict == "yes" else "differ"}">{verdict}</span>'
 
 
 def _names(factors) -> str:
@@ -162,16 +161,16 @@ def _names(factors) -> str:
 
 
 def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: pd.DataFrame | None,
-                     paper_poor: str = "") -> pd.DataFrame:
+                     paper_poor: str = "", population_good_ratio: float = math.nan) -> pd.DataFrame:
     """The paper's reported findings (:data:`hfsim.studies.findings.FINDINGS`, the table
     `hfsim robustness` reads too) beside this run's, with ties and intervals, and the model's
     physics behind each difference.
 
-    Rules: a tornado finding holds where the paper's factor is in the tied group at that end
-    (:func:`~hfsim.studies.findings.tornado_groups`, the one tie rule); a KDE finding reads the
-    Holm-adjusted significance and the rank intervals (a factor tied for first is a best
-    discriminator); "alike" are the factors not significant after Holm; the top three are the
-    significant factors by score, ties shown.
+    The verdicts ("agrees") are :func:`~hfsim.studies.findings.agreements`, by the rules of
+    :data:`~hfsim.studies.findings.FINDINGS`, as `hfsim robustness` gives them: a factor tied
+    with others (the one tie rule, :func:`~hfsim.studies.findings.tornado_groups`) agrees
+    "partly". `population_good_ratio` is the campaign's good ratio, against which the paper's
+    box's validation is read.
     """
     groups = tornado_groups(tornado)
     tied = f" (tied: swings {tie_rule_text(tornado)})"
@@ -181,10 +180,17 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
     alike = ranking.loc[~significant, "factor"].tolist()
     first_group = ranking.loc[ranking["rank_low"] <= 1, "factor"].tolist() if "rank_low" in ranking else ranked[:1]
     rows = []
+    paper_box = {"ratio": math.nan, "low": math.nan, "high": math.nan, "population": population_good_ratio}
+    if validations is not None and "paper" in set(validations["region"]):
+        r = validations.set_index("region").loc["paper"]
+        paper_box.update(ratio=float(r["good_ratio"]), low=float(r["ci_low"]), high=float(r["ci_high"]))
+    baseline_ok = bool(np.isfinite(tornado["fpi_baseline_m"].to_numpy(float)).all())
+    verdicts = agreements(groups if baseline_ok else None, kde_groups(ranking), set(ranking.loc[significant, "factor"]),
+                          paper_box)
 
-    def add(key: str, ours: str, agree: int, of: int, why: str) -> None:
+    def add(key: str, ours: str, why: str) -> None:
         f = finding(key)
-        rows.append({"finding": f.title, "paper": f.paper, "hfsim": ours, "agrees": _verdict(agree, of),
+        rows.append({"finding": f.title, "paper": f.paper, "hfsim": ours, "agrees": _verdict(verdicts[f.column]),
                      "why": html.escape(why)})
 
     def why_of(factors: list[str]) -> str:
@@ -193,23 +199,22 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
     (e_theta,), (pct,), (best,) = (finding(k).factors for k in
                                    ("most_influential_tornado", "least_influential_tornado", "best_discriminator_kde"))
     add("most_influential_tornado", f"{_names(groups[0])}" + (tied if len(groups[0]) > 1 else ""),
-        int(e_theta in groups[0]), 1, "as in the paper." if groups[0] == [e_theta] else why_of(groups[0]))
+        "as in the paper." if groups[0] == [e_theta] else why_of(groups[0]))
     add("least_influential_tornado", f"{_names(groups[-1])}" + (tied if len(groups[-1]) > 1 else ""),
-        int(pct in groups[-1]), 1,
         ("as in the paper, tied with the others of the last group: " + why_of(groups[-1])) if pct in groups[-1]
         else why_of([groups[-1][0], pct]))
     add("best_discriminator_kde",
         f"{_names(first_group)}" + (" (tied for first: rank intervals overlap)" if len(first_group) > 1 else ""),
-        int(best in first_group), 1, "as in the paper." if first_group == [best] else why_of(first_group))
+        "as in the paper." if first_group == [best] else why_of(first_group))
     paper_alike = list(finding("alike_kde").factors)
     both = [f for f in paper_alike if f in alike]
-    add("alike_kde", _names(alike), len(both), len(paper_alike),
+    add("alike_kde", _names(alike),
         "as in the paper." if len(both) == len(paper_alike) and set(alike) == set(paper_alike)
         else why_of([f for f in paper_alike if f not in alike] + [f for f in alike if f not in paper_alike]))
     paper_top = list(finding("top_three").factors)
     ours = ranking.loc[significant, "factor"].tolist()[:3]
     common = len(set(paper_top) & set(ours))
-    add("top_three", _names(ours) + (f" (only {len(ours)} significant)" if len(ours) < 3 else ""), common, 3,
+    add("top_three", _names(ours) + (f" (only {len(ours)} significant)" if len(ours) < 3 else ""),
         "as in the paper." if common == 3 else why_of([f for f in ours if f not in paper_top]
                                                      + [f for f in paper_top if f not in ours]))
     if validations is not None and not validations.empty:
@@ -218,10 +223,12 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
             r = v.loc["paper"]
             covers = r["ci_low"] <= PAPER_GOOD_RATIO <= r["ci_high"]
             add("validation_paper_box",
-                f"{r['good_ratio']:.1%} [{r['ci_low']:.1%}, {r['ci_high']:.1%}] of {int(r['runs'])} runs", int(covers), 1,
+                f"{r['good_ratio']:.1%} [{r['ci_low']:.1%}, {r['ci_high']:.1%}] of {int(r['runs'])} runs",
                 f"the paper's {finding('validation_paper_box').paper} lies in the interval." if covers else
                 "the paper's box holds e_theta and e_de near zero, where their standing offsets are small, but it "
-                "leaves the other factors to Table 1; " + (paper_poor or "some flights stay beyond the margin."))
+                "leaves the other factors to Table 1; " + (paper_poor or "some flights stay beyond the margin.")
+                + (f" It is above the population's good ratio, {population_good_ratio:.1%}: the box selects better "
+                   "pilots, by less than in the paper." if r["ci_low"] > population_good_ratio else ""))
         for name, label in (("prim", "the PRIM box"), ("oblique", "the oblique region")):
             if name in v.index:
                 r = v.loc[name]
@@ -362,7 +369,8 @@ def write_paper_report(out_dir: Path, report_dir: Path, settings, stages: dict) 
 
     if getattr(settings, "campaign", "paper") == "paper":  # the paper's findings hold for its config only
         parts.append("<h2>8. Beside the paper</h2>")
-        comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m))
+        comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m),
+                                  good_ratio(runs["status"], runs["fpi_m"], fpm_m))
         parts.append(_table(comparison.rename(columns={"paper": "the paper", "agrees": "agrees?"})))
         parts.append(_robustness_link(out_dir, report_dir))
 
@@ -704,7 +712,8 @@ def golden_numbers(out_dir: str | Path) -> dict[str, object]:
     indices = pd.read_csv(indices_csv) if indices_csv.is_file() else None
     features = pd.read_csv(features_csv) if features_csv.is_file() else None
     validations = pd.read_csv(validations_csv) if validations_csv.is_file() else None
-    comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m))
+    comparison = paper_comparison(tornado, ranking, validations, _poor_inside(validation_dir, "paper", fpm_m),
+                                  good_ratio(runs["status"], runs["fpi_m"], fpm_m))
     numbers = {
         "campaign": {"runs": len(runs), "status_counts": dict(sorted(runs["status"].value_counts().items())),
                      "departure_reasons": _departure_reasons(runs), "fpm_m": fpm_m},

@@ -60,7 +60,7 @@ from ...files import (
     TORNADO_CSV,
     VALIDATIONS_CSV,
 )
-from ..findings import FINDINGS, PAPER_GOOD_RATIO, TIE_M, finding, format_order, kde_groups, symbol, tornado_groups
+from ..findings import FINDINGS, TIE_M, agreements, format_order, kde_groups, good_ratio, symbol, tornado_groups
 from ..gsa.study import indices_from_data
 
 __all__ = [
@@ -97,40 +97,6 @@ FINDINGS_COLUMNS = (
        "not_judged"]
 )
 """The columns of ``findings.csv``, in order."""
-
-def _verdict(full: bool, some: bool) -> str:
-    return "yes" if full else ("partly" if some else "no")
-
-
-def _first_last(groups: list[list[str]], factor: str, first: bool) -> str:
-    if not groups:
-        return "no"
-    g = groups[0] if first else groups[-1]
-    return _verdict(g == [factor], factor in g)
-
-
-def _agreements(tgroups, kgroups, significant: set[str], validation: dict) -> dict[str, str]:
-    (most,), (least,), (best,) = (finding(k).factors for k in
-                                  ("most_influential_tornado", "least_influential_tornado", "best_discriminator_kde"))
-    out = {
-        "most_influential_tornado": _first_last(tgroups, most, True) if tgroups is not None else "n/a",
-        "least_influential_tornado": _first_last(tgroups, least, False) if tgroups is not None else "n/a",
-        "best_discriminator_kde": _first_last(kgroups, best, True),
-    }
-    alike = [f for f in finding("alike_kde").factors if f not in significant]
-    out["alike_kde"] = _verdict(len(alike) == 2, len(alike) == 1)
-    paper_top = set(finding("top_three").factors)
-    shown = [f for g in kgroups for f in g]
-    top = set(shown[:3])
-    out["top_three"] = _verdict(top == paper_top and len(shown) == 3, bool(top & paper_top) or paper_top <= set(shown))
-    ratio, low, high, population = (validation.get(k, math.nan) for k in ("ratio", "low", "high", "population"))
-    if not (isinstance(ratio, float) and math.isfinite(ratio)):
-        out["validation_paper_box"] = "no"
-    else:
-        out["validation_paper_box"] = _verdict(low <= PAPER_GOOD_RATIO <= high,
-                                               math.isfinite(population) and low > population)
-    return {f"agrees_{k}": v for k, v in out.items()}
-
 
 @dataclass(frozen=True)
 class StudyFindings:
@@ -221,9 +187,7 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
     usable = status != "failed"
     n_usable = int(usable.sum())
     departed = int((status == "departed").sum())
-    fpi = runs["fpi_m"].to_numpy(float)
-    good = (status == "ok") & (np.nan_to_num(fpi, nan=np.inf) <= fpm_m)
-    population = float(good[usable].mean()) if n_usable and not not_judged else math.nan
+    population = good_ratio(status, runs["fpi_m"].to_numpy(float), fpm_m) if not not_judged else math.nan
 
     def region(name: str, column: str) -> float:
         hit = validations[validations["region"] == name]
@@ -238,9 +202,9 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
     paper = {"ratio": region("paper", "good_ratio"), "low": region("paper", "ci_low"),
              "high": region("paper", "ci_high"), "population": population}
     lost = {str(f): " (departed)" for f in tornado.loc[tornado["swing_m"].isna(), "factor"]}
-    agreements = _agreements(tgroups, kgroups, significant, paper)
+    verdicts = agreements(tgroups, kgroups, significant, paper)
     if not_judged:
-        agreements.update({f"agrees_{k}": "n/a" for k in LABELLED})
+        verdicts.update({f"agrees_{k}": "n/a" for k in LABELLED})
     row = {
         "variant": variant,
         "departed_fraction": departed / n_usable if n_usable else math.nan,
@@ -249,7 +213,7 @@ def study_findings(study_dir: str | Path, *, variant: str = "default", tie_m: fl
         "gsa_top3": " > ".join(symbol(f) for f in gsa_ranked[:3]) or "n/a",
         "good_ratio_oblique": region("oblique", "good_ratio"),
         "good_ratio_paper": paper["ratio"],
-        **agreements,
+        **verdicts,
         "runs": len(runs),
         "fpm_m": fpm_m,
         "gsa_method": method,
