@@ -319,7 +319,7 @@ def test_cli_help_states_the_library_defaults():
     assert cli._METHODS == METHODS
     assert cli._DEFAULT_P0 == DEFAULT_P0
     assert cli._DEFAULT_PER_LEVEL == {"subset": DEFAULT_PER_LEVEL, "ak-subset": DEFAULT_AK_PER_LEVEL,
-                                      "nais": DEFAULT_PER_LEVEL}
+                                      "nais": DEFAULT_PER_LEVEL, "ak-sys": DEFAULT_AK_PER_LEVEL}
     assert cli._DEFAULT_AK_TARGET == DEFAULT_AK_TARGET_COV and cli._DEFAULT_MAX_FLIGHTS == DEFAULT_MAX_FLIGHTS
     assert cli._DEFAULT_AK_BATCH == DEFAULT_AK_BATCH
     proc = run_hfsim("reliability", "run", "--help")

@@ -291,6 +291,23 @@ def ak_subset(
         Stop when the expected misclassified probability is at most this share of the
         estimate. [1]
     """
+    checked = ak_settings(evaluate, space, fpm_m, p0=p0, per_level=per_level, n_initial=n_initial,
+                          batch_size=batch_size, max_flights=max_flights, surrogate_cov=surrogate_cov,
+                          max_levels=max_levels, inside=inside)
+    # one BLAS thread: faster on the small matrices of a GP (no oversubscription beside the
+    # flights' workers), and the same floating-point sums on any machine's core count
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(evaluate, space, **checked, inside=inside, seed=seed)
+
+
+def ak_settings(evaluate, space: FactorSpace, fpm_m: float, *, p0: float = DEFAULT_P0,
+                per_level: int = DEFAULT_AK_PER_LEVEL, n_initial: int | None = None, batch_size: int = DEFAULT_BATCH,
+                max_flights: int = DEFAULT_MAX_FLIGHTS, surrogate_cov: float = DEFAULT_SURROGATE_COV,
+                max_levels: int | None = None, inside=None, initial_limit: int | None = None) -> dict:
+    """The checked settings of a surrogate method (AK subset, AK-SYS: see :func:`ak_subset`), with
+    their defaults, and the proposal spread: a dict of ``fpm_m, p0, per_level, n_initial,
+    batch_size, max_flights, surrogate_cov, max_levels, spread``. `initial_limit`: the most
+    initial flights (default `per_level`)."""
     fpm_m, p0, per_level, max_levels, spread = check_common(
         space, fpm_m, p0, per_level, max_levels, inside, DEFAULT_SPREAD)
     if not callable(evaluate):
@@ -299,15 +316,12 @@ def ak_subset(
     n_initial = max(10, 2 * dim + 2) if n_initial is None else check_integer("n_initial", n_initial, minimum=2)
     batch_size = check_integer("batch_size", batch_size, minimum=1)
     max_flights = check_integer("max_flights", max_flights, minimum=n_initial)
-    if n_initial > per_level:
-        raise must_be("n_initial", f"<= per_level ({per_level})", n_initial)
+    limit = per_level if initial_limit is None else min(per_level, initial_limit)
+    if n_initial > limit:
+        raise must_be("n_initial", f"<= per_level ({limit})", n_initial)
     surrogate_cov = check_number("surrogate_cov", surrogate_cov, low=0.0, high=1.0, low_open=True)
-
-    # one BLAS thread: faster on the small matrices of a GP (no oversubscription beside the
-    # flights' workers), and the same floating-point sums on any machine's core count
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_flights,
-                    surrogate_cov, max_levels, spread, inside, seed)
+    return {"fpm_m": fpm_m, "p0": p0, "per_level": per_level, "n_initial": n_initial, "batch_size": batch_size,
+            "max_flights": max_flights, "surrogate_cov": surrogate_cov, "max_levels": max_levels, "spread": spread}
 
 
 def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_flights, surrogate_cov,

@@ -20,11 +20,11 @@ from ..core import add_executor_arguments, executor_from_args
 __all__ = ["register"]
 
 # Shown in the help without importing the library (tests check that they match it).
-_METHODS = ("subset", "ak-subset", "nais")
+_METHODS = ("subset", "ak-subset", "nais", "ak-sys")
 _DEFAULT_P0 = 0.1
-_DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000, "nais": 1000}
+_DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000, "nais": 1000, "ak-sys": 150_000}
 _DEFAULT_AK_TARGET = 0.1
-_DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
+_DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000, "ak-sys": 1000}
 _DEFAULT_AK_BATCH = 10
 
 _p0 = number("a number > 0 and <= 0.5", lambda v: 0 < v <= 0.5)
@@ -68,7 +68,8 @@ def register(subparsers) -> None:
                      help=f"{', '.join(_METHODS)}: subset simulation on the margin score, subset simulation on a "
                      "Gaussian-process surrogate of the FPI that flies only the points it is unsure of, or "
                      "nonparametric adaptive importance sampling on the margin score (recommended where "
-                     "departures matter; default subset)")
+                     "departures matter), or one Gaussian process per failure mode of the margin score "
+                     "(ak-sys: like ak-subset, with its flags; default subset)")
     run.add_argument("--repeats", type=size("repeats"), default=None, metavar="R",
                      help="subset and nais: R independent runs (default 1; 4 recommended for nais), the "
                      "interval from their spread; with --target-cov more are run until it is met")
@@ -116,7 +117,7 @@ def summary_lines(result) -> list[str]:
     else:
         lines.append(f"  no failure seen: P < {_fmt_p(result.ci_high)} (95 %)")
     how = f"{result.method}, {result.flights} flights ({result.departed} departed, {result.failed} failed)"
-    if result.method == "ak-subset":
+    if result.method in ("ak-subset", "ak-sys"):
         run = result.runs[0]
         how += (f", {run.rounds} rounds; CoV sampling {run.cov_sampling:.3f}, surrogate {run.cov_surrogate:.3f}"
                 + ("" if run.converged else ", budget spent before the surrogate converged"))

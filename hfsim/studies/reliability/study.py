@@ -4,7 +4,10 @@
 population (Table 1 for ``paper``), or over that population restricted to a region file (a
 ``box.json`` or an ``hfsim-region`` file: :func:`hfsim.analysis.read_region`), by subset
 simulation (``method="subset"``, :func:`~.subset.subset_simulation`) or by subset simulation on
-a Gaussian-process surrogate (``"ak-subset"``, :func:`~.ak_subset.ak_subset`).
+a Gaussian-process surrogate (``"ak-subset"``, :func:`~.ak_subset.ak_subset`), by NAIS
+(``"nais"``, :func:`~.nais.nais`) or with one surrogate per failure mode of the margin score
+(``"ak-sys"``, :func:`~.ak_sys.ak_sys`: study columns ``round`` and ``mode``; its target CoV,
+budget and batch as ak-subset's).
 
 The question. The limit state is ``g = fpm_m - FPI``: a flight fails when its FPI is above the
 margin. A departed flight (it left the flight envelope; FPI NaN in the dataset) is the worst
@@ -77,6 +80,7 @@ from ...seeds import check_seed_value
 from ..flights import open_study, study_config, study_dataset_spec
 from ..transform import FactorSpace
 from .ak_subset import DEFAULT_AK_PER_LEVEL, ak_subset
+from .ak_sys import ak_sys
 from .diagnostics import verdict
 from .levels import interval, summary_head
 from .nais import DEFAULT_DEFENSIVE, nais
@@ -116,7 +120,7 @@ log = logging.getLogger(__name__)
 
 RELIABILITY_KIND = "reliability"
 """The manifest kind of a reliability study's dataset."""
-METHODS = ("subset", "ak-subset", "nais")
+METHODS = ("subset", "ak-subset", "nais", "ak-sys")
 RESULTS_DIR = "reliability"
 """The study's results go in ``out_dir/reliability/``."""
 LEVELS_CSV = "levels.csv"
@@ -129,9 +133,10 @@ STUDY_COLUMNS = {
     "subset": {"repeat": "int64", "level": "int64", "chain": "int64", "step": "int64"},
     "ak-subset": {"round": "int64", "level": "int64", "chain": "int64"},
     "nais": {"repeat": "int64", "iteration": "int64"},
+    "ak-sys": {"round": "int64", "mode": "int64"},
 }
 """The study columns of each method's runs table."""
-DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
+DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000, "ak-sys": 1000}
 """The flight budget when none is given (subset: only with a target CoV, which repeats runs)."""
 DEFAULT_AK_TARGET_COV = 0.1
 MAX_REPEATS = 1000
@@ -152,6 +157,8 @@ _MASS_STREAM = 1
 RESPONSE = ("margin score: y = nanmax(FPI/FPM, load-factor, alpha, attitude, airspeed and altitude terms of the "
             "envelope), failure y > 1, a departure without margin +inf (hfsim.analysis.margin)")
 """What subset and nais climb (pinned in the manifest); ak-subset stays on the FPI, a departure +inf."""
+_AK = ("ak-subset", "ak-sys")
+"""The surrogate methods: rounds of flights, a batch size and an initial design."""
 _T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447, 8: 2.365, 9: 2.306, 10: 2.262}
 """Student's t 97.5 % quantile by number of repeats (degrees of freedom R - 1); 1.96 beyond."""
 
@@ -288,9 +295,11 @@ class ReliabilityResult:
             out["response"] = RESPONSE
         if self.method == "nais":
             out["fpi_return_levels_m"] = return_levels(self.runs)
-        if self.method == "ak-subset":
+        if self.method in _AK:
             for key in ("cov_sampling", "cov_surrogate", "converged", "rounds"):
                 out[key] = first[key]
+            if self.method == "ak-sys":
+                out["evaluations_per_mode"] = first["evaluations_per_mode"]
         else:
             one = self.repeats == 1  # else each repeat's are in "runs"
             if self.method == "subset":
@@ -429,7 +438,7 @@ class ReliabilityStudy:
             "fpm_m": self.fpm_m, "p0": self.p0, "per_level": self.per_level, "max_levels": self.max_levels,
             "seed": self.seed,
         }
-        if self.method == "ak-subset":
+        if self.method in _AK:
             head["batch_size"] = self.batch_size
             head["n_initial"] = _ak_initial(self.space.dim)
         else:
@@ -451,7 +460,7 @@ class ReliabilityStudy:
         spec = self.dataset_spec()
         inside = None if self.region is None else self.region.contains
         with open_study(Path(out_dir), spec, executor, quiet=quiet, progress=progress) as (evaluate, store):
-            if self.method == "ak-subset":
+            if self.method in _AK:
                 runs = (self._ak(evaluate, inside),)
             else:
                 runs = self._repeat(evaluate, inside)
@@ -518,6 +527,11 @@ class ReliabilityStudy:
         return combine_repeats(runs)
 
     def _ak(self, evaluate, inside):
+        if self.method == "ak-sys":
+            return ak_sys(evaluate, self.space, self.fpm_m, self.envelope, p0=self.p0, per_level=self.per_level,
+                          n_initial=_ak_initial(self.space.dim), batch_size=self.batch_size,
+                          max_flights=self.max_flights, surrogate_cov=self.target_cov / 2.0,
+                          max_levels=self.max_levels, inside=inside, seed=self._design_seed(0))
         return ak_subset(evaluate, self.space, self.fpm_m, p0=self.p0, per_level=self.per_level,
                          n_initial=_ak_initial(self.space.dim), batch_size=self.batch_size, max_flights=self.max_flights,
                          surrogate_cov=self.target_cov / 2.0, max_levels=self.max_levels, inside=inside,
@@ -657,19 +671,19 @@ def reliability_study(
     space = FactorSpace(config.factors)
     fpm_m, p0, per_level, max_levels, _ = check_common(space, fpm_m, p0, per_level, max_levels, None,
                                                        DEFAULT_SPREAD)
-    if target_cov is None and method == "ak-subset":
+    if target_cov is None and method in _AK:
         target_cov = DEFAULT_AK_TARGET_COV
     if target_cov is not None:
         target_cov = check_number("target_cov", target_cov, low=0.0, high=1.0, low_open=True, high_open=True)
-    if max_flights is None and (method == "ak-subset" or target_cov is not None):
+    if max_flights is None and (method in _AK or target_cov is not None):
         max_flights = DEFAULT_MAX_FLIGHTS[method]
     if max_flights is not None:
-        least = _ak_initial(space.dim) if method == "ak-subset" else 1
+        least = _ak_initial(space.dim) if method in _AK else 1
         max_flights = check_integer("max_flights", max_flights, minimum=least)
     batch_size = DEFAULT_AK_BATCH if batch_size is None else check_integer("batch_size", batch_size, minimum=1)
     repeats = 1 if repeats is None else check_integer("repeats", repeats, minimum=1, maximum=MAX_REPEATS)
-    if repeats > 1 and method == "ak-subset":
-        raise must_be("repeats", "1 with method ak-subset (its CoV is the surrogate's and its sampling's)", repeats)
+    if repeats > 1 and method in _AK:
+        raise must_be("repeats", f"1 with method {method} (its CoV is the surrogate's and its sampling's)", repeats)
     if screen is not None:
         if not isinstance(screen, str) or screen not in space.names:
             raise unknown_name("screen factor", str(screen), space.names)
