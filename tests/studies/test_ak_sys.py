@@ -74,11 +74,13 @@ def test_each_mode_is_learned_and_a_mode_not_yet_seen_is_explored():
     assert all(np.array_equal(a["factors"], b["factors"]) for a, b in zip(ev.history, ev2.history))
 
 
-# A3. Pass band: the estimate within +-20 % of the exact answer in >= 18 of 20 fixed seeds.
-# Measured on seeds 100-119 (other seeds than the test's): empirical CoV of p / exact ~0.06 (the
-# surrogate's error and the sampling of 60 000 surrogate samples per level together), so a
-# correct method misses +-20 % with probability q = P(|Z| > 3.3) ~ 1e-3 per seed, and 3 misses
-# of 20 have probability C(20, 3) q^3 < 1e-5: far below 1 %. Even at CoV 0.08 it is 3e-4.
+# A3. Pass band: the estimate within +-20 % of the exact answer (4.0e-5) in >= 18 of 20 fixed
+# seeds, <= 500 evaluations each. Measured on these seeds (scripts/bench_ak_sys.py, docs/benchmarks.md):
+# 20 of 20 within, mean 0.993, empirical CoV 0.062 of p / exact (the surrogate's error and the
+# sampling of 40 000 surrogate samples per level together), 117-199 evaluations. A correct method
+# with that spread misses +-20 % with probability q = 1.4e-3 per seed, and 3 misses of 20 have
+# probability 3e-6; even at CoV 0.08 it is 0.2 %: below 1 %. About 20 minutes on a loaded 2-core
+# machine (65 s a seed): slow.
 @pytest.mark.slow
 def test_a3_island_within_20_percent_in_18_of_20_seeds():
     ratios, flights = [], []
@@ -92,7 +94,7 @@ def test_a3_island_within_20_percent_in_18_of_20_seeds():
     assert np.count_nonzero(np.abs(ratios - 1.0) <= 0.2) >= 18, ratios.round(3).tolist()
 
 
-A3_PER_LEVEL = 60_000
+A3_PER_LEVEL = 40_000
 A3_BATCH = 25
 A3_SURROGATE_COV = 0.05
 
