@@ -53,8 +53,9 @@ def main() -> None:
               f"{dep:.2f}, fits {run.fit_time_s:.1f} s, surrogate {run.select_time_s:.1f} s, "
               f"wall {time.perf_counter() - t0:.1f} s", flush=True)
     r = np.array(ratios)
+    cov = r.std(ddof=1) / r.mean() if r.size > 1 else float("nan")
     print(f"within +-20 %: {int(np.count_nonzero(np.abs(r - 1) <= 0.2))} of {r.size}; mean {r.mean():.3f}, "
-          f"empirical CoV {r.std(ddof=1) / r.mean():.3f}, range {r.min():.3f}-{r.max():.3f}; "
+          f"empirical CoV {cov:.3f}, range {r.min():.3f}-{r.max():.3f}; "
           f"evaluations {min(calls)}-{max(calls)}")
 
 

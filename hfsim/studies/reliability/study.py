@@ -630,7 +630,8 @@ def reliability_study(
     fpm_m
         The flight performance margin: a flight fails when its FPI is above it (or it departs). [m]
     method
-        ``subset`` (flights at every level) or ``ak-subset`` (a GP surrogate flies what it must).
+        ``subset`` (flights at every level), ``ak-subset`` (a GP surrogate flies what it must),
+        ``nais`` or ``ak-sys`` (one GP per failure mode of the margin score).
     region
         A region file (``box.json`` or ``hfsim-region``), a Region or a PRIM Box, or None for the
         whole population.
