@@ -170,7 +170,7 @@ def _targets(fpi_m: np.ndarray, fpm_m: float) -> np.ndarray:
     return np.where(finite, z, cap)
 
 
-def _unsquash(z, fpm_m: float):
+def unsquash(z, fpm_m: float):
     """The FPI of a target value: ``fpm_m (1 + sinh z)``. [m]"""
     return fpm_m * (1.0 + np.sinh(z))
 
@@ -221,7 +221,7 @@ def _misclassification(gp: GaussianProcess, levels, prune_mass: float) -> tuple[
     return out, total
 
 
-def _pick_batch(gp: GaussianProcess, cand: dict, size: int, train_u: np.ndarray) -> np.ndarray:
+def pick_batch(gp: GaussianProcess, cand: dict, size: int, train_u: np.ndarray) -> np.ndarray:
     """Greedy batch: the largest shares, each pick conditioning the variance on the ones before."""
     share = cand["share"]
     order = np.argsort(-share, kind="stable")[: max(size * CANDIDATES_PER_PICK, size)]
@@ -371,7 +371,7 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
             cov_sur = mass / sampling.p
         else:
             cov_sur = math.inf if mass > 0 else 0.0
-        est = _combined(sampling, cov_sur)
+        est = combined_estimate(sampling, cov_sur)
         converged = cov_sur <= surrogate_cov
         rows.append({"round": round_, "flights": counts["flights"], "training": int(ok.sum()),
                      "p_failure": est.p, "cov": est.cov, "ci_low": est.ci_low, "ci_high": est.ci_high,
@@ -385,14 +385,14 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
         if converged or room <= 0:
             select_time += time.perf_counter() - t1
             break
-        picks = _pick_batch(gp, cand, min(batch_size, room), tu)
+        picks = pick_batch(gp, cand, min(batch_size, room), tu)
         select_time += time.perf_counter() - t1
         if picks.size == 0:
             break
         fly(cand["u"][picks], round_, cand["level"][picks], cand["chain"][picks])
 
     _, _, flown_level = train.arrays()
-    table = level_rows(levels, to_m=lambda z: float(_unsquash(z, fpm_m)))
+    table = level_rows(levels, to_m=lambda z: float(unsquash(z, fpm_m)))
     for row in table:
         row["surrogate_samples"] = row.pop("flights")
         row["flights"] = int(np.count_nonzero(flown_level == row["level"]))
@@ -401,7 +401,7 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
     return AKSubsetResult(
         p_failure=est.p, cov=est.cov, ci_low=est.ci_low, ci_high=est.ci_high,
         flights=counts["flights"], levels=len(levels),
-        thresholds_m=tuple(float(_unsquash(lv.threshold_out, fpm_m)) for lv in levels[:-1]),
+        thresholds_m=tuple(float(unsquash(lv.threshold_out, fpm_m)) for lv in levels[:-1]),
         fpm_m=fpm_m, cov_sampling=sampling.cov, cov_surrogate=cov_sur, converged=converged,
         rounds=round_, p0=p0, per_level=per_level, reason=levels[-1].reason,
         departed=counts["departed"], failed=counts["failed"], fit_time_s=fit_time,
@@ -410,7 +410,7 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
     )
 
 
-def _combined(sampling: Estimate, cov_sur: float) -> Estimate:
+def combined_estimate(sampling: Estimate, cov_sur: float) -> Estimate:
     """The sampling estimate with the surrogate's CoV added in quadrature."""
     if sampling.p <= 0:  # no failure on the surrogate: a bound only if the surrogate is sure
         return Estimate(0.0, math.nan, 0.0, sampling.ci_high if cov_sur == 0 else math.inf, math.nan)

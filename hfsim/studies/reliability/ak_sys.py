@@ -29,7 +29,7 @@ subset: the final level's samples and those each earlier level left behind), thi
 expected misclassified mass ``E``; ``cov_surrogate = E / P`` is added to the sampling CoV in
 quadrature. Each candidate's critical mode is the one most likely to fail (largest
 ``mu_k / sd_k``); a batch's points are shared between the modes in proportion to their mass and
-picked per mode by AK subset's greedy rule (:func:`.ak_subset._pick_batch`).
+picked per mode by AK subset's greedy rule (:func:`.ak_subset.pick_batch`).
 
 **Exploration quota.** A mode with no failure among its flights may be confidently wrong where
 nothing was flown: far from its flights a stationary GP returns to its prior mean, with a prior
@@ -83,10 +83,10 @@ from .ak_subset import (
     GP_FULL_EVERY,
     GP_RANDOM_STATE,
     GP_RESTARTS,
-    _combined,
-    _pick_batch,
+    combined_estimate,
+    pick_batch,
     ak_settings,
-    _unsquash,
+    unsquash,
 )
 from .diagnostics import failure_clusters, verdict
 from .levels import draw_population, estimate, estimate_parts, level0_failure_share, run_levels
@@ -354,7 +354,7 @@ class _Run:
                 continue
             sub = {"u": cand["u"][sel], "mu": cand["mu"][i, sel], "weight": cand["weight"][sel],
                    "share": cand["share"][sel]}
-            got = _pick_batch(m.gp, sub, int(slots[i]), train_u)
+            got = pick_batch(m.gp, sub, int(slots[i]), train_u)
             us.append(sub["u"][got])
             idx.append(np.full(got.size, names.index(m.name), dtype=np.int64))
         if not us:
@@ -410,7 +410,7 @@ class _Run:
         ref = sampling.p if sampling.p > 0 else 0.0
         cand, mass = self.candidates(levels, 0.01 * self.surrogate_cov * ref)
         cov_sur = mass / sampling.p if sampling.p > 0 else (math.inf if mass > 0 else 0.0)
-        return _combined(sampling, cov_sur), cov_sur, cand
+        return combined_estimate(sampling, cov_sur), cov_sur, cand
 
     def row(self, round_, est, cov_sur, n_levels, n_explore) -> dict:
         return {"round": round_, "flights": self.counts["flights"], "p_failure": est.p, "cov": est.cov,
@@ -426,7 +426,7 @@ class _Run:
         parts = {}
         for name, e in estimate_parts(levels, 0.0).items():
             sur = cov_sur * est.p / e.p if e.p > 0 else cov_sur  # all misclassified mass on this part
-            c = _combined(e, sur)
+            c = combined_estimate(e, sur)
             parts[name] = (c.p, c.cov, c.ci_low, c.ci_high)
         last = levels[-1]
         fail = last.y > 0
@@ -443,14 +443,14 @@ class _Run:
             {"mode": m.name, "flights": m.picked, "explored": m.explored, "training": m.train, "failures": m.failures,
              "active": m.active, "length_scales": list(m.gp.length_scale) if m.gp is not None else None}
             for m in self.modes.values())
-        table = level_rows(levels, to_m=lambda z: float(_unsquash(z, self.fpm_m)))
+        table = level_rows(levels, to_m=lambda z: float(unsquash(z, self.fpm_m)))
         for r in table:
             r["surrogate_samples"] = r.pop("flights")
             for key in ("outside", "departed", "failed"):
                 r.pop(key, None)
         return AKSysResult(
             p_failure=est.p, cov=est.cov, ci_low=est.ci_low, ci_high=est.ci_high, flights=self.counts["flights"],
-            levels=len(levels), thresholds_m=tuple(float(_unsquash(lv.threshold_out, self.fpm_m)) for lv in levels[:-1]),
+            levels=len(levels), thresholds_m=tuple(float(unsquash(lv.threshold_out, self.fpm_m)) for lv in levels[:-1]),
             fpm_m=self.fpm_m, p0=self.p0, per_level=self.per_level, reason=last.reason,
             departed=self.counts["departed"], failed=self.counts["failed"], cov_sampling=sampling.cov,
             cov_surrogate=cov_sur, converged=converged, rounds=round_, fit_time_s=self.fit_time,
