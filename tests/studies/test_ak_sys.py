@@ -75,12 +75,12 @@ def test_each_mode_is_learned_and_a_mode_not_yet_seen_is_explored():
 
 
 # A3. Pass band: the estimate within +-20 % of the exact answer (4.0e-5) in >= 18 of 20 fixed
-# seeds, <= 500 evaluations each. Measured on these seeds (scripts/bench_ak_sys.py, docs/benchmarks.md):
-# 20 of 20 within, mean 0.993, empirical CoV 0.062 of p / exact (the surrogate's error and the
-# sampling of 40 000 surrogate samples per level together), 117-199 evaluations. A correct method
-# with that spread misses +-20 % with probability q = 1.4e-3 per seed, and 3 misses of 20 have
-# probability 3e-6; even at CoV 0.08 it is 0.2 %: below 1 %. About 20 minutes on a loaded 2-core
-# machine (65 s a seed): slow.
+# seeds, <= 500 evaluations each. Measured with scripts/bench_ak_sys.py (docs/benchmarks.md) on
+# other seeds, 100-119: 20 of 20 within, mean 1.012, empirical CoV 0.081 of p / exact (the
+# surrogate's error and the sampling of 40 000 surrogate samples per level together), 114-200
+# evaluations. A correct method with that spread misses +-20 % with probability q = 0.015 per
+# seed, and 3 or more misses of 20 have probability 0.3 %: below 1 %. (These seeds 0-19: 20 of
+# 20, CoV 0.062, 117-199 evaluations.) About 20 minutes on a loaded 2-core machine: slow.
 @pytest.mark.slow
 def test_a3_island_within_20_percent_in_18_of_20_seeds():
     ratios, flights = [], []
