@@ -80,7 +80,7 @@ def test_each_mode_is_learned_and_a_mode_not_yet_seen_is_explored():
 # surrogate's error and the sampling of 40 000 surrogate samples per level together), 114-200
 # evaluations. A correct method with that spread misses +-20 % with probability q = 0.015 per
 # seed, and 3 or more misses of 20 have probability 0.3 %: below 1 %. (These seeds 0-19: 20 of
-# 20, CoV 0.062, 117-199 evaluations.) About 20 minutes on a loaded 2-core machine: slow.
+# 20, CoV 0.062, 117-199 evaluations.) 7 to 20 minutes on the shared 2-core machine: slow.
 @pytest.mark.slow
 def test_a3_island_within_20_percent_in_18_of_20_seeds():
     ratios, flights = [], []
