@@ -171,7 +171,7 @@ def _targets(fpi_m: np.ndarray, fpm_m: float) -> np.ndarray:
     return np.where(finite, z, cap)
 
 
-def _unsquash(z, fpm_m: float):
+def unsquash(z, fpm_m: float):
     """The FPI of a target value: ``fpm_m (1 + sinh z)``. [m]"""
     return fpm_m * (1.0 + np.sinh(z))
 
@@ -222,7 +222,7 @@ def _misclassification(gp: GaussianProcess, levels, prune_mass: float) -> tuple[
     return out, total
 
 
-def _pick_batch(gp: GaussianProcess, cand: dict, size: int, train_u: np.ndarray) -> np.ndarray:
+def pick_batch(gp: GaussianProcess, cand: dict, size: int, train_u: np.ndarray) -> np.ndarray:
     """Greedy batch: the largest shares, each pick conditioning the variance on the ones before."""
     share = cand["share"]
     order = np.argsort(-share, kind="stable")[: max(size * CANDIDATES_PER_PICK, size)]
@@ -292,6 +292,23 @@ def ak_subset(
         Stop when the expected misclassified probability is at most this share of the
         estimate. [1]
     """
+    checked = ak_settings(evaluate, space, fpm_m, p0=p0, per_level=per_level, n_initial=n_initial,
+                          batch_size=batch_size, max_flights=max_flights, surrogate_cov=surrogate_cov,
+                          max_levels=max_levels, inside=inside)
+    # one BLAS thread: faster on the small matrices of a GP (no oversubscription beside the
+    # flights' workers), and the same floating-point sums on any machine's core count
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(evaluate, space, **checked, inside=inside, seed=seed)
+
+
+def ak_settings(evaluate, space: FactorSpace, fpm_m: float, *, p0: float = DEFAULT_P0,
+                per_level: int = DEFAULT_AK_PER_LEVEL, n_initial: int | None = None, batch_size: int = DEFAULT_BATCH,
+                max_flights: int = DEFAULT_MAX_FLIGHTS, surrogate_cov: float = DEFAULT_SURROGATE_COV,
+                max_levels: int | None = None, inside=None, initial_limit: int | None = None) -> dict:
+    """The checked settings of a surrogate method (AK subset, AK-SYS: see :func:`ak_subset`), with
+    their defaults, and the proposal spread: a dict of ``fpm_m, p0, per_level, n_initial,
+    batch_size, max_flights, surrogate_cov, max_levels, spread``. `initial_limit`: the most
+    initial flights (default `per_level`)."""
     fpm_m, p0, per_level, max_levels, spread = check_common(
         space, fpm_m, p0, per_level, max_levels, inside, DEFAULT_SPREAD)
     if not callable(evaluate):
@@ -300,15 +317,12 @@ def ak_subset(
     n_initial = max(10, 2 * dim + 2) if n_initial is None else check_integer("n_initial", n_initial, minimum=2)
     batch_size = check_integer("batch_size", batch_size, minimum=1)
     max_flights = check_integer("max_flights", max_flights, minimum=n_initial)
-    if n_initial > per_level:
-        raise must_be("n_initial", f"<= per_level ({per_level})", n_initial)
+    limit = per_level if initial_limit is None else min(per_level, initial_limit)
+    if n_initial > limit:
+        raise must_be("n_initial", f"<= per_level ({limit})", n_initial)
     surrogate_cov = check_number("surrogate_cov", surrogate_cov, low=0.0, high=1.0, low_open=True)
-
-    # one BLAS thread: faster on the small matrices of a GP (no oversubscription beside the
-    # flights' workers), and the same floating-point sums on any machine's core count
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_flights,
-                    surrogate_cov, max_levels, spread, inside, seed)
+    return {"fpm_m": fpm_m, "p0": p0, "per_level": per_level, "n_initial": n_initial, "batch_size": batch_size,
+            "max_flights": max_flights, "surrogate_cov": surrogate_cov, "max_levels": max_levels, "spread": spread}
 
 
 def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_flights, surrogate_cov,
@@ -358,7 +372,7 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
             cov_sur = mass / sampling.p
         else:
             cov_sur = math.inf if mass > 0 else 0.0
-        est = _combined(sampling, cov_sur)
+        est = combined_estimate(sampling, cov_sur)
         converged = cov_sur <= surrogate_cov
         rows.append({"round": round_, "flights": counts["flights"], "training": int(ok.sum()),
                      "p_failure": est.p, "cov": est.cov, "ci_low": est.ci_low, "ci_high": est.ci_high,
@@ -372,14 +386,14 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
         if converged or room <= 0:
             select_time += time.perf_counter() - t1
             break
-        picks = _pick_batch(gp, cand, min(batch_size, room), tu)
+        picks = pick_batch(gp, cand, min(batch_size, room), tu)
         select_time += time.perf_counter() - t1
         if picks.size == 0:
             break
         fly(cand["u"][picks], round_, cand["level"][picks], cand["chain"][picks])
 
     _, _, flown_level = train.arrays()
-    table = level_rows(levels, to_m=lambda z: float(_unsquash(z, fpm_m)))
+    table = level_rows(levels, to_m=lambda z: float(unsquash(z, fpm_m)))
     for row in table:
         row["surrogate_samples"] = row.pop("flights")
         row["flights"] = int(np.count_nonzero(flown_level == row["level"]))
@@ -388,7 +402,7 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
     return AKSubsetResult(
         p_failure=est.p, cov=est.cov, ci_low=est.ci_low, ci_high=est.ci_high,
         flights=counts["flights"], levels=len(levels),
-        thresholds_m=tuple(float(_unsquash(lv.threshold_out, fpm_m)) for lv in levels[:-1]),
+        thresholds_m=tuple(float(unsquash(lv.threshold_out, fpm_m)) for lv in levels[:-1]),
         fpm_m=fpm_m, cov_sampling=sampling.cov, cov_surrogate=cov_sur, converged=converged,
         rounds=round_, p0=p0, per_level=per_level, reason=levels[-1].reason,
         departed=counts["departed"], failed=counts["failed"], fit_time_s=fit_time,
@@ -397,7 +411,7 @@ def _run(evaluate, space, fpm_m, p0, per_level, n_initial, batch_size, max_fligh
     )
 
 
-def _combined(sampling: Estimate, cov_sur: float) -> Estimate:
+def combined_estimate(sampling: Estimate, cov_sur: float) -> Estimate:
     """The sampling estimate with the surrogate's CoV added in quadrature."""
     if sampling.p <= 0:  # no failure on the surrogate: a bound only if the surrogate is sure
         return Estimate(0.0, math.nan, 0.0, sampling.ci_high if cov_sur == 0 else math.inf, math.nan)

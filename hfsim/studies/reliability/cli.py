@@ -61,7 +61,7 @@ def summary_lines(result) -> list[str]:
     else:
         lines.append(f"  no failure seen: P < {_fmt_p(result.ci_high)} (95 %)")
     how = f"{result.method}, {result.flights} flights ({result.departed} departed, {result.failed} failed)"
-    if result.method == "ak-subset":
+    if result.method in ("ak-subset", "ak-sys"):
         run = result.runs[0]
         how += (f", {run.rounds} rounds; CoV sampling {run.cov_sampling:.3f}, surrogate {run.cov_surrogate:.3f}"
                 + ("" if run.converged else ", budget spent before the surrogate converged"))

@@ -27,6 +27,7 @@ METHOD_DEFAULTS = {
     "subset": MethodDefaults(per_level=1000, max_flights=20_000),
     "ak-subset": MethodDefaults(per_level=150_000, max_flights=1000),
     "nais": MethodDefaults(per_level=1000, max_flights=20_000),
+    "ak-sys": MethodDefaults(per_level=150_000, max_flights=1000),
 }
 """The estimators of ``--method`` and their defaults: a method more is one line here, and its
 branch in :mod:`.study`."""
@@ -71,7 +72,9 @@ class ReliabilitySettings(Settings):
         "subset", metavar="METHOD", check=_method,
         help=f"{', '.join(METHODS)}: subset simulation on the margin score, subset simulation on a "
         "Gaussian-process surrogate of the FPI that flies only the points it is unsure of, or nonparametric "
-        "adaptive importance sampling on the margin score (recommended where departures matter; default {default})")
+        "adaptive importance sampling on the margin score (recommended where departures matter), or one "
+        "Gaussian process per failure mode of the margin score (ak-sys: like ak-subset, with its flags; "
+        "default {default})")
     repeats: int | None = setting(None, type=size("repeats"), metavar="R",
                                   check=lambda f, v: check_integer(f, v, minimum=1, maximum=MAX_REPEATS),
                                   help="subset and nais: R independent runs (default 1; 4 recommended for nais), "

@@ -4,7 +4,10 @@
 population (Table 1 for ``paper``), or over that population restricted to a region file (a
 ``box.json`` or an ``hfsim-region`` file: :func:`hfsim.analysis.read_region`), by subset
 simulation (``method="subset"``, :func:`~.subset.subset_simulation`) or by subset simulation on
-a Gaussian-process surrogate (``"ak-subset"``, :func:`~.ak_subset.ak_subset`).
+a Gaussian-process surrogate (``"ak-subset"``, :func:`~.ak_subset.ak_subset`), by NAIS
+(``"nais"``, :func:`~.nais.nais`) or with one surrogate per failure mode of the margin score
+(``"ak-sys"``, :func:`~.ak_sys.ak_sys`: study columns ``round`` and ``mode``; its target CoV,
+budget and batch as ak-subset's).
 
 The question. The limit state is ``g = fpm_m - FPI``: a flight fails when its FPI is above the
 margin. A departed flight (it left the flight envelope; FPI NaN in the dataset) is the worst
@@ -77,6 +80,7 @@ from ..core import flag_of
 from ..flights import open_study, study_config, study_dataset_spec
 from ..transform import FactorSpace
 from .ak_subset import ak_subset
+from .ak_sys import ak_sys
 from .diagnostics import verdict
 from .levels import interval, summary_head
 from .nais import DEFAULT_DEFENSIVE, nais
@@ -136,6 +140,7 @@ STUDY_COLUMNS = {
     "subset": {"repeat": "int64", "level": "int64", "chain": "int64", "step": "int64"},
     "ak-subset": {"round": "int64", "level": "int64", "chain": "int64"},
     "nais": {"repeat": "int64", "iteration": "int64"},
+    "ak-sys": {"round": "int64", "mode": "int64"},
 }
 """The study columns of each method's runs table."""
 REGION_MASS_DRAWS = 100_000
@@ -151,6 +156,8 @@ _MASS_STREAM = 1
 RESPONSE = ("margin score: y = nanmax(FPI/FPM, load-factor, alpha, attitude, airspeed and altitude terms of the "
             "envelope), failure y > 1, a departure without margin +inf (hfsim.analysis.margin)")
 """What subset and nais climb (pinned in the manifest); ak-subset stays on the FPI, a departure +inf."""
+_AK = ("ak-subset", "ak-sys")
+"""The surrogate methods: rounds of flights, a batch size and an initial design."""
 _T975 = {2: 12.706, 3: 4.303, 4: 3.182, 5: 2.776, 6: 2.571, 7: 2.447, 8: 2.365, 9: 2.306, 10: 2.262}
 """Student's t 97.5 % quantile by number of repeats (degrees of freedom R - 1); 1.96 beyond."""
 
@@ -287,9 +294,11 @@ class ReliabilityResult:
             out["response"] = RESPONSE
         if self.method == "nais":
             out["fpi_return_levels_m"] = return_levels(self.runs)
-        if self.method == "ak-subset":
+        if self.method in _AK:
             for key in ("cov_sampling", "cov_surrogate", "converged", "rounds"):
                 out[key] = first[key]
+            if self.method == "ak-sys":
+                out["evaluations_per_mode"] = first["evaluations_per_mode"]
         else:
             one = self.repeats == 1  # else each repeat's are in "runs"
             if self.method == "subset":
@@ -427,7 +436,7 @@ class ReliabilityStudy:
             "fpm_m": self.fpm_m, "p0": self.p0, "per_level": self.per_level, "max_levels": self.max_levels,
             "seed": self.seed,
         }
-        if self.method == "ak-subset":
+        if self.method in _AK:
             head["batch_size"] = self.batch_size
             head["n_initial"] = _ak_initial(self.space.dim)
         else:
@@ -449,7 +458,7 @@ class ReliabilityStudy:
         spec = self.dataset_spec()
         inside = None if self.region is None else self.region.contains
         with open_study(Path(out_dir), spec, executor, quiet=quiet, progress=progress) as (evaluate, store):
-            if self.method == "ak-subset":
+            if self.method in _AK:
                 runs = (self._ak(evaluate, inside),)
             else:
                 runs = self._repeat(evaluate, inside)
@@ -516,6 +525,11 @@ class ReliabilityStudy:
         return combine_repeats(runs)
 
     def _ak(self, evaluate, inside):
+        if self.method == "ak-sys":
+            return ak_sys(evaluate, self.space, self.fpm_m, self.envelope, p0=self.p0, per_level=self.per_level,
+                          n_initial=_ak_initial(self.space.dim), batch_size=self.batch_size,
+                          max_flights=self.max_flights, surrogate_cov=self.target_cov / 2.0,
+                          max_levels=self.max_levels, inside=inside, seed=self._design_seed(0))
         return ak_subset(evaluate, self.space, self.fpm_m, p0=self.p0, per_level=self.per_level,
                          n_initial=_ak_initial(self.space.dim), batch_size=self.batch_size, max_flights=self.max_flights,
                          surrogate_cov=self.target_cov / 2.0, max_levels=self.max_levels, inside=inside,
@@ -605,18 +619,18 @@ def reliability_study(config="paper", **settings) -> ReliabilityStudy:
     check_chains(s.p0, per_level, flag_of(ReliabilitySettings, "per_level"))
     fpm_m, p0, per_level, max_levels, _ = check_common(space, s.fpm_m, s.p0, per_level, s.max_levels, None,
                                                        DEFAULT_SPREAD)
-    target_cov = DEFAULT_AK_TARGET_COV if s.target_cov is None and method == "ak-subset" else s.target_cov
+    target_cov = DEFAULT_AK_TARGET_COV if s.target_cov is None and method in _AK else s.target_cov
     max_flights = s.max_flights
-    if max_flights is None and (method == "ak-subset" or target_cov is not None):
+    if max_flights is None and (method in _AK or target_cov is not None):
         max_flights = DEFAULT_MAX_FLIGHTS[method]
-    if max_flights is not None and method == "ak-subset":
+    if max_flights is not None and method in _AK:
         max_flights = check_integer(flag_of(ReliabilitySettings, "max_flights"), max_flights,
                                     minimum=_ak_initial(space.dim))
     batch_size = DEFAULT_AK_BATCH if s.batch_size is None else s.batch_size
     repeats = 1 if s.repeats is None else s.repeats
-    if repeats > 1 and method == "ak-subset":
+    if repeats > 1 and method in _AK:
         raise must_be(flag_of(ReliabilitySettings, "repeats"),
-                      "1 with method ak-subset (its CoV is the surrogate's and its sampling's)", repeats)
+                      f"1 with method {method} (its CoV is the surrogate's and its sampling's)", repeats)
     if s.screen is not None:
         screen_flag = flag_of(ReliabilitySettings, "screen")
         if not isinstance(s.screen, str) or s.screen not in space.names:
