@@ -22,6 +22,7 @@ from hfsim.studies.reliability.problems import ISLAND_ENVELOPE, island_problem
 from hfsim.studies.reliability.study import RESULTS_DIR, STUDY_COLUMNS
 
 from cli_helpers import assert_one_line_error, run_hfsim
+from studies.analytic import paper_flown_by
 from studies.test_rare_events import _island_factory
 
 PART_KEYS = [f"p_{part}{suffix}" for part in ("departure", "poor_no_departure")
@@ -107,9 +108,9 @@ def test_ak_sys_through_the_dataset_writes_its_summary_and_resumes(tmp_path):
     summary's keys, and a second call answered from the dataset (no new flight)."""
     factory, exact = _island_factory(2e-2)
     out = tmp_path / "sys"
-    kw = {"fpm_m": 10.0, "method": "ak-sys", "seed": 2, "per_level": 4000, "batch_size": 10, "max_flights": 60,
-          "flyer_factory": factory}
-    result = run_reliability("paper", out, InlineExecutor(), **kw)
+    kw = {"fpm_m": 10.0, "method": "ak-sys", "seed": 2, "per_level": 4000, "batch_size": 10, "max_flights": 60}
+    paper = paper_flown_by(factory)
+    result = run_reliability(paper, out, InlineExecutor(), **kw)
     s = json.loads((out / RESULTS_DIR / SUMMARY_JSON).read_text())
     for key in ("p_failure", "cov", "ci_low", "ci_high", "diagnostics", "evaluations_per_mode", *PART_KEYS):
         assert key in s, key
@@ -119,7 +120,7 @@ def test_ak_sys_through_the_dataset_writes_its_summary_and_resumes(tmp_path):
     runs = read_runs(out).to_pandas()
     assert read_manifest(out)["columns"] == STUDY_COLUMNS["ak-sys"]
     assert runs.groupby("round").size().iloc[0] == 14 and (runs.groupby("round").size().iloc[1:] <= 10).all()
-    again = run_reliability("paper", out, InlineExecutor(), **kw)
+    again = run_reliability(paper, out, InlineExecutor(), **kw)
     assert again.p_failure == result.p_failure and len(read_runs(out)) == len(runs)
 
 
