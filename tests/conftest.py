@@ -17,3 +17,10 @@ def _private_model_cache(tmp_path_factory):
         os.environ.pop("HFSIM_CACHE_DIR", None)
     else:
         os.environ["HFSIM_CACHE_DIR"] = old
+
+
+def pytest_collection_modifyitems(config, items):
+    """Slow tests first (stable otherwise). The suite runs on two pytest-xdist workers, one file
+    to a worker at a time (``--dist loadfile``, in pyproject.toml); the long campaign files started
+    last would leave one worker idle while the other finishes them."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
