@@ -25,7 +25,11 @@
 * ``analytic``: NAIS on the margin score (defaults: N 1000, p0 0.1) on the island problem at
   P = 2e-3, 4e-5 and 1e-6 and on RP111 (8.0e-7), no flights: over seeds 1000 .. 1000 + S - 1,
   the mean of estimate / exact, the empirical CoV, how often the 95 % interval covers the exact
-  value and the evaluations per run. ``--oracle`` is not implemented (OpenTURNS was not installed).
+  value and the evaluations per run. With ``--oracle``, the same problems by OpenTURNS' own NAIS
+  (``ot.NAIS``, quantile level 0.1, 1000 points per step, its own CoV and 95 % interval) over
+  the same number of seeds: an independent implementation to compare against. OpenTURNS is not a
+  dependency of hfsim (``pip install openturns``; measured with 1.27); without it the script says
+  so in one line.
 
 Each study is a normal ``hfsim reliability`` dataset under ``--out`` (resumable: run the same
 command again to reuse it). Prints one line per result and writes ``--out/bench_*.json``.
@@ -217,6 +221,50 @@ def part_analytic(seeds: int) -> list[str]:
     return lines
 
 
+def _ot_limit(name: str, problem) -> str:
+    """The analytic problem's ``y / fpm`` in u-space, as an OpenTURNS symbolic formula."""
+    if name == "RP111":
+        return "abs(x0 * x1) / 12.5"
+    b, c = problem.constants
+    return f"max(abs(x0 + x1) / ({math.sqrt(2.0) * b!r}), min(x2, x3) / {c!r})"
+
+
+def part_oracle(seeds: int) -> list[str]:
+    """OpenTURNS' NAIS (``ot.NAIS``) on the problems of :func:`part_analytic` (see the module)."""
+    try:
+        import openturns as ot
+    except ImportError:
+        return ["--oracle: openturns is not installed (pip install openturns; it is not a dependency of hfsim)"]
+    import numpy as np
+
+    from hfsim.studies.reliability.problems import island_problem, rp111_problem
+
+    lines = []
+    for name, problem in (("island 2e-3", island_problem(2e-3)), ("island 4e-5", island_problem(4e-5)),
+                          ("island 1e-6", island_problem(1e-6)), ("RP111", rp111_problem())):
+        formula = _ot_limit(name, problem)
+        ratio, cover, calls, cov = [], [], [], []
+        for seed in range(1000, 1000 + seeds):
+            ot.RandomGenerator.SetSeed(seed)
+            g = ot.MemoizeFunction(ot.SymbolicFunction([f"x{i}" for i in range(6)], [formula]))
+            event = ot.ThresholdEvent(ot.CompositeRandomVector(g, ot.RandomVector(ot.Normal(6))), ot.Greater(), 1.0)
+            algo = ot.NAIS(event, 0.1)
+            algo.setMaximumOuterSampling(1000)
+            algo.run()
+            res = algo.getResult()
+            p = res.getProbabilityEstimate()
+            sd = math.sqrt(max(res.getVarianceEstimate(), 0.0))
+            ratio.append(p / problem.p_failure)
+            cover.append(abs(p - problem.p_failure) <= 1.96 * sd)
+            calls.append(g.getInputHistory().getSize())
+            cov.append(res.getCoefficientOfVariation())
+        r = np.array(ratio)
+        lines.append(f"ot.NAIS {ot.__version__} {name}: {seeds} seeds, mean/exact {r.mean():.3f}, median {np.median(r):.3f}, "
+                     f"empirical CoV {r.std(ddof=1) / r.mean():.3f}, reported {math.sqrt(np.mean(np.square(cov))):.3f}, "
+                     f"95 % coverage {np.mean(cover):.2f}, evaluations {np.mean(calls):.0f} (max {max(calls)})")
+    return lines
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("part", choices=("reference", "p05", "rare", "analytic"))
@@ -235,6 +283,8 @@ def main(argv=None) -> int:
     parser.add_argument("--fpm-multiple", type=float, default=2.0, help="rare: k (default 2)")
     parser.add_argument("--region", type=Path, default=None, help="rare: a region file (default: PRIM's box)")
     parser.add_argument("--verbose", action="store_true", help="log the studies' levels and rounds")
+    parser.add_argument("--oracle", action="store_true",
+                        help="analytic: also run OpenTURNS' NAIS (ot.NAIS) on the same problems, if installed")
     args = parser.parse_args(argv)
     if args.verbose:
         import logging
@@ -244,8 +294,12 @@ def main(argv=None) -> int:
             logging.getLogger(noisy).setLevel(logging.WARNING)
     t0 = time.perf_counter()
     if args.part == "analytic":
-        for line in part_analytic(len(args.seeds) if len(args.seeds) > 1 else args.seeds[0]):
+        seeds = len(args.seeds) if len(args.seeds) > 1 else args.seeds[0]
+        for line in part_analytic(seeds):
             _say(line)
+        if args.oracle:
+            for line in part_oracle(seeds):
+                _say(line)
         return 0
     if args.part == "reference":
         ensure_reference(args.reference, args.runs, args.workers)

@@ -4,11 +4,18 @@ The response ``y`` (the margin score times the FPM, or the FPI with a departure 
 above ``fpm_m``. Iteration ``k`` flies one batch of ``N = per_level`` points drawn from the
 proposal ``q_k`` (iteration 0: the population). Its threshold ``gamma_k`` is the level above
 which ``p0 N`` of its samples lie (:func:`.levels.next_threshold`), or ``fpm_m`` if that is
-lower. The next proposal is a weighted Gaussian kernel density (``scipy.stats.gaussian_kde``,
-Scott's bandwidth on the weighted sample) of every sample so far above ``gamma_k``, each weighted
-by ``phi(u) / q_j(u)`` of the proposal it was drawn from, mixed with a defensive share
-``alpha = 0.1`` of the population: ``q = (1 - alpha) kde + alpha phi``. Once ``gamma_k`` reaches
-``fpm_m`` that iteration's batch is the estimate::
+lower. The next proposal is a weighted Gaussian kernel density (``scipy.stats.gaussian_kde``:
+Scott's factor on Kish's effective sample size of the weights, times their weighted covariance)
+of every sample so far above ``gamma_k``, mixed with a defensive share ``alpha = 0.1`` of the
+population: ``q = (1 - alpha) kde + alpha phi``. Each sample is weighted for the equal mixture
+of every proposal so far (the balance heuristic, ``phi / qbar``), with its own kernel left out
+of the proposals fitted on it: a kernel density evaluated at its own centre is its peak, so
+without that the samples that were centres (the failures) get too small weights. Recycled into
+the estimate, those mixture weights were 0.55-0.65 of the exact answer on the island problems
+and RP111 (30 seeds), 0.84-0.91 with the own kernel left out: the estimate is not recycled.
+Once ``gamma_k`` reaches ``fpm_m`` one more batch is drawn from a proposal fitted to the
+failures, and that batch, weighted for its own proposal (fitted without it: unbiased), is the
+estimate::
 
     P = (1/N) sum_i w_i 1{y_i > fpm_m},  w_i = phi(u_i) / q_k(u_i),
     cov = sqrt(var(w 1) / N) / P.
@@ -35,6 +42,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.special import logsumexp
 from scipy.stats import gaussian_kde
 
 from ...errors import check_number, must_be
@@ -95,14 +103,27 @@ def _log_phi(u: np.ndarray) -> np.ndarray:
 
 
 class _Proposal:
-    """``(1 - alpha) kde + alpha phi`` (alpha = 1: the population)."""
+    """``(1 - alpha) kde + alpha phi`` (alpha = 1: the population).
 
-    def __init__(self, points: np.ndarray | None, weights: np.ndarray | None, alpha: float):
+    ``rows``: the indices, in the pooled sample, of the kernel centres, so that a centre's own
+    kernel can be left out when its weight is computed (:meth:`log_pdf`'s ``leave_out``)."""
+
+    def __init__(self, points: np.ndarray | None, weights: np.ndarray | None, alpha: float,
+                 rows: np.ndarray | None = None):
         self.kde = None
         self.alpha = 1.0 if points is None else alpha
+        self.rows = rows
+        self._pooled = np.empty(0)  # log_pdf(leave_out) of the pooled sample's first points, cached
         if points is not None:
             try:
                 self.kde = gaussian_kde(points.T, weights=weights)
+                sign, logdet = np.linalg.slogdet(2.0 * math.pi * self.kde.covariance)
+                if sign <= 0:
+                    raise np.linalg.LinAlgError("singular kernel")
+                self.log_peak = -0.5 * logdet  # the log density of a unit kernel at its centre
+                self._white = np.linalg.inv(np.linalg.cholesky(self.kde.covariance)).T  # u @ white: whitened
+                self._centres = points @ self._white
+                self._log_w = np.log(self.kde.weights)
             except (np.linalg.LinAlgError, ValueError):  # too few distinct points: a unit Gaussian about them
                 self.kde = None
                 self.center = np.average(points, axis=0, weights=weights)
@@ -119,12 +140,39 @@ class _Proposal:
                 out[~prior] += self.center
         return out
 
-    def log_pdf(self, u: np.ndarray) -> np.ndarray:
+    def _kde_log_pdf(self, u: np.ndarray) -> np.ndarray:
+        """``self.kde.logpdf(u.T)`` by one matrix product per chunk of rows (the same numbers)."""
+        c = self._centres
+        cn = np.sum(c * c, axis=1)
+        out = np.empty(len(u))
+        for a in range(0, len(u), 2048):
+            x = u[a:a + 2048] @ self._white
+            d2 = np.maximum(np.sum(x * x, axis=1)[:, None] + cn[None, :] - 2.0 * (x @ c.T), 0.0)
+            out[a:a + 2048] = logsumexp(self._log_w[None, :] - 0.5 * d2, axis=1)
+        return out + self.log_peak
+
+    def log_pdf_pooled(self, u: np.ndarray) -> np.ndarray:
+        """:meth:`log_pdf` with `leave_out` of the pooled sample `u`, which only grows: the rows
+        already seen are cached (the centres are all among the first call's rows)."""
+        n = len(self._pooled)
+        if len(u) > n:
+            new = self.log_pdf(u, True) if n == 0 else self.log_pdf(u[n:])
+            self._pooled = new if n == 0 else np.concatenate([self._pooled, new])
+        return self._pooled[:len(u)]
+
+    def log_pdf(self, u: np.ndarray, leave_out: bool = False) -> np.ndarray:
+        """The log density at the pooled sample's first ``len(u)`` points `u`; with `leave_out`
+        the kernel of each centre among them is left out of its own density (renormalised)."""
         lp = _log_phi(u)
         if self.alpha >= 1.0:
             return lp
         if self.kde is not None:
-            lk = self.kde.logpdf(u.T)
+            lk = self._kde_log_pdf(u)
+            if leave_out and self.rows is not None:
+                own = self.rows < len(u)
+                r, w = self.rows[own], self.kde.weights[own]
+                share = np.minimum(np.exp(np.log(w) + self.log_peak - lk[r]), 1.0 - 1e-12)
+                lk[r] = lk[r] + np.log1p(-share) - np.log1p(-np.minimum(w, 1.0 - 1e-12))
         else:
             lk = _log_phi(u - self.center)
         return np.logaddexp(math.log1p(-self.alpha) + lk, math.log(self.alpha) + lp)
@@ -220,8 +268,7 @@ def nais(
         us.append(u[good]), ys.append(y[good]), deps.append(dep[good]), iters.append(np.full(int(good.sum()), k))
         xs[-1], fpis[-1] = xs[-1][good], fpis[-1][good]
         all_u, all_y = np.concatenate(us), np.concatenate(ys)
-        w = _weights(all_u, props, mass)
-        n_all = len(all_y)
+        w = _weights(all_u, props, mass, leave_out=True)
         t, count = next_threshold(ys[-1], min(n_above, len(ys[-1])))
         if closing:
             final, t = True, fpm_m
@@ -244,7 +291,7 @@ def nais(
         if final:
             break
         above = all_y > t  # every sample so far above the threshold, with its mixture weight
-        prop = _Proposal(all_u[above], w[above] / w[above].sum(), defensive)
+        prop = _Proposal(all_u[above], w[above] / w[above].sum(), defensive, rows=np.flatnonzero(above))
     # the estimate: the last batch, weighted for its own proposal (unbiased given that proposal)
     all_u, all_y, all_dep = us[-1], ys[-1], deps[-1]
     w = _weights(all_u, props[-1:], mass)
@@ -262,7 +309,7 @@ def nais(
     diag["poor"] = verdict(diag)
     samples = Samples(all_u, all_y, all_dep, w / n_all, iters[-1], xs[-1], fpis[-1])
     pu = np.concatenate(us)
-    pooled = Samples(pu, np.concatenate(ys), np.concatenate(deps), _weights(pu, props, mass) / len(pu),
+    pooled = Samples(pu, np.concatenate(ys), np.concatenate(deps), _weights(pu, props, mass, True) / len(pu),
                      np.concatenate(iters), np.concatenate(xs), np.concatenate(fpis))
     return NAISResult(
         p_failure=est.p, cov=est.cov, ci_low=est.ci_low, ci_high=est.ci_high, flights=flights,
@@ -273,10 +320,12 @@ def nais(
     )
 
 
-def _weights(u: np.ndarray, props: list[tuple[_Proposal, float]], mass: float) -> np.ndarray:
+def _weights(u: np.ndarray, props: list[tuple[_Proposal, float]], mass: float, leave_out: bool = False) -> np.ndarray:
     """``phi_R(u) / qbar(u)``: the target (the population in the region) over the equal mixture of
-    every proposal so far, each truncated to the region (the balance heuristic)."""
-    logs = np.vstack([p.log_pdf(u) - math.log(z) for p, z in props])
+    every proposal so far, each truncated to the region (the balance heuristic). With
+    `leave_out` (`u` the pooled sample), each point's own kernel is left out of the proposals
+    fitted on it (see the module)."""
+    logs = np.vstack([(p.log_pdf_pooled(u) if leave_out else p.log_pdf(u)) - math.log(z) for p, z in props])
     log_mix = np.logaddexp.reduce(logs, axis=0) - math.log(len(props))
     return np.exp(_log_phi(u) - math.log(mass) - log_mix)
 

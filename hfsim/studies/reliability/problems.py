@@ -60,6 +60,8 @@ class Problem:
     fpm_m: float
     p_failure: float
     """The exact answer. [1]"""
+    constants: tuple[float, ...] = ()
+    """The limit state's constants in u-space (:func:`island_problem`: ``(b, c)``)."""
 
 
 def table1_shapes() -> dict:
@@ -124,7 +126,7 @@ def island_problem(p_failure: float, fpm_m: float = 10.0) -> Problem:
         return {"fpi_m": np.where(departed, np.nan, fpi), "nz_min_g": nz, "nz_max_g": np.ones(len(u))}
 
     exact = 1.0 - (1.0 - 2.0 * norm.sf(b)) * (1.0 - norm.sf(c) ** 2)
-    return Problem(space, fpi_m, fpm_m, float(exact))
+    return Problem(space, fpi_m, fpm_m, float(exact), (b, c))
 
 
 def rp111_problem(fpm_m: float = 10.0) -> Problem:
