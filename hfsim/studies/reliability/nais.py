@@ -4,21 +4,33 @@ The response ``y`` (the margin score times the FPM, or the FPI with a departure 
 above ``fpm_m``. Iteration ``k`` flies one batch of ``N = per_level`` points drawn from the
 proposal ``q_k`` (iteration 0: the population). Its threshold ``gamma_k`` is the level above
 which ``p0 N`` of its samples lie (:func:`.levels.next_threshold`), or ``fpm_m`` if that is
-lower. The next proposal is a weighted Gaussian kernel density (``scipy.stats.gaussian_kde``:
-Scott's factor on Kish's effective sample size of the weights, times their weighted covariance)
-of every sample so far above ``gamma_k``, mixed with a defensive share ``alpha = 0.1`` of the
-population: ``q = (1 - alpha) kde + alpha phi``. Each sample is weighted for the equal mixture
-of every proposal so far (the balance heuristic, ``phi / qbar``), with its own kernel left out
-of the proposals fitted on it: a kernel density evaluated at its own centre is its peak, so
-without that the samples that were centres (the failures) get too small weights. Recycled into
-the estimate, those mixture weights were 0.55-0.65 of the exact answer on the island problems
-and RP111 (30 seeds), 0.84-0.91 with the own kernel left out: the estimate is not recycled.
-Once ``gamma_k`` reaches ``fpm_m`` one more batch is drawn from a proposal fitted to the
-failures, and that batch, weighted for its own proposal (fitted without it: unbiased), is the
-estimate::
+lower. The next proposal is a weighted Gaussian kernel density of this batch's samples above
+``gamma_k``, each weighted by ``phi / q_k`` (Zhang 1996; Morio 2011), mixed with a defensive
+share ``alpha`` of the population: ``q = (1 - alpha) kde + alpha phi``. The kernel is diagonal,
+Silverman's rule per component, ``h_j = sd_j (4 / ((d + 2) n))^(1 / (d + 4))`` with ``sd_j`` the
+points' standard deviation and ``n`` their count (:class:`_Proposal`).
 
-    P = (1/N) sum_i w_i 1{y_i > fpm_m},  w_i = phi(u_i) / q_k(u_i),
-    cov = sqrt(var(w 1) / N) / P.
+Once ``gamma_k`` reaches ``fpm_m``, one more (closing) batch is drawn from a density fitted to
+that batch's failures. The estimate is the mean of the two batches' estimates, each weighted for
+its own proposal::
+
+    P_j = (1/N) sum_i w_i 1{y_i > fpm_m},  w_i = phi(u_i) / q_j(u_i),   P = (P_k + P_{k+1}) / 2,
+    cov^2 = (var(w 1)_k / N + var(w 1)_{k+1} / N) / (4 P^2).
+
+``q_k`` was fitted before batch ``k`` was drawn and ``q_{k+1}`` before ``k + 1``, so each is
+unbiased given its proposal and the two are uncorrelated (``E[P_{k+1} - P | batch k] = 0``):
+``P`` is unbiased and the variance adds. If the iterations stall or run out, the last batch
+alone is the estimate. The interval is lognormal from that CoV.
+
+What was measured before this design (N 1000, p0 0.1; 30-100 seeds on the island problems and
+RP111, :mod:`.bench`): Scott's full-covariance bandwidth on the weighted sample (scipy's
+``gaussian_kde``, already on Kish's ESS) fitted to every iteration's samples gave single-run
+CoVs of 0.43-0.72 (heavy-tailed: RP111 1.75 over 100 seeds) and 95 % coverage of 0.68-0.88.
+Recycling every iteration with balance-heuristic weights into the estimate was biased low,
+0.55-0.65 of the exact answer: a kernel density evaluated at its own centre is its peak, so the
+samples that were centres got too small weights; leaving each centre's own kernel out gave
+0.84-0.91, still biased, so the estimate is not recycled. A 1.5-2x wider or 0.5-0.7x narrower
+bandwidth, and p0 0.2, were no better.
 
 A region is taken by rejection without flying: each iteration draws from ``q_k`` until ``N``
 points lie inside, and the proposal is ``q_k`` truncated to the region, ``q_k 1_R / Z_k``, with
@@ -30,8 +42,10 @@ Each iteration is one batch on the evaluator (study column ``iteration``), and t
 deterministic given its flights: a resumed study asks for the same batches.
 
 Diagnostics: the ESS of the failure weights and the largest weight's share of the estimate
-(:mod:`.diagnostics`); the failure clusters by DBSCAN in u-space. The samples and their weights
-are kept (:attr:`NAISResult.samples`) for reweighting (``--screen``, return levels).
+(:mod:`.diagnostics`); the failure clusters by DBSCAN in u-space. The estimate's samples and
+their weights are kept (:attr:`NAISResult.samples`) for reweighting (``--screen``); every
+iteration's, with balance-heuristic weights (each centre's own kernel left out), for the return
+levels (:attr:`NAISResult.pooled`).
 """
 
 from __future__ import annotations
@@ -43,7 +57,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.special import logsumexp
-from scipy.stats import gaussian_kde
 
 from ...errors import check_number, must_be
 from ...files import json_safe
@@ -59,7 +72,7 @@ log = logging.getLogger(__name__)
 
 DEFAULT_DEFENSIVE = 0.1
 """The population's share of every proposal after the first (the defensive mixture)."""
-INTERVAL_METHOD = "lognormal from the CoV of the last iteration's weights, 95 %"
+INTERVAL_METHOD = "lognormal from the CoV of the two last batches' weights (or the last batch's), 95 %"
 
 
 @dataclass(frozen=True)
@@ -87,7 +100,7 @@ class NAISResult(LevelTables):
     parts: Mapping[str, tuple[float, float, float, float]] = field(default_factory=dict)
     diagnostics: Mapping[str, object] = field(default_factory=dict)
     samples: Samples | None = field(default=None, repr=False)
-    """The last iteration's samples and their weights (the estimate's; ``--screen``)."""
+    """The estimate's samples (the two last batches, or the last) and their weights (``--screen``)."""
     pooled: Samples | None = field(default=None, repr=False)
     """Every iteration's samples, weighted for the equal mixture of the proposals (the balance
     heuristic; consistent, not unbiased): the FPI's return levels."""
@@ -103,50 +116,47 @@ def _log_phi(u: np.ndarray) -> np.ndarray:
 
 
 class _Proposal:
-    """``(1 - alpha) kde + alpha phi`` (alpha = 1: the population).
+    """``(1 - alpha) kde + alpha phi`` (alpha = 1: the population): the kernel density is a
+    weighted mixture of Gaussians ``N(c_i, H)`` about the points ``c_i``, with the diagonal
+    bandwidth ``H`` of Silverman's rule per component (see the module).
 
     ``rows``: the indices, in the pooled sample, of the kernel centres, so that a centre's own
-    kernel can be left out when its weight is computed (:meth:`log_pdf`'s ``leave_out``)."""
+    kernel can be left out when its pooled weight is computed (:meth:`log_pdf_pooled`)."""
 
     def __init__(self, points: np.ndarray | None, weights: np.ndarray | None, alpha: float,
                  rows: np.ndarray | None = None):
-        self.kde = None
         self.alpha = 1.0 if points is None else alpha
         self.rows = rows
         self._pooled = np.empty(0)  # log_pdf(leave_out) of the pooled sample's first points, cached
-        if points is not None:
-            try:
-                self.kde = gaussian_kde(points.T, weights=weights)
-                sign, logdet = np.linalg.slogdet(2.0 * math.pi * self.kde.covariance)
-                if sign <= 0:
-                    raise np.linalg.LinAlgError("singular kernel")
-                self.log_peak = -0.5 * logdet  # the log density of a unit kernel at its centre
-                self._white = np.linalg.inv(np.linalg.cholesky(self.kde.covariance)).T  # u @ white: whitened
-                self._centres = points @ self._white
-                self._log_w = np.log(self.kde.weights)
-            except (np.linalg.LinAlgError, ValueError):  # too few distinct points: a unit Gaussian about them
-                self.kde = None
-                self.center = np.average(points, axis=0, weights=weights)
-                self.alpha = alpha
+        if points is None:
+            return
+        n, dim = points.shape
+        sd = points.std(axis=0, ddof=1) if n > 1 else np.zeros(dim)
+        if not np.all(sd > 0):  # too few distinct points: unit kernels about them
+            sd = np.ones(dim)
+        self.bandwidth = sd * (4.0 / ((dim + 2) * n)) ** (1.0 / (dim + 4))
+        self.centres = points
+        self.weights = np.asarray(weights, dtype=float) / np.sum(weights)
+        self._log_w = np.log(self.weights)
+        self.log_peak = -float(np.sum(np.log(self.bandwidth))) - 0.5 * dim * math.log(2.0 * math.pi)
+        self._scaled = points / self.bandwidth
 
     def draw(self, n: int, rng: np.random.Generator, dim: int) -> np.ndarray:
         prior = rng.random(n) < self.alpha
         out = rng.standard_normal((n, dim))
         k = int(np.count_nonzero(~prior))
         if k:
-            if self.kde is not None:
-                out[~prior] = self.kde.resample(k, seed=rng).T
-            else:
-                out[~prior] += self.center
+            pick = rng.choice(len(self.centres), size=k, p=self.weights)
+            out[~prior] = self.centres[pick] + out[~prior] * self.bandwidth
         return out
 
     def _kde_log_pdf(self, u: np.ndarray) -> np.ndarray:
-        """``self.kde.logpdf(u.T)`` by one matrix product per chunk of rows (the same numbers)."""
-        c = self._centres
+        """The kernel density's log, by one matrix product per chunk of rows."""
+        c = self._scaled
         cn = np.sum(c * c, axis=1)
         out = np.empty(len(u))
         for a in range(0, len(u), 2048):
-            x = u[a:a + 2048] @ self._white
+            x = u[a:a + 2048] / self.bandwidth
             d2 = np.maximum(np.sum(x * x, axis=1)[:, None] + cn[None, :] - 2.0 * (x @ c.T), 0.0)
             out[a:a + 2048] = logsumexp(self._log_w[None, :] - 0.5 * d2, axis=1)
         return out + self.log_peak
@@ -166,15 +176,14 @@ class _Proposal:
         lp = _log_phi(u)
         if self.alpha >= 1.0:
             return lp
-        if self.kde is not None:
-            lk = self._kde_log_pdf(u)
-            if leave_out and self.rows is not None:
-                own = self.rows < len(u)
-                r, w = self.rows[own], self.kde.weights[own]
-                share = np.minimum(np.exp(np.log(w) + self.log_peak - lk[r]), 1.0 - 1e-12)
-                lk[r] = lk[r] + np.log1p(-share) - np.log1p(-np.minimum(w, 1.0 - 1e-12))
-        else:
-            lk = _log_phi(u - self.center)
+        lk = self._kde_log_pdf(u)
+        if leave_out and self.rows is not None:
+            own = self.rows < len(u)
+            r, w = self.rows[own], self.weights[own]
+            share = np.minimum(np.exp(np.log(w) + self.log_peak - lk[r]), 1.0 - 1e-12)
+            lk[r] = lk[r] + np.log1p(-share) - np.log1p(-np.minimum(w, 1.0 - 1e-12))
+        if self.alpha <= 0.0:
+            return lk
         return np.logaddexp(math.log1p(-self.alpha) + lk, math.log(self.alpha) + lp)
 
 
@@ -250,6 +259,7 @@ def nais(
     flights = departed = failed = 0
     reason = "max_levels"
     closing = False
+    reach = None
     prop = _Proposal(None, None, defensive)
     z_cov2s: list[float] = []
     for k in range(max_levels):
@@ -267,20 +277,20 @@ def nais(
             raise must_be("evaluate", "able to fly some of the points (all failed)", failed)
         us.append(u[good]), ys.append(y[good]), deps.append(dep[good]), iters.append(np.full(int(good.sum()), k))
         xs[-1], fpis[-1] = xs[-1][good], fpis[-1][good]
-        all_u, all_y = np.concatenate(us), np.concatenate(ys)
-        w = _weights(all_u, props, mass, leave_out=True)
+        all_u = np.concatenate(us)
         t, count = next_threshold(ys[-1], min(n_above, len(ys[-1])))
         if closing:
             final, t = True, fpm_m
         elif t >= fpm_m or count == 0:  # one more batch, from a proposal fitted to the failures
             reason = "failures" if t >= fpm_m else "stalled"
+            reach = k
             t, closing, final = fpm_m, True, k == max_levels - 1 or count == 0
         else:
             final = k == max_levels - 1
             t = fpm_m if final else t
         w_k = _weights(us[-1], props[-1:], mass)  # this batch for its own proposal
-        est = _estimate(w_k, ys[-1] > t, len(ys[-1]), z_cov2s[-1], mass_cov)
-        fin = _estimate(w_k, ys[-1] > fpm_m, len(ys[-1]), z_cov2s[-1], mass_cov)
+        est = _estimate([(w_k, ys[-1] > t)], z_cov2s[-1], mass_cov)
+        fin = _estimate([(w_k, ys[-1] > fpm_m)], z_cov2s[-1], mass_cov)
         rows.append({"level": k, "threshold_m": t, "final": final, "samples": len(ys[-1]), "flights": len(u),
                      "above": int(np.count_nonzero(ys[-1] > t)), "probability": est.p, "cov_level": est.cov,
                      "ess": ess(w_k * (ys[-1] > t)), "region_draws": drawn, "departed": int(np.count_nonzero(dep)),
@@ -290,24 +300,31 @@ def nais(
         log.info("nais iteration %d: threshold %.4g, %d above, P(above) = %.4g", k, t, rows[-1]["above"], est.p)
         if final:
             break
-        above = all_y > t  # every sample so far above the threshold, with its mixture weight
-        prop = _Proposal(all_u[above], w[above] / w[above].sum(), defensive, rows=np.flatnonzero(above))
-    # the estimate: the last batch, weighted for its own proposal (unbiased given that proposal)
-    all_u, all_y, all_dep = us[-1], ys[-1], deps[-1]
-    w = _weights(all_u, props[-1:], mass)
-    n_all = len(all_y)
-    fail = all_y > fpm_m
-    z_cov2 = z_cov2s[-1]
-    est = _estimate(w, fail, n_all, z_cov2, mass_cov)
+        above = ys[-1] > t  # this batch above the threshold, weighted for its own proposal
+        rows_k = len(all_u) - len(ys[-1]) + np.flatnonzero(above)
+        prop = _Proposal(us[-1][above], w_k[above] / w_k[above].sum(), defensive, rows=rows_k)
+    # the estimate: the mean of the batch whose quantile reached the margin and the closing batch
+    # (or the last batch alone), each weighted for its own proposal (unbiased given it; see the module)
+    last = len(us) - 1
+    batches = [reach, last] if reason == "failures" and reach is not None and reach == last - 1 else [last]
+    ws = [_weights(us[j], props[j:j + 1], mass) for j in batches]
+    fails = [ys[j] > fpm_m for j in batches]
+    z_cov2 = float(np.mean([z_cov2s[j] for j in batches]))
+    est = _estimate([(w, f) for w, f in zip(ws, fails)], z_cov2, mass_cov)
     parts = {}
-    for name, ind in (("departure", fail & all_dep), ("poor_no_departure", fail & ~all_dep)):
-        e = _estimate(w, ind, n_all, z_cov2, mass_cov)
+    for name, dep_is in (("departure", True), ("poor_no_departure", False)):
+        e = _estimate([(w, f & (deps[j] == dep_is)) for j, w, f in zip(batches, ws, fails)], z_cov2, mass_cov)
         parts[name] = (e.p, e.cov, e.ci_low, e.ci_high)
-    diag = {"ess": ess(w * fail), "largest_weight_share": largest_weight_share(w * fail),
+    share = np.concatenate([w / (len(w) * len(batches)) for w in ws])  # each sample's share of the mean
+    fail = np.concatenate(fails)
+    all_u = np.concatenate([us[j] for j in batches])
+    diag = {"ess": ess(share * fail), "largest_weight_share": largest_weight_share(share * fail),
             "failure_clusters": failure_clusters(all_u[fail]),
-            "cluster_method": "DBSCAN in u-space, eps 1.0, min_samples 5, on the last iteration's failures"}
+            "cluster_method": "DBSCAN in u-space, eps 1.0, min_samples 5, on the estimate's failures"}
     diag["poor"] = verdict(diag)
-    samples = Samples(all_u, all_y, all_dep, w / n_all, iters[-1], xs[-1], fpis[-1])
+    samples = Samples(all_u, np.concatenate([ys[j] for j in batches]), np.concatenate([deps[j] for j in batches]),
+                      share, np.concatenate([iters[j] for j in batches]), np.concatenate([xs[j] for j in batches]),
+                      np.concatenate([fpis[j] for j in batches]))
     pu = np.concatenate(us)
     pooled = Samples(pu, np.concatenate(ys), np.concatenate(deps), _weights(pu, props, mass, True) / len(pu),
                      np.concatenate(iters), np.concatenate(xs), np.concatenate(fpis))
@@ -330,12 +347,17 @@ def _weights(u: np.ndarray, props: list[tuple[_Proposal, float]], mass: float, l
     return np.exp(_log_phi(u) - math.log(mass) - log_mix)
 
 
-def _estimate(w: np.ndarray, ind: np.ndarray, n: int, z_cov2: float, mass_cov: float):
-    """The IS estimate of ``E[w 1]`` over `n` samples, its CoV (the truncation's in quadrature)."""
-    wi = np.where(ind, w, 0.0)
-    p = float(wi.sum() / n)
+def _estimate(batches, z_cov2: float, mass_cov: float):
+    """The mean over `batches` (each ``(w, ind)``: weights and indicator) of their IS estimates
+    ``mean(w 1)``, its CoV (the batches independent given their proposals; the truncation's and the
+    region mass's in quadrature)."""
+    m = len(batches)
+    p = float(sum(np.sum(np.where(ind, w, 0.0)) / len(w) for w, ind in batches) / m)
+    n = sum(len(w) for w, _ in batches)
     if p <= 0.0:
         return interval(0.0, math.nan, zero_count_upper(n))
-    var = float(np.var(wi, ddof=1) / n) if n > 1 else math.inf
+    if min(len(w) for w, _ in batches) < 2:
+        return interval(p, math.inf, math.nan)
+    var = sum(float(np.var(np.where(ind, w, 0.0), ddof=1)) / len(w) for w, ind in batches) / (m * m)
     cov = math.sqrt(var / (p * p) + z_cov2 + mass_cov ** 2)
     return interval(p, cov, math.nan)
