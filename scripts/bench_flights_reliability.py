@@ -18,7 +18,9 @@ The numbers of the last run are in docs/benchmarks.md ("Reliability on real flig
 * ``p05``: the earlier target on the defaults. The FPM at which P(FPI > FPM or departed) = 0.05 on
   the dt 1/120 s reference of ``r0`` (``--reference-runs``, default 4000), then ``hfsim
   reliability run paper --fpm FPM --seed S`` with nothing else (the defaults), for each seed:
-  within 2 combined sigma of the reference, with at most a third of its flights.
+  within 2 combined sigma of the reference, with at most a third of its flights. With
+  ``--fpm-from-runs K`` the FPM is taken from the reference's first K runs only (the studies can
+  start before the reference ends), and P_mc at that FPM from all of its runs.
 * ``subset-n``: subset simulation on the margin score on analytic limit states (no flights) at
   ``--per-level`` 500 and 1000 over seeds 0 .. S-1: mean / exact, empirical CoV, the coverage of
   the 95 % interval, the evaluations, and the work-normalised variance CoV^2 x evaluations.
@@ -172,10 +174,13 @@ def part_p05(args) -> dict:
     from hfsim.analysis.labels import fpm_at_poor_fraction
 
     ref = args.data / "paper-dt120"
-    _campaign("paper", ref, args.reference_runs, args.workers)
+    if not args.reference_as_is:
+        _campaign("paper", ref, args.reference_runs, args.workers)
     runs = _runs(ref)
     runs = runs[runs["run_id"] < args.reference_runs]
-    fpm = fpm_at_poor_fraction(runs, 0.05)
+    # the margin from the first --fpm-from-runs runs (so that a study can start before the
+    # reference ends; a resumed study needs the same margin), P_mc at it from all of them
+    fpm = fpm_at_poor_fraction(runs[runs["run_id"] < (args.fpm_from_runs or args.reference_runs)], 0.05)
     fail = (runs["status"] == "departed").to_numpy() | (runs["fpi_m"].fillna(-math.inf).to_numpy(float) > fpm)
     n, k = len(runs), int(fail.sum())
     p_mc = k / n
@@ -307,6 +312,10 @@ def main(argv=None) -> int:
     parser.add_argument("--runs", type=int, default=None,
                         help="r0: runs at each step (default 3000); r1: the reference's runs (default 20000)")
     parser.add_argument("--reference-runs", type=int, default=4000, help="p05 and r0: the dt 1/120 s reference")
+    parser.add_argument("--fpm-from-runs", type=int, default=None,
+                        help="p05: the FPM from the reference's first K runs (default: all of them)")
+    parser.add_argument("--reference-as-is", action="store_true",
+                        help="p05: read the reference as it stands (another process is flying it)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--nseeds", type=int, default=30, help="subset-n: seeds 0 .. S-1")
     parser.add_argument("--per-levels", type=int, nargs="+", default=[500, 1000], help="subset-n: the N compared")
