@@ -313,13 +313,14 @@ def test_cli_errors_are_one_line(tmp_path, args, fragments):
 def test_cli_help_states_the_library_defaults():
     from hfsim.studies.reliability import cli
     from hfsim.studies.reliability.ak_subset import DEFAULT_AK_PER_LEVEL
+    from hfsim.studies.reliability.nais import DEFAULT_NAIS_PER_LEVEL
     from hfsim.studies.reliability.study import METHODS
     from hfsim.studies.reliability.subset import DEFAULT_P0, DEFAULT_PER_LEVEL
 
     assert cli._METHODS == METHODS
     assert cli._DEFAULT_P0 == DEFAULT_P0
     assert cli._DEFAULT_PER_LEVEL == {"subset": DEFAULT_PER_LEVEL, "ak-subset": DEFAULT_AK_PER_LEVEL,
-                                      "nais": DEFAULT_PER_LEVEL}
+                                      "nais": DEFAULT_NAIS_PER_LEVEL}
     assert cli._DEFAULT_AK_TARGET == DEFAULT_AK_TARGET_COV and cli._DEFAULT_MAX_FLIGHTS == DEFAULT_MAX_FLIGHTS
     assert cli._DEFAULT_AK_BATCH == DEFAULT_AK_BATCH
     proc = run_hfsim("reliability", "run", "--help")
@@ -328,6 +329,19 @@ def test_cli_help_states_the_library_defaults():
     for fragment in ("--target-cov", "CoV of their mean", "T/2", "departed flight is the worst outcome",
                      "DIR/reliability/summary.json", "default 0.1", "default 1000", "default 150000"):
         assert fragment in text, fragment
+
+
+def test_each_method_gets_its_own_default_per_level():
+    """Without per_level, subset flies its N per level and nais its N per iteration; only
+    ak-subset's default is a count of surrogate samples (nais once got ak-subset's 150 000)."""
+    from hfsim.studies.reliability.ak_subset import DEFAULT_AK_PER_LEVEL
+    from hfsim.studies.reliability.nais import DEFAULT_NAIS_PER_LEVEL
+    from hfsim.studies.reliability.study import reliability_study
+    from hfsim.studies.reliability.subset import DEFAULT_PER_LEVEL
+
+    got = {m: reliability_study("paper", fpm_m=70.0, method=m).per_level for m in ("subset", "nais", "ak-subset")}
+    assert got == {"subset": DEFAULT_PER_LEVEL, "nais": DEFAULT_NAIS_PER_LEVEL, "ak-subset": DEFAULT_AK_PER_LEVEL}
+    assert DEFAULT_NAIS_PER_LEVEL == 1000
 
 
 @pytest.mark.jsbsim

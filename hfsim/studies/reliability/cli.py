@@ -83,7 +83,8 @@ def register(subparsers) -> None:
                      f"the sampling CoV of --per-level surrogate samples (default {_DEFAULT_AK_TARGET:g})")
     run.add_argument("--per-level", type=size("per-level", 10), default=None, metavar="N",
                      help="samples per level, >= 10 with p0 N whole: flights for subset (default "
-                     f"{_DEFAULT_PER_LEVEL['subset']}), surrogate samples for ak-subset (default "
+                     f"{_DEFAULT_PER_LEVEL['subset']}) and per iteration for nais (default "
+                     f"{_DEFAULT_PER_LEVEL['nais']}), surrogate samples for ak-subset (default "
                      f"{_DEFAULT_PER_LEVEL['ak-subset']})")
     run.add_argument("--p0", type=_p0, default=_DEFAULT_P0, metavar="P",
                      help=f"conditional probability of each intermediate level, in (0, 0.5] (default {_DEFAULT_P0:g})")

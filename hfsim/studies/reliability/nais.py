@@ -45,12 +45,14 @@ from .diagnostics import ess, failure_clusters, largest_weight_share, verdict
 from .levels import LevelTables, MAX_REJECTION_DRAWS, interval, next_threshold, zero_count_upper
 from .subset import DEFAULT_P0, check_common, region_test, response_of, run_summary
 
-__all__ = ["DEFAULT_DEFENSIVE", "NAISResult", "nais"]
+__all__ = ["DEFAULT_DEFENSIVE", "DEFAULT_NAIS_PER_LEVEL", "NAISResult", "nais"]
 
 log = logging.getLogger(__name__)
 
 DEFAULT_DEFENSIVE = 0.1
 """The population's share of every proposal after the first (the defensive mixture)."""
+DEFAULT_NAIS_PER_LEVEL = 1000
+"""N, the flights of each iteration."""
 INTERVAL_METHOD = "lognormal from the CoV of the last iteration's weights, 95 %"
 
 
@@ -158,7 +160,7 @@ def nais(
     fpm_m: float,
     *,
     p0: float = DEFAULT_P0,
-    per_level: int = 1000,
+    per_level: int = DEFAULT_NAIS_PER_LEVEL,
     max_levels: int | None = None,
     inside: Callable[[np.ndarray], np.ndarray] | None = None,
     region_mass: tuple[float, float] | None = None,

@@ -79,7 +79,7 @@ from ..transform import FactorSpace
 from .ak_subset import DEFAULT_AK_PER_LEVEL, ak_subset
 from .diagnostics import verdict
 from .levels import interval, summary_head
-from .nais import DEFAULT_DEFENSIVE, nais
+from .nais import DEFAULT_DEFENSIVE, DEFAULT_NAIS_PER_LEVEL, nais
 from .plots import plot_convergence, plot_levels
 from .score import margin_scorer
 from .screen import plot_screen, return_levels, screen_rows
@@ -623,8 +623,8 @@ def reliability_study(
     p0
         Conditional probability of each intermediate level, in (0, 0.5] (default 0.1). [1]
     per_level
-        Samples per level, >= 10 with ``p0 * per_level`` whole: flights (subset, default 1000)
-        or surrogate samples (ak-subset, default 150 000).
+        Samples per level, >= 10 with ``p0 * per_level`` whole: flights (subset, default 1000;
+        nais, per iteration, default 1000) or surrogate samples (ak-subset, default 150 000).
     target_cov
         See the module: subset repeats until the CoV of their mean reaches it (default: one run);
         ak-subset's total CoV aimed at (default 0.1). [1]
@@ -653,7 +653,7 @@ def reliability_study(
     seed = config.seed if seed is None else check_seed_value("seed", seed)
     p0 = DEFAULT_P0 if p0 is None else p0
     if per_level is None:
-        per_level = DEFAULT_PER_LEVEL if method == "subset" else DEFAULT_AK_PER_LEVEL
+        per_level = {"subset": DEFAULT_PER_LEVEL, "nais": DEFAULT_NAIS_PER_LEVEL}.get(method, DEFAULT_AK_PER_LEVEL)
     space = FactorSpace(config.factors)
     fpm_m, p0, per_level, max_levels, _ = check_common(space, fpm_m, p0, per_level, max_levels, None,
                                                        DEFAULT_SPREAD)
