@@ -327,7 +327,8 @@ def test_cli_help_states_the_library_defaults():
     assert proc.returncode == 0
     text = " ".join(proc.stdout.split())
     for fragment in ("--target-cov", "CoV of their mean", "T/2", "departed flight is the worst outcome",
-                     "DIR/reliability/summary.json", "default 0.1", "default 1000", "default 150000"):
+                     "DIR/reliability/summary.json", "default 0.1", "default 500", "default 1000",
+                     "default 150000"):
         assert fragment in text, fragment
 
 
@@ -341,7 +342,7 @@ def test_each_method_gets_its_own_default_per_level():
 
     got = {m: reliability_study("paper", fpm_m=70.0, method=m).per_level for m in ("subset", "nais", "ak-subset")}
     assert got == {"subset": DEFAULT_PER_LEVEL, "nais": DEFAULT_NAIS_PER_LEVEL, "ak-subset": DEFAULT_AK_PER_LEVEL}
-    assert DEFAULT_NAIS_PER_LEVEL == 1000
+    assert (DEFAULT_PER_LEVEL, DEFAULT_NAIS_PER_LEVEL) == (500, 1000)
 
 
 @pytest.mark.jsbsim

@@ -22,7 +22,7 @@ __all__ = ["register"]
 # Shown in the help without importing the library (tests check that they match it).
 _METHODS = ("subset", "ak-subset", "nais")
 _DEFAULT_P0 = 0.1
-_DEFAULT_PER_LEVEL = {"subset": 1000, "ak-subset": 150_000, "nais": 1000}
+_DEFAULT_PER_LEVEL = {"subset": 500, "ak-subset": 150_000, "nais": 1000}
 _DEFAULT_AK_TARGET = 0.1
 _DEFAULT_MAX_FLIGHTS = {"subset": 20_000, "ak-subset": 1000, "nais": 20_000}
 _DEFAULT_AK_BATCH = 10

@@ -623,7 +623,7 @@ def reliability_study(
     p0
         Conditional probability of each intermediate level, in (0, 0.5] (default 0.1). [1]
     per_level
-        Samples per level, >= 10 with ``p0 * per_level`` whole: flights (subset, default 1000;
+        Samples per level, >= 10 with ``p0 * per_level`` whole: flights (subset, default 500;
         nais, per iteration, default 1000) or surrogate samples (ak-subset, default 150 000).
     target_cov
         See the module: subset repeats until the CoV of their mean reaches it (default: one run);

@@ -21,8 +21,8 @@ Flights. Level 0 is one batch of ``per_level`` flights. Each further level runs
 steps) in lockstep: each step of every chain is one call of `evaluate` with at most ``Nc``
 points (a candidate whose components were all rejected by the Metropolis rule, or that left the
 region, is not flown). So a run with ``m`` levels flies at most
-``per_level + (m - 1) * (per_level - Nc)`` flights: 1000 + 900 per further level at the
-defaults, about ``1000 + 900 * ceil(log10(1/P) - 1)``. The study columns of each batch are
+``per_level + (m - 1) * (per_level - Nc)`` flights: 500 + 450 per further level at the
+defaults, about ``500 + 450 * ceil(log10(1/P) - 1)``. The study columns of each batch are
 ``level`` (0, 1, ...), ``chain`` (-1 at level 0, whose flights are independent draws; else the
 chain's index 0 .. Nc-1 within its level) and ``step`` (0 at level 0; else the Metropolis step
 1 .. 1/p0 - 1 of the chain). The seed of a chain is a flight of the level before.
@@ -76,7 +76,14 @@ __all__ = ["DEFAULT_P0", "DEFAULT_PER_LEVEL", "SMALLEST_P", "SubsetResult", "sub
 log = logging.getLogger(__name__)
 
 DEFAULT_P0 = 0.1
-DEFAULT_PER_LEVEL = 1000
+DEFAULT_PER_LEVEL = 500
+"""N, the flights of each level: 50 chains of 10 at p0 = 0.1. At P = 0.05 (two levels) that is
+950 flights, under a third of a 4000-flight Monte Carlo (N = 1000 flew 1900). Measured on
+analytic limit states over 40 seeds (``scripts/bench_flights_reliability.py subset-n``,
+docs/benchmarks.md): the variance per flight (CoV^2 x flights) is the same as N = 1000's at P =
+0.05 and 2e-3 and about 1.4x larger at 1.3e-3 and 4e-5, and the small-N bias a few per cent more
+(mean/exact 0.92 and 0.87 against 1.00 and 0.94 at 2e-3 and 4e-5). A smaller CoV: repeats
+(``--target-cov``), a larger N, or nais."""
 SMALLEST_P = 1e-10
 """By default, run at most the levels that reach P = SMALLEST_P: ceil(log(1e-10) / log(p0))
 (10 at p0 = 0.1)."""
