@@ -12,7 +12,7 @@ The numbers of the last run are in docs/benchmarks.md ("Reliability on real flig
 
 * ``r0``: P(departure) on Table 1 (``hfsim campaign run paper``, dt 1/120 s, the default) against
   the same campaign (same seed, so the same pilots run by run) on a copy of the F-16 file with
-  ``dt_s = 1/240``. Both with Wilson 95 % intervals; the difference with its paired standard error
+  ``dt_s = 1/240``, compared on the runs flown at both steps. Both with Wilson 95 % intervals; the difference with its paired standard error
   (the runs are the same pilots: ``var = (b + c - (b - c)^2 / n) / n^2`` over the b, c runs that
   depart at one step only) and, for comparison, the unpaired one.
 * ``p05``: the earlier target on the defaults. The FPM at which P(FPI > FPM or departed) = 0.05 on
@@ -127,8 +127,9 @@ def part_r0(args) -> dict:
     import numpy as np
 
     coarse, fine = args.data / "paper-dt120", args.data / "paper-dt240"
-    _campaign("paper", coarse, max(args.runs, args.reference_runs), args.workers)
-    _campaign(str(write_fine_step_config(args.data / "cfg", args.runs)), fine, args.runs, args.workers)
+    if not args.as_is:
+        _campaign("paper", coarse, max(args.runs, args.reference_runs), args.workers)
+        _campaign(str(write_fine_step_config(args.data / "cfg", args.runs)), fine, args.runs, args.workers)
     a, b = _runs(coarse), _runs(fine)
     a = a[a["run_id"] < args.runs] if "run_id" in a else a.iloc[:args.runs]
     ja = a.set_index("run_id")["status"].eq("departed")
@@ -174,7 +175,7 @@ def part_p05(args) -> dict:
     from hfsim.analysis.labels import fpm_at_poor_fraction
 
     ref = args.data / "paper-dt120"
-    if not args.reference_as_is:
+    if not args.as_is:
         _campaign("paper", ref, args.reference_runs, args.workers)
     runs = _runs(ref)
     runs = runs[runs["run_id"] < args.reference_runs]
@@ -314,8 +315,9 @@ def main(argv=None) -> int:
     parser.add_argument("--reference-runs", type=int, default=4000, help="p05 and r0: the dt 1/120 s reference")
     parser.add_argument("--fpm-from-runs", type=int, default=None,
                         help="p05: the FPM from the reference's first K runs (default: all of them)")
-    parser.add_argument("--reference-as-is", action="store_true",
-                        help="p05: read the reference as it stands (another process is flying it)")
+    parser.add_argument("--as-is", action="store_true",
+                        help="r0 and p05: read the campaigns as they stand (another process is flying them, or "
+                        "they were stopped short)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--nseeds", type=int, default=30, help="subset-n: seeds 0 .. S-1")
     parser.add_argument("--per-levels", type=int, nargs="+", default=[500, 1000], help="subset-n: the N compared")
