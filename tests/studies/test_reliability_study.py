@@ -327,7 +327,8 @@ def test_cli_help_states_the_library_defaults():
     assert proc.returncode == 0
     text = " ".join(proc.stdout.split())
     for fragment in ("--target-cov", "CoV of their mean", "T/2", "departed flight is the worst outcome",
-                     "DIR/reliability/summary.json", "default 0.1", "default 1000", "default 150000"):
+                     "DIR/reliability/summary.json", "default 0.1", "default 500", "default 1000",
+                     "default 150000"):
         assert fragment in text, fragment
 
 
@@ -347,7 +348,7 @@ def test_python_callers_get_the_flags_messages_and_the_documented_defaults():
     for method in BY_METHOD:
         study = reliability_study(paper, fpm_m=10.0, method=method)
         assert study.per_level == BY_METHOD[method], method
-    assert BY_METHOD["nais"] == BY_METHOD["subset"] == 1000
+    assert (BY_METHOD["subset"], BY_METHOD["nais"]) == (500, 1000)
 
 
 @pytest.mark.jsbsim

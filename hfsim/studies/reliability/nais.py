@@ -62,16 +62,19 @@ from ...errors import check_number, must_be
 from ...files import json_safe
 from ...seeds import check_seed, child
 from ..transform import FactorSpace
+from . import settings
 from .diagnostics import ess, failure_clusters, largest_weight_share, verdict
 from .levels import LevelTables, MAX_REJECTION_DRAWS, interval, next_threshold, zero_count_upper
 from .subset import DEFAULT_P0, check_common, region_test, response_of, run_summary
 
-__all__ = ["DEFAULT_DEFENSIVE", "NAISResult", "nais"]
+__all__ = ["DEFAULT_DEFENSIVE", "DEFAULT_NAIS_PER_LEVEL", "NAISResult", "nais"]
 
 log = logging.getLogger(__name__)
 
 DEFAULT_DEFENSIVE = 0.1
 """The population's share of every proposal after the first (the defensive mixture)."""
+DEFAULT_NAIS_PER_LEVEL = settings.DEFAULT_PER_LEVEL["nais"]
+"""N, the flights of each iteration."""
 INTERVAL_METHOD = "lognormal from the CoV of the two last batches' weights (or the last batch's), 95 %"
 
 
@@ -215,7 +218,7 @@ def nais(
     fpm_m: float,
     *,
     p0: float = DEFAULT_P0,
-    per_level: int = 1000,
+    per_level: int = DEFAULT_NAIS_PER_LEVEL,
     max_levels: int | None = None,
     inside: Callable[[np.ndarray], np.ndarray] | None = None,
     region_mass: tuple[float, float] | None = None,

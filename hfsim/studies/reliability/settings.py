@@ -24,7 +24,7 @@ class MethodDefaults:
 
 
 METHOD_DEFAULTS = {
-    "subset": MethodDefaults(per_level=1000, max_flights=20_000),
+    "subset": MethodDefaults(per_level=500, max_flights=20_000),
     "ak-subset": MethodDefaults(per_level=150_000, max_flights=1000),
     "nais": MethodDefaults(per_level=1000, max_flights=20_000),
     "ak-sys": MethodDefaults(per_level=150_000, max_flights=1000),
