@@ -92,8 +92,9 @@ class ReliabilitySettings(Settings):
         f"(default {DEFAULT_AK_TARGET_COV:g})")
     per_level: int | None = setting(None, type=size("per-level", 10), metavar="N",
                                     check=lambda f, v: check_integer(f, v, minimum=10),
-                                    help="samples per level, >= 10 with p0 N whole: flights for subset and nais "
-                                    f"(default {DEFAULT_PER_LEVEL['subset']}), surrogate samples for ak-subset "
+                                    help="samples per level, >= 10 with p0 N whole: flights for subset "
+                                    f"(default {DEFAULT_PER_LEVEL['subset']}) and per iteration for nais (default "
+                                    f"{DEFAULT_PER_LEVEL['nais']}), surrogate samples for ak-subset and ak-sys "
                                     f"(default {DEFAULT_PER_LEVEL['ak-subset']})")
     p0: float = setting(DEFAULT_P0, type=number("a number > 0 and <= 0.5", lambda v: 0 < v <= 0.5), metavar="P",
                         check=lambda f, v: check_number(f, v, low=0.0, high=0.5, low_open=True),
