@@ -43,6 +43,7 @@ import contextlib
 import logging
 import math
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import signal
 import threading
@@ -213,7 +214,28 @@ def _context(start_method: str | None):
     context = multiprocessing.get_context(start_method)
     if start_method == "forkserver":
         context.set_forkserver_preload(list(PRELOAD))
+        _start_fork_server()
     return context
+
+
+def _start_fork_server() -> None:
+    """Start the fork server now, with SIGINT ignored, so that it inherits the ignored SIGINT
+    through its exec and Python installs no KeyboardInterrupt handler in it at all.
+
+    :data:`PRELOAD`'s first module ignores SIGINT from its own import on, but a Ctrl-C to the
+    process group while the server imported the ``hfsim`` package itself (before that module)
+    still printed its traceback (seen once in 1500 tests under load 20). The parent's handler
+    is put back at once; a SIGINT that arrives meanwhile is lost, as it would be a moment later
+    in the server. Outside the main thread signals cannot be set: there the preload's module
+    alone protects the server.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class _Slot:
@@ -575,7 +597,16 @@ class DaskExecutor:
         if self._client is not None:
             self._client.close()
         if self._cluster is not None:
-            self._cluster.close()
+            # Every run has come back by now. On a loaded machine a worker process may take more
+            # than the Nanny's 4 s to exit, and the Nanny logs that it kills it at WARNING in this
+            # process (seen at load 20): not the user's concern, so not on their terminal.
+            nanny = logging.getLogger("distributed.nanny")
+            level = nanny.level
+            nanny.setLevel(logging.ERROR)
+            try:
+                self._cluster.close()
+            finally:
+                nanny.setLevel(level)
         self._client = self._cluster = None
 
     def map_unordered(self, tasks: Iterable[RunTask]) -> Iterator[RunOutcome]:
