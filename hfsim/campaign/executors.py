@@ -668,6 +668,11 @@ class DaskExecutor:
                 try:
                     outcomes = future.result()
                 except Exception as exc:  # the worker died, the task was lost, or the scheduler
+                    if isinstance(exc, OSError) and client.status == "running":
+                        # A lost connection (Dask's CommClosedError) can reach a result before the
+                        # client's status says the scheduler is gone (seen): ask the scheduler, which
+                        # raises the lost-scheduler error when it is gone; else a worker's death.
+                        self._alive_threads()
                     if future.cancelled() or client.status != "running":
                         if not self._reconnected():
                             raise HfsimError(_lost_scheduler(self.address, exc)) from None
