@@ -96,8 +96,10 @@ JITTER = 1e-10
 """Added to a regression's diagonal beside the fitted noise. [1]"""
 FIT_MAX_ITERATIONS = 200
 """L-BFGS-B iterations of each start of a fit, at most."""
-PREDICT_CHUNK = 5_000
-"""Points per block of a prediction (memory only: the bits do not depend on it)."""
+PREDICT_CHUNK = 1_000
+"""Points per block of a prediction (memory and speed only: the bits do not depend on it). A
+block of 1000 points against a few hundred training points stays in the CPU's cache: measured on
+(40 000, 6) points against 174, the mean took 0.12 s against 0.18 s with blocks of 5000."""
 LAPLACE_MAX_ITERATIONS = 100
 LAPLACE_TOLERANCE = 1e-10
 _SQRT5 = math.sqrt(5.0)
@@ -109,8 +111,9 @@ def matern52(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = np.asarray(a, float)
     b = np.asarray(b, float)
     s = np.zeros((len(a), len(b)))
+    diff = np.empty_like(s)
     for axis in range(a.shape[1]):  # elementwise, in axis order: the same bits anywhere
-        diff = np.subtract.outer(a[:, axis], b[:, axis])
+        np.subtract(a[:, axis, None], b[None, :, axis], out=diff)
         diff *= diff
         s += diff
     np.sqrt(s, out=s)

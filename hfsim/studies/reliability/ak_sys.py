@@ -27,7 +27,10 @@ wrong with probability ``1 - prod_k Phi(-mu_k / sd_k)``, one classified failed w
 ``prod_k Phi(-mu_k / sd_k)``. Weighted by the probability mass the sample stands for (as in AK
 subset: the final level's samples and those each earlier level left behind), this is the
 expected misclassified mass ``E``; ``cov_surrogate = E / P`` is added to the sampling CoV in
-quadrature. Each candidate's critical mode is the one most likely to fail (largest
+quadrature. The reported ``cov_surrogate`` is the last learning run's: the same surrogate as the
+final run, its share measured on :data:`LEARN_PER_LEVEL` samples per level (measuring it again on
+the final run's 40 000 per level took half of a study's time on the island problem, for the same
+ratio; the estimate itself is the final run's). Each candidate's critical mode is the one most likely to fail (largest
 ``mu_k / sd_k``); a batch's points are shared between the modes in proportion to their mass and
 picked per mode by AK subset's greedy rule (:func:`.ak_subset.pick_batch`).
 
@@ -403,7 +406,7 @@ class _Run:
             for _, i in explore:
                 self.modes[names[i]].explored += 1
             self.fly(batch_u, round_, batch_i)
-        return self.result(round_, rows, converged)
+        return self.result(round_, rows, converged, levels, cov_sur)
 
     def assess(self, levels):
         sampling = estimate(levels)
@@ -417,11 +420,14 @@ class _Run:
                 "ci_low": est.ci_low, "ci_high": est.ci_high, "cov_surrogate": cov_sur, "levels": n_levels,
                 "exploring": n_explore, "active_modes": ",".join(m.name for m in self.active())}
 
-    def result(self, round_, rows, converged) -> AKSysResult:
+    def result(self, round_, rows, converged, learned, cov_sur) -> AKSysResult:
+        """The reported estimate: the final surrogate's subset run on `per_level` samples per level
+        (the last learning run itself when it had as many), with the last learning run's
+        `cov_sur` (the same surrogate's misclassified share: see the module)."""
         t0 = time.perf_counter()
-        levels = self.levels(self.per_level)
+        levels = learned if self.per_level <= LEARN_PER_LEVEL else self.levels(self.per_level)
         sampling = estimate(levels)
-        est, cov_sur, _ = self.assess(levels)
+        est = combined_estimate(sampling, cov_sur)
         self.select_time += time.perf_counter() - t0
         parts = {}
         for name, e in estimate_parts(levels, 0.0).items():
