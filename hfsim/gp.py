@@ -113,9 +113,12 @@ def matern52(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     s = np.zeros((len(a), len(b)))
     diff = np.empty_like(s)
     for axis in range(a.shape[1]):  # elementwise, in axis order: the same bits anywhere
-        np.subtract(a[:, axis, None], b[None, :, axis], out=diff)
-        diff *= diff
-        s += diff
+        # the first axis straight into s (0 + x is x: the bits of a sum from zero)
+        out = s if axis == 0 else diff
+        np.subtract(a[:, axis, None], b[None, :, axis], out=out)
+        out *= out
+        if axis:
+            s += diff
     np.sqrt(s, out=s)
     s *= _SQRT5
     k = s * s
