@@ -76,11 +76,13 @@ def test_each_mode_is_learned_and_a_mode_not_yet_seen_is_explored():
 
 # A3. Pass band: the estimate within +-20 % of the exact answer (4.0e-5) in >= 18 of 20 fixed
 # seeds, <= 500 evaluations each. Measured with scripts/bench_ak_sys.py (docs/benchmarks.md) on
-# other seeds, 100-119: 20 of 20 within, mean 1.012, empirical CoV 0.081 of p / exact (the
-# surrogate's error and the sampling of 40 000 surrogate samples per level together), 114-200
-# evaluations. A correct method with that spread misses +-20 % with probability q = 0.015 per
-# seed, and 3 or more misses of 20 have probability 0.3 %: below 1 %. (These seeds 0-19: 20 of
-# 20, CoV 0.062, 117-199 evaluations.) 7 to 20 minutes on the shared 2-core machine: slow.
+# seeds other than these: 200-219: 20 of 20 within, mean 1.000, empirical CoV 0.063 of p / exact
+# (the surrogate's error and the sampling of 40 000 surrogate samples per level together),
+# 115-197 evaluations; 100-119: 20 of 20, mean 1.012, CoV 0.081, 114-200. A correct method with
+# the wider spread (100-119) misses +-20 % with probability q = 0.016 per seed, and 3 or more
+# misses of 20 have probability 0.4 % (with 200-219's spread, q = 0.0015 and 4e-6): below 1 %.
+# (These seeds 0-19: 20 of 20, mean 0.993, CoV 0.062, 117-199 evaluations.) About 100 s of CPU,
+# 3.3 min of wall time on the shared machine (scripts/time_test.py, docs/benchmarks.md): slow.
 @pytest.mark.slow
 def test_a3_island_within_20_percent_in_18_of_20_seeds():
     ratios, flights = [], []

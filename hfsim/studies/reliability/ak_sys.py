@@ -30,7 +30,7 @@ expected misclassified mass ``E``; ``cov_surrogate = E / P`` is added to the sam
 quadrature. The reported ``cov_surrogate`` is the last learning run's: the same surrogate as the
 final run, its share measured on :data:`LEARN_PER_LEVEL` samples per level (measuring it again on
 the final run's 40 000 per level took half of a study's time on the island problem, for the same
-ratio; the estimate itself is the final run's). Each candidate's critical mode is the one most likely to fail (largest
+quantity; the estimate itself is the final run's). Each candidate's critical mode is the one most likely to fail (largest
 ``mu_k / sd_k``); a batch's points are shared between the modes in proportion to their mass and
 picked per mode by AK subset's greedy rule (:func:`.ak_subset.pick_batch`).
 
