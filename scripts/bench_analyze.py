@@ -1,7 +1,7 @@
 """Benchmark: the whole `hfsim analyze` on a synthetic dataset: time and peak memory (targets: 1,000,000 runs in <= 30 s; 10,000,000 in <= 300 s and <= 4 GB).
 
     python scripts/bench_analyze.py [--runs 1000000] [--workdir DIR] [--bootstrap N] [--permutations N] [--no-checks]
-                                    [--nested N [--prim-seeds K] [--blocks]]
+                                    [--nested N [--blocks]]
 
 The peak resident memory and CPU time are those of the `hfsim analyze` process alone (os.wait4's
 rusage of that child, what `/usr/bin/time -v` reports). With --workdir, a dataset already
@@ -13,8 +13,8 @@ analyses are compared: the same population and, for those N runs, the same draws
 comparison is of the analysis at two sizes, not of two unrelated samples. Each difference is
 printed beside what sampling alone gives it: for a ranking score, the N-run bootstrap standard
 error (the interval's width / 3.92), as sqrt(se_N^2 - se_all^2) since the N runs are part of
-all; for the PRIM box, which both analyses peel on a stratified 200,000-run subsample, sqrt(2)
-times the standard deviation of the default box over K such subsamples of the N runs.
+all; with --blocks, for every quantity (scores and the PRIM box, which peels all runs), its
+standard deviation over the disjoint N-run blocks of the dataset times sqrt(1 - N / runs).
 
 The dataset is the planted model of hfsim.analysis.synthetic written in the real layout (8
 Parquet shards) to a temporary folder; writing it is not part of the timed command. The timed
@@ -34,8 +34,8 @@ result:
 * k-NN (CV of k and the fit): a stratified subsample of 20,000 runs (max_runs). Check: k and
   balanced accuracy on other subsamples and on 100,000 runs; and the balanced accuracy of the
   20,000-run model on all the runs it did not see.
-* PRIM: a stratified subsample of 200,000 runs; the box's coverage/density/mass are then
-  computed over all runs. Check: PRIM on all 1,000,000 runs gives the same box.
+* PRIM: nothing; it peels all usable runs (each factor sorted once, a step O(runs inside)).
+  Printed for comparison: PRIM on a 200,000-run stratified subsample and on all runs.
 * Scatter figures draw 3,000 random runs (display only).
 """
 
@@ -61,9 +61,8 @@ def main() -> int:
     ap.add_argument("--no-checks", action="store_true", help="skip the subsampling checks (slow at 10,000,000 runs)")
     ap.add_argument("--nested", type=int, default=0, metavar="N",
                     help="also analyze the first N runs as a dataset of their own, and compare (e.g. 1000000)")
-    ap.add_argument("--prim-seeds", type=int, default=5, help="with --nested: PRIM subsamples for the sampling spread")
     ap.add_argument("--blocks", action="store_true",
-                    help="with --nested N: also the top scores of every disjoint block of N runs (their spread and bias)")
+                    help="with --nested N: also the top scores and the PRIM box of every disjoint block of N runs (their spread and bias)")
     from hfsim.analysis.kde_ranking import DEFAULT_N_BOOTSTRAP, DEFAULT_N_PERMUTATIONS
 
     ap.add_argument("--bootstrap", type=int, default=DEFAULT_N_BOOTSTRAP, help="KDE ranking bootstrap resamples")
@@ -93,9 +92,8 @@ def main() -> int:
         small_ok = _timed(small, small.parent / "report", args, args.nested, 30.0)
         if small_ok is None:
             return 1
-        agreement(small, small.parent / "report", report, args.prim_seeds)
-        if args.blocks:
-            block_scores(data, args.nested)
+        blocks = block_stats(data, args.nested) if args.blocks else None
+        agreement(small.parent / "report", report, blocks)
     if not args.no_checks:
         checks(data)
     if tmp:
@@ -167,63 +165,59 @@ def _first_runs(data: Path, out: Path, n: int) -> Path:
     return out
 
 
-def agreement(small: Path, small_report: Path, big_report: Path, prim_seeds: int) -> None:
+PRIM_STATS = ("coverage", "density", "mass")
+
+
+def agreement(small_report: Path, big_report: Path, blocks) -> None:
     """The nested analyses side by side, each difference beside the standard deviation that
     sampling alone gives it. A ranking score: the small analysis's bootstrap standard error se
     (its interval's width / 3.92) times sqrt(1 - n_small / n_all), since the small dataset is part
-    of the big one (var(diff) = var_small - var_all for a variance that goes as 1/n). The PRIM box,
-    which both analyses peel on a stratified subsample of m = 200,000 runs: the standard deviation
-    s of the default box over `prim_seeds` subsamples of the small dataset is the within-dataset
-    part, s^2 / (1 - m / n_small) the whole variance of a box peeled on m runs, and the two boxes'
-    subsamples hardly overlap, so sd(diff) = s sqrt(2 / (1 - m / n_small))."""
+    of the big one (var(diff) = var_small - var_all for a variance that goes as 1/n). With
+    `blocks` (the quantities on each disjoint n_small-run block of the big dataset, from
+    `block_stats`), also their measured standard deviation s times the same sqrt(1 - n_small /
+    n_all): the sampling sd of the difference, measured instead of bootstrapped. PRIM peels all
+    runs (no subsample), so the blocks are its only sampling sd."""
     import json
 
     import pandas as pd
 
-    from hfsim.analysis import label_runs, load_dataset, prim_box
-    from hfsim.analysis.boxes import DEFAULT_PRIM_MAX_RUNS
-
     rk = [pd.read_csv(r / "ranking.csv").set_index("factor") for r in (small_report, big_report)]
     box = [json.loads((r / "box.json").read_text()) for r in (small_report, big_report)]
     n = [b["stats"]["n_runs"] for b in box]
-    print(f"\n| quantity | first {n[0]:,} runs | all {n[1]:,} runs | difference | sampling sd of the difference |")
-    print("| --- | --- | --- | --- | --- |")
+    shrink = np.sqrt(1 - n[0] / n[1])
+
+    def block_sd(key: str) -> str:
+        if blocks is None or key not in blocks:
+            return ""
+        return f"{float(blocks[key].std(ddof=1)) * shrink:.2g}"
+
+    print(f"\n| quantity | first {n[0]:,} runs | all {n[1]:,} runs | difference | bootstrap sd of the difference "
+          f"| sd of the difference from the blocks |")
+    print("| --- | --- | --- | --- | --- | --- |")
     for name in rk[0].index:
         t = rk[0].loc[name]
-        se = (t["score_high"] - t["score_low"]) / (2 * 1.96) * np.sqrt(1 - n[0] / n[1])
+        se = (t["score_high"] - t["score_low"]) / (2 * 1.96) * shrink
         a, b = t["score"], rk[1].loc[name, "score"]
-        print(f"| score {name} | {a:.4f} | {b:.4f} | {b - a:+.4f} | {se:.4f} |")
-    labels = label_runs(load_dataset(small))
-    fits = [prim_box(labels, seed=s).box for s in range(prim_seeds)]
-    factor = np.sqrt(2 / (1 - DEFAULT_PRIM_MAX_RUNS / n[0])) if n[0] > DEFAULT_PRIM_MAX_RUNS else np.nan
-
-    def sd(values) -> float:
-        return float(factor * np.std(values, ddof=1))
-
+        print(f"| score {name} | {a:.4f} | {b:.4f} | {b - a:+.4f} | {se:.4f} | {block_sd('score ' + name)} |")
     for name in box[0]["limits"]:
-        for i, side in enumerate(("low", "high")):
+        for side in ("low", "high"):
             a, b = box[0]["limits"][name][side], box[1]["limits"].get(name, {}).get(side, np.nan)
-            spread = sd([f.limits[name][i] if name in f.limits else np.nan for f in fits])
-            print(f"| PRIM {name} {side} | {a:.5g} | {b:.5g} | {b - a:+.2g} | {spread:.2g} |")
-    for stat in ("coverage", "density", "mass"):
+            print(f"| PRIM {name} {side} | {a:.6g} | {b:.6g} | {b - a:+.2g} | | {block_sd(f'PRIM {name} {side}')} |")
+    for stat in PRIM_STATS:
         a, b = box[0]["stats"][stat], box[1]["stats"][stat]
-        print(f"| PRIM {stat} | {a:.4f} | {b:.4f} | {b - a:+.4f} | {sd([f.stats[stat] for f in fits]):.4f} |")
-    print("\nPRIM's default box on each subsample: " + "; ".join(
-        f"coverage {f.stats['coverage']:.4f}, density {f.stats['density']:.4f}, mass {f.stats['mass']:.4f}"
-        for f in fits))
-    print(f"(PRIM's spread: its default box on {prim_seeds} stratified {DEFAULT_PRIM_MAX_RUNS:,}-run subsamples of "
-          f"the first runs, seeds 0 to {prim_seeds - 1}; nan where PRIM peels all of them)")
+        print(f"| PRIM {stat} | {a:.4f} | {b:.4f} | {b - a:+.4f} | | {block_sd('PRIM ' + stat)} |")
 
 
-def block_scores(data: Path, n: int, factors=("pitch_observation_error_rad", "dwell_time_s",
-                                                "elevator_motor_error_deg")) -> None:
-    """The ranking's scores of `factors` on each disjoint block of n runs (run_id in [k n, (k+1) n))
-    of the dataset, each labelled at its own median as an n-run analysis is: their spread is the
-    sampling sd of an n-run score, measured instead of bootstrapped, and their mean against the
-    whole dataset's score is the score's bias at n runs."""
+def block_stats(data: Path, n: int, factors=("pitch_observation_error_rad", "dwell_time_s",
+                                               "elevator_motor_error_deg")):
+    """The ranking's scores of `factors` and PRIM's default box on each disjoint block of n runs
+    (run_id in [k n, (k+1) n)) of the dataset, each labelled at its own median as an n-run
+    analysis is: their spread is the sampling sd of an n-run analysis, measured instead of
+    bootstrapped, and their mean against the whole dataset's is the bias at n runs. Returns a
+    frame of one row per block."""
     import pandas as pd
 
-    from hfsim.analysis import label_runs, rank_factors
+    from hfsim.analysis import label_runs, prim_box, rank_factors
     from hfsim.dataset import Dataset, load_dataset
 
     ds = load_dataset(data)
@@ -232,12 +226,21 @@ def block_scores(data: Path, n: int, factors=("pitch_observation_error_rad", "dw
         block = runs.iloc[k * n:(k + 1) * n]
         sub = Dataset.from_frame(block.assign(status=block["status"].astype(str)), path=f"<block {k}>",
                                  manifest=ds.manifest)
-        table = rank_factors(label_runs(sub), factors=list(factors), n_bootstrap=10, n_permutations=10, seed=0)
-        rows.append(table.to_frame().set_index("factor").loc[list(factors), "score"].to_numpy())
-    scores = pd.DataFrame(rows, columns=list(factors))
-    print(f"\nscores of the {len(rows)} disjoint blocks of {n:,} runs:")
-    print(scores.round(4).to_string())
-    print("mean", scores.mean().round(4).to_dict(), "sd", scores.std(ddof=1).round(4).to_dict())
+        labels = label_runs(sub)
+        table = rank_factors(labels, factors=list(factors), n_bootstrap=10, n_permutations=10, seed=0)
+        row = {f"score {f}": v for f, v in table.to_frame().set_index("factor").loc[list(factors), "score"].items()}
+        box = prim_box(labels).box
+        for name, (low, high) in (box.limits.items() if box is not None else ()):
+            row[f"PRIM {name} low"], row[f"PRIM {name} high"] = low, high
+        row.update({f"PRIM {stat}": box.stats[stat] if box is not None else np.nan for stat in PRIM_STATS})
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    print(f"\nthe {len(rows)} disjoint blocks of {n:,} runs:")
+    with pd.option_context("display.width", 250, "display.max_columns", 30):
+        print(frame.to_string(float_format=lambda v: f"{v:.6g}"))
+        print("mean", frame.mean().map(lambda v: f"{v:.6g}").to_dict())
+        print("sd", frame.std(ddof=1).map(lambda v: f"{v:.3g}").to_dict())
+    return frame
 
 
 def _written(data: Path) -> int | None:

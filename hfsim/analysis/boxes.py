@@ -226,36 +226,82 @@ def _inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return np.all((x >= lower) & (x <= upper), axis=1)
 
 
-def _peel(x: np.ndarray, y: np.ndarray, alpha: float, min_mass: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The peeling trajectory: a list of (lower, upper) bounds, the whole space first."""
+def _quantile_of_sorted(s: np.ndarray, q: float) -> float:
+    """``np.quantile(s, q, method="linear")`` of a sorted 1-d array, bit for bit, in O(1).
+
+    numpy's linear quantile interpolates between the order statistics floor(v) and floor(v) + 1,
+    v = (m - 1) * q, with weight v - floor(v); the same quantile of those two values, at that
+    weight, is numpy's own interpolation of them (the virtual index of a 2-value array is the
+    weight itself), so no copy and no partition of `s` is needed.
+    """
+    m = s.size
+    v = (m - 1) * np.float64(q)
+    k = int(np.floor(v))
+    if k >= m - 1:
+        return float(s[m - 1])
+    return float(np.quantile(s[k:k + 2], v - k, method="linear"))
+
+
+def _peel(x: np.ndarray, y: np.ndarray, alpha: float, min_mass: float) -> tuple[list, list]:
+    """The peeling trajectory: a list of (lower, upper) bounds, the whole space first, and the
+    (runs, good runs) inside each of its boxes.
+
+    Each step removes, from the runs still inside, those below the alpha-quantile (or above the
+    1 - alpha quantile) of one factor: the one of the 2d candidates whose kept runs have the
+    highest density, then the most runs. Each factor's column is sorted once; a step reads its
+    two quantiles and each candidate's good count from the sorted tails, and then drops the
+    peeled runs from every sorted column, so a step costs O(runs inside) with no sort and no
+    copy of the data (all 1e7 runs of the 1e7-run benchmark are peeled). The result equals the
+    quantiles and means of the runs inside at each step exactly (tests/analysis/test_prim_peel.py).
+    """
     n, d = x.shape
     lower, upper = np.full(d, -np.inf), np.full(d, np.inf)
-    idx = np.arange(n)
+    y = np.asarray(y, bool)
+    index_type = np.int32 if n < 2**31 else np.intp
+    order = [np.argsort(x[:, j]).astype(index_type, copy=False) for j in range(d)]  # ties: any order
+    values = [x[o, j] for j, o in enumerate(order)]
+    goods = [y[o] for o in order]
+    alive = np.ones(n, bool)
+    m, g = n, int(np.count_nonzero(y))
     trajectory = [(lower.copy(), upper.copy())]
+    counts = [(m, g)]
     while True:
-        xi, yi = x[idx], y[idx]
-        best = None  # (density, kept, dim, side, bound)
-        bounds = np.quantile(xi, (alpha, 1.0 - alpha), axis=0, method="linear")  # (2, d): one call a step
+        best = None  # (density, kept, dim, side, bound, cut)
         for j in range(d):
-            col = xi[:, j]
-            for side, bound in (("low", float(bounds[0, j])), ("high", float(bounds[1, j]))):
-                keep = col >= bound if side == "low" else col <= bound
-                kept = int(keep.sum())
-                if kept == idx.size or kept < min_mass * n or kept == 0:
+            s, gs = values[j], goods[j]
+            for side, q in (("low", alpha), ("high", 1.0 - alpha)):
+                bound = _quantile_of_sorted(s, q)
+                if side == "low":  # keep col >= bound: the suffix from `cut`
+                    cut = int(np.searchsorted(s, bound, side="left"))
+                    kept, good_kept = m - cut, g - int(np.count_nonzero(gs[:cut]))
+                else:  # keep col <= bound: the prefix up to `cut`
+                    cut = int(np.searchsorted(s, bound, side="right"))
+                    kept, good_kept = cut, g - int(np.count_nonzero(gs[cut:]))
+                if kept == m or kept < min_mass * n or kept == 0:
                     continue
-                dens = float(yi[keep].mean())
+                dens = float(np.float64(good_kept) / kept)
                 if best is None or (dens, kept) > (best[0], best[1]):
-                    best = (dens, kept, j, side, bound, keep)
+                    best = (dens, kept, j, side, bound, cut, good_kept)
         if best is None:
             break
-        _, _, j, side, bound, keep = best
+        _, kept, j, side, bound, cut, good_kept = best
         if side == "low":
             lower[j] = bound
+            alive[order[j][:cut]] = False
         else:
             upper[j] = bound
-        idx = idx[keep]
+            alive[order[j][cut:]] = False
+        for i in range(d):
+            if i == j:
+                part = slice(cut, None) if side == "low" else slice(0, cut)
+                order[i], values[i], goods[i] = order[i][part], values[i][part], goods[i][part]
+            else:
+                keep = alive[order[i]]
+                order[i], values[i], goods[i] = order[i][keep], values[i][keep], goods[i][keep]
+        m, g = kept, good_kept
         trajectory.append((lower.copy(), upper.copy()))
-    return trajectory
+        counts.append((m, g))
+    return trajectory, counts
 
 
 def _paste(x, y, lower, upper, paste_alpha, max_steps=10_000):
@@ -310,8 +356,7 @@ def _quasi_p_values(x, y, lower, upper) -> np.ndarray:
     return out
 
 
-def _trajectory_row(inside, y, n_good, lower, upper):
-    n_in, k_in = int(inside.sum()), int(y[inside].sum())
+def _trajectory_row(n_in, k_in, y, n_good, lower, upper):
     coverage, density, mass = k_in / n_good, k_in / n_in, n_in / y.size
     restricted = int(np.sum(np.isfinite(lower) | np.isfinite(upper)))
     return {"coverage": coverage, "density": density, "mass": mass, "n_restricted": restricted,
@@ -372,8 +417,9 @@ def prim_fit(
     """Peel, select, paste and release (see the module doc) on inputs `x` (n, d) and labels `y`."""
     names = names or tuple(f"x{j}" for j in range(x.shape[1]))
     n_good = int(y.sum())
-    trajectory = _peel(x, y, alpha, min_mass)
-    table = pd.DataFrame([_trajectory_row(_inside(x, lo, hi), y, n_good, lo, hi) for lo, hi in trajectory])
+    trajectory, counts = _peel(x, y, alpha, min_mass)
+    table = pd.DataFrame([_trajectory_row(n_in, k_in, y, n_good, lo, hi)
+                          for (lo, hi), (n_in, k_in) in zip(trajectory, counts)])
     table.insert(0, "step", np.arange(len(table)))
     step, reached = select_step(table, threshold)
     if not reached:
@@ -429,7 +475,8 @@ class PrimResult:
     paste_alpha: float
     min_mass: float
     n_used: int
-    """Runs PRIM ran on (a stratified subsample above max_runs); box.stats are over all runs."""
+    """Runs PRIM ran on: all usable runs (a stratified subsample only if `max_runs` is given and
+    exceeded); box.stats are over all runs."""
     threshold: float = DEFAULT_BOX_DENSITY
     """The density floor of the selection (0: none, the best coverage * density)."""
     threshold_reached: bool = False
@@ -504,7 +551,7 @@ def prim_box(
     min_mass: float = 0.05,
     threshold: float | None = None,
     max_p_value: float = 0.05,
-    max_runs: int = DEFAULT_PRIM_MAX_RUNS,
+    max_runs: int | None = None,
     seed: int | np.random.SeedSequence = 0,
 ) -> PrimResult:
     """PRIM box of the good runs over `factors` (default: all varying factors); see the module doc.
@@ -513,15 +560,20 @@ def prim_box(
     among the boxes of the peeling trajectory whose density reaches it. None (the default) is
     `DEFAULT_BOX_DENSITY` (0.9): the one default box of `prim_box`, ``hfsim analyze`` and
     ``hfsim paper``; 0 is no floor. `result.box` is None where PRIM finds no box (no structure):
-    no error.
+    no error. PRIM peels all usable runs (0.6 s of CPU at 1e5, about 3 s at 1e6); `max_runs`
+    peels a stratified subsample of that many instead (`seed` draws it), for comparisons.
     """
     factors = check_factors(factors or labels.factors, labels.factors)
     check_prim_settings(alpha, paste_alpha, min_mass, threshold, max_p_value)
     threshold = DEFAULT_BOX_DENSITY if threshold is None else float(threshold)
     rng = np.random.default_rng(seed)
     good_all = labels.good
-    idx = stratified_subsample(good_all, max_runs, rng)
-    x, y = labels.values(factors)[idx], good_all[idx]
+    if max_runs is None or good_all.size <= check_integer("max_runs", max_runs, minimum=2):
+        idx = np.arange(good_all.size)  # all runs: the sorted-column peel costs O(runs) a step
+        x, y = labels.values(factors), good_all
+    else:
+        idx = stratified_subsample(good_all, max_runs, rng)
+        x, y = labels.values(factors)[idx], good_all[idx]
     fit = prim_fit(x, y, alpha=alpha, paste_alpha=paste_alpha, min_mass=min_mass, threshold=threshold,
                    max_p_value=max_p_value, names=factors)
     details = {

@@ -78,8 +78,8 @@ log = logging.getLogger(__name__)
 REGION_MAX_RUNS = 20_000
 """Above this many runs, the held-out cross-validation, PRIM's resampling and the oblique fit use
 a stratified subsample of this size (their intervals are then about +-0.01 wide or less); the
-default PRIM box is fit on up to `boxes.DEFAULT_PRIM_MAX_RUNS`, and every region's in-sample
-statistics are over all runs."""
+default PRIM box is peeled on all usable runs, and every region's in-sample statistics are over
+all runs."""
 REGION_PAPER_JSON = files.REGION_PAPER_JSON
 REGIONS_CSV = files.REGIONS_CSV
 REPORT_FILES = {
