@@ -28,6 +28,7 @@ __all__ = [
     "finding",
     "format_order",
     "good_ratio",
+    "good_runs",
     "kde_groups",
     "symbol",
     "tie_rule_text",
@@ -206,9 +207,12 @@ def agreements(tgroups, kgroups, significant: set[str], validation: dict) -> dic
     return {f"agrees_{k}": v for k, v in out.items()}
 
 
+def good_runs(status, fpi_m, fpm_m: float) -> np.ndarray:
+    """Which runs are good: ok, with an FPI <= `fpm_m` (a NaN FPI is not)."""
+    return (np.asarray(status, dtype=object) == "ok") & (np.nan_to_num(np.asarray(fpi_m, dtype=float), nan=np.inf) <= fpm_m)
+
+
 def good_ratio(status, fpi_m, fpm_m: float) -> float:
-    """The share of the usable runs (not ``failed``) that are good: ok with an FPI <= `fpm_m`. [1]"""
-    status = np.asarray(status, dtype=object)
-    usable = status != "failed"
-    good = (status == "ok") & (np.nan_to_num(np.asarray(fpi_m, dtype=float), nan=np.inf) <= fpm_m)
-    return float(good[usable].mean()) if usable.any() else math.nan
+    """The share of the usable runs (not ``failed``) that are good (:func:`good_runs`). [1]"""
+    usable = np.asarray(status, dtype=object) != "failed"
+    return float(good_runs(status, fpi_m, fpm_m)[usable].mean()) if usable.any() else math.nan

@@ -42,8 +42,8 @@ from ...plots import plot_trajectories, save
 from ...scenario import load_scenario
 from ...schema import MANIFEST_NAME
 from ..report_style import report_style
-from ..findings import (PAPER_GOOD_RATIO, agreements, finding, format_order, good_ratio, kde_groups, symbol,
-                        tie_rule_text, tornado_groups)
+from ..findings import (agreements, finding, format_order, good_ratio, kde_groups, symbol, tie_rule_text,
+                        tornado_groups)
 from ..tornado.config import level_labels, study_tornado
 from .human import human_section
 from .stages import STAGES
@@ -180,9 +180,10 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
     alike = ranking.loc[~significant, "factor"].tolist()
     first_group = ranking.loc[ranking["rank_low"] <= 1, "factor"].tolist() if "rank_low" in ranking else ranked[:1]
     rows = []
+    v = validations.set_index("region") if validations is not None else pd.DataFrame()
     paper_box = {"ratio": math.nan, "low": math.nan, "high": math.nan, "population": population_good_ratio}
-    if validations is not None and "paper" in set(validations["region"]):
-        r = validations.set_index("region").loc["paper"]
+    if "paper" in v.index:
+        r = v.loc["paper"]
         paper_box.update(ratio=float(r["good_ratio"]), low=float(r["ci_low"]), high=float(r["ci_high"]))
     baseline_ok = bool(np.isfinite(tornado["fpi_baseline_m"].to_numpy(float)).all())
     verdicts = agreements(groups if baseline_ok else None, kde_groups(ranking), set(ranking.loc[significant, "factor"]),
@@ -217,18 +218,17 @@ def paper_comparison(tornado: pd.DataFrame, ranking: pd.DataFrame, validations: 
     add("top_three", _names(ours) + (f" (only {len(ours)} significant)" if len(ours) < 3 else ""),
         "as in the paper." if common == 3 else why_of([f for f in ours if f not in paper_top]
                                                      + [f for f in paper_top if f not in ours]))
-    if validations is not None and not validations.empty:
-        v = validations.set_index("region")
+    if not v.empty:
         if "paper" in v.index:
             r = v.loc["paper"]
-            covers = r["ci_low"] <= PAPER_GOOD_RATIO <= r["ci_high"]
+            verdict = verdicts[finding("validation_paper_box").column]
             add("validation_paper_box",
                 f"{r['good_ratio']:.1%} [{r['ci_low']:.1%}, {r['ci_high']:.1%}] of {int(r['runs'])} runs",
-                f"the paper's {finding('validation_paper_box').paper} lies in the interval." if covers else
+                f"the paper's {finding('validation_paper_box').paper} lies in the interval." if verdict == "yes" else
                 "the paper's box holds e_theta and e_de near zero, where their standing offsets are small, but it "
                 "leaves the other factors to Table 1; " + (paper_poor or "some flights stay beyond the margin.")
                 + (f" It is above the population's good ratio, {population_good_ratio:.1%}: the box selects better "
-                   "pilots, by less than in the paper." if r["ci_low"] > population_good_ratio else ""))
+                   "pilots, by less than in the paper." if verdict == "partly" else ""))
         for name, label in (("prim", "the PRIM box"), ("oblique", "the oblique region")):
             if name in v.index:
                 r = v.loc[name]

@@ -60,7 +60,8 @@ from ...files import (
     TORNADO_CSV,
     VALIDATIONS_CSV,
 )
-from ..findings import FINDINGS, TIE_M, agreements, format_order, kde_groups, good_ratio, symbol, tornado_groups
+from ..findings import (FINDINGS, TIE_M, agreements, format_order, good_ratio, good_runs, kde_groups, symbol,
+                        tornado_groups)
 from ..gsa.study import indices_from_data
 
 __all__ = [
@@ -332,9 +333,6 @@ def compare_runs(check_dir: str | Path, reference_dir: str | Path) -> dict:
     d = np.abs(fa[both] - fb[both])
     fpm_a, fpm_b = _fpm_of(a_dir / "analysis"), _fpm_of(b_dir / "analysis")
 
-    def good(f, s, fpm):
-        return (s == "ok") & (np.nan_to_num(f, nan=np.inf) <= fpm)
-
     usable = (sa != "failed") & (sb != "failed")
     ta = _read_csv(a_dir / "tornado" / TORNADO_CSV, "tornado").set_index("factor")
     tb = _read_csv(b_dir / "tornado" / TORNADO_CSV, "tornado").set_index("factor")
@@ -352,8 +350,8 @@ def compare_runs(check_dir: str | Path, reference_dir: str | Path) -> dict:
         "max_abs_dfpi_m": stat(np.max, d),
         "median_rel_dfpi": stat(np.median, d / np.abs(fb[both])) if d.size else math.nan,
         "status_changed": int(((sa != sb) & usable).sum()),
-        "class_changed": int((good(fa, sa, fpm_a) != good(fb, sb, fpm_b))[usable].sum()),
-        "class_changed_at_reference_fpm": int((good(fa, sa, fpm_b) != good(fb, sb, fpm_b))[usable].sum()),
+        "class_changed": int((good_runs(sa, fa, fpm_a) != good_runs(sb, fb, fpm_b))[usable].sum()),
+        "class_changed_at_reference_fpm": int((good_runs(sa, fa, fpm_b) != good_runs(sb, fb, fpm_b))[usable].sum()),
         "fpm_m": fpm_a,
         "reference_fpm_m": fpm_b,
         "tornado_max_abs_dfpi_m": float(np.nanmax(dt)) if np.isfinite(dt).any() else math.nan,
