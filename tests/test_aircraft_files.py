@@ -112,20 +112,21 @@ def test_every_file_of_the_stock_airframe_folder_is_an_input():
 
 # --- one-line errors -------------------------------------------------------------------------------
 
-def test_an_unknown_jsbsim_model_lists_the_package_airframes_with_a_suggestion(tmp_path):
-    path = _user_copy(tmp_path, edit=lambda t: t.replace('jsbsim_model = "c172p"', 'jsbsim_model = "c172"'))
+def _load_error(tmp_path, edit) -> str:
+    """The message of loading a user's copy of the C172P's file, edited by `edit`."""
     with pytest.raises(ConfigError) as info:
-        load_aircraft(path)
-    text = str(info.value)
+        load_aircraft(_user_copy(tmp_path, edit=edit))
+    return str(info.value)
+
+
+def test_an_unknown_jsbsim_model_lists_the_package_airframes_with_a_suggestion(tmp_path):
+    text = _load_error(tmp_path, lambda t: t.replace('jsbsim_model = "c172p"', 'jsbsim_model = "c172"'))
     assert text.startswith("unknown JSBSim aircraft in aircraft.jsbsim_model 'c172'; did you mean ")
     assert "the jsbsim package has: 737, 787-8," in text and "c172x" in text and "\n" not in text
 
 
 def test_an_unknown_system_names_both_folders(tmp_path):
-    path = _user_copy(tmp_path, edit=lambda t: t.replace('"hfsim_wing_leveler",', '"hfsim_wing_levler",'))
-    with pytest.raises(ConfigError) as info:
-        load_aircraft(path)
-    text = str(info.value)
+    text = _load_error(tmp_path, lambda t: t.replace('"hfsim_wing_leveler",', '"hfsim_wing_levler",'))
     assert text.startswith("unknown system in aircraft.systems 'hfsim_wing_levler'; did you mean 'hfsim_wing_leveler'?")
     assert f"(searched {(tmp_path / 'systems').resolve()}, {(SHIPPED / 'systems').resolve()})" in text
 
@@ -148,9 +149,8 @@ def test_an_unknown_system_names_both_folders(tmp_path):
      "unknown key in aircraft.tuned_for 'speed'"),
 ])
 def test_bad_airframe_keys_are_one_line(tmp_path, edit, message):
-    with pytest.raises(ConfigError) as info:
-        load_aircraft(_user_copy(tmp_path, edit=edit))
-    assert message in str(info.value) and "\n" not in str(info.value)
+    text = _load_error(tmp_path, edit)
+    assert message in text and "\n" not in text
 
 
 @pytest.mark.jsbsim
